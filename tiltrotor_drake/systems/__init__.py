@@ -1,0 +1,1 @@
+"""Drake systems of tiltrotor_drake (the wiring; the math lives in the parent package)."""
