@@ -28,7 +28,7 @@ import sys
 import numpy as np
 import sympy
 
-from tiltrotor_drake.dynamics import NQ, NU, Trig, body_jacobians, input_matrix, mass_matrix_from_jacobians
+from tiltrotor_drake.dynamics import NQ, Trig, body_jacobians, input_matrix, mass_matrix_from_jacobians
 from tiltrotor_drake.params import COORDINATE_NAMES, PARAMETER_VECTOR_NAMES
 
 GENERATED_PATH = pathlib.Path(__file__).with_name("_generated_model.py")

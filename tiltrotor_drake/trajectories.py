@@ -8,8 +8,9 @@ and yaw, yaw rate and yaw acceleration [rad, rad/s, rad/s²] at time t [s].
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, Sequence, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.common.value import Value  # noqa: F401  (kept for users extending the ports)
 from pydrake.math import RotationMatrix
 from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -72,7 +71,7 @@ def TiltrotorPlant_(T):
                 raise ValueError(f"params must be a TiltrotorParams, got {type(self.params).__name__}")
             self._p = self.params.as_vector()
             self._mu = np.array(self.params.friction)
-            self._is_float = T == float
+            self._is_float = T is float
             self._zero_disturbance = np.zeros(dynamics.NQ)
             if self._is_float:
                 from tiltrotor_drake import _generated_model_float
