@@ -1,0 +1,94 @@
+"""The ``tiltrotor`` command line: equilibrium, bench, terminal-cost, run, reproduce, sweep."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+
+
+def _cmd_equilibrium(args: argparse.Namespace) -> int:
+    from tiltrotor_drake.equilibrium import TABLE_2, hover_equilibrium
+    from tiltrotor_drake.params import TiltrotorParams
+
+    params = TiltrotorParams()
+    if args.scale != 1.0:
+        params = params.scaled(args.scale)
+    eq = hover_equilibrium(params, yaw=args.yaw)
+    values = eq.as_dict()
+    if args.json:
+        print(json.dumps(values, indent=2))
+        return 0
+    units = {"f_r": "N", "f_l": "N", "tau_r": "N·m", "tau_l": "N·m"}
+    print(f"Hover equilibrium (2.56) at yaw {args.yaw:g} rad, mass scale {args.scale:g}; residual {eq.residual:.1e}")
+    print(f"{'':10s} {'this model':>14s} {'Table 2':>14s} {'ratio':>9s}")
+    for key, value in values.items():
+        ref = TABLE_2[key]
+        ratio = f"{value / ref:9.5f}" if ref else f"{'-':>9s}"
+        print(f"{key:10s} {value:14.7g} {ref:14.7g} {ratio} {units.get(key, 'rad')}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from tiltrotor_drake.bench import run_benchmarks
+
+    results = run_benchmarks(args.section or None, quick=args.quick)
+    if args.json:
+        print(json.dumps(results, indent=2, default=float))
+        return 0
+    for section, values in results.items():
+        print(f"[{section}]")
+        for key, value in values.items():
+            shown = f"{value:.4g}" if isinstance(value, float) else str(value)
+            print(f"  {key:40s} {shown}")
+    return 0
+
+
+def _delegate(module: str, func: str = "cli_main"):
+    def run(args: argparse.Namespace) -> int:
+        try:
+            target = getattr(importlib.import_module(module), func)
+        except (ImportError, AttributeError) as err:
+            print(f"tiltrotor: this command is not available in this installation ({err})", file=sys.stderr)
+            return 2
+        return int(target(args.rest) or 0)
+
+    return run
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="tiltrotor", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("equilibrium", help="print the hover equilibrium (Table 2 analogue)")
+    p.add_argument("--json", action="store_true", help="print JSON with keys phi, theta, …, tau_l")
+    p.add_argument("--yaw", type=float, default=0.0, help="yaw angle ψ [rad] (default 0)")
+    p.add_argument("--scale", type=float, default=1.0, help="scale masses and inertias (e.g. 1.3)")
+    p.set_defaults(func=_cmd_equilibrium)
+
+    p = sub.add_parser("bench", help="benchmarks (medians); see README")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quick", action="store_true", help="fewer repeats")
+    p.add_argument("--section", action="append", help="run only this section (repeatable)")
+    p.set_defaults(func=_cmd_bench)
+
+    for name, module, helptext in (
+        ("terminal-cost", "tiltrotor_drake.terminal_cost", "solve / show the terminal-cost LMI (3.47)"),
+        ("run", "tiltrotor_drake.simulate", "run one scenario YAML"),
+        ("reproduce", "tiltrotor_drake.reproduce", "the Chapter 5 protocol on the embedded scenarios"),
+        ("sweep", "tiltrotor_drake.sweep", "Monte-Carlo sweep on Dask"),
+    ):
+        p = sub.add_parser(name, help=helptext, add_help=False)
+        p.add_argument("rest", nargs=argparse.REMAINDER)
+        p.set_defaults(func=_delegate(module))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
