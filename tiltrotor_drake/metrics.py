@@ -1,0 +1,111 @@
+"""Performance indices computed from a run's DataFrame alone (Tables 5 and 6 and more).
+
+Column contract (``simulate.Results.frame``): ``time``; the 20 states by name
+(``x`` … ``gamma_2_dot``); the references ``<coordinate>_ref`` for the 10 coordinates
+(and ``<coordinate>_dot_ref``); the applied inputs ``f_r, f_l, tau_r, tau_l`` (after
+saturation) and the commanded ones ``<input>_cmd``; optional controller log columns
+``solve_time_s``, ``fallback_level``, ``qp_ok``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from tiltrotor_drake.params import COORDINATE_NAMES, INPUT_NAMES
+
+#: State box of Section 4.3.4 (Table 3 with its columns un-swapped), by coordinate name.
+STATE_BOX: dict[str, tuple[float, float]] = {
+    "x": (-4.0, 4.0), "y": (-4.0, 4.0), "z": (0.0, 5.5),
+    **{a: (-0.5236, 0.5236) for a in COORDINATE_NAMES[3:]},
+    **{f"{c}_dot": (-3.0, 3.0) for c in COORDINATE_NAMES},
+}
+
+
+@dataclass(frozen=True)
+class InputBounds:
+    """Actuator bounds [N, N·m] used to count input violations."""
+
+    thrust_min: float = 0.0
+    thrust_max: float = 17.0
+    torque_max: float = 2.0
+
+    def lower(self) -> np.ndarray:
+        return np.array([self.thrust_min, self.thrust_min, -self.torque_max, -self.torque_max])
+
+    def upper(self) -> np.ndarray:
+        return np.array([self.thrust_max, self.thrust_max, self.torque_max, self.torque_max])
+
+
+def mse(frame: pd.DataFrame) -> dict[str, float]:
+    """MSE of each of the 10 position-level error states q − q_r over the run (Table 6)."""
+    return {c: float(np.mean((frame[c].to_numpy() - frame[f"{c}_ref"].to_numpy()) ** 2)) for c in COORDINATE_NAMES}
+
+
+def total_variation(frame: pd.DataFrame) -> dict[str, float]:
+    """TV = Σ_k |u(k+1) − u(k)| of each applied input, on the logged samples (Table 5)."""
+    return {u: float(np.abs(np.diff(frame[u].to_numpy())).sum()) for u in INPUT_NAMES}
+
+
+def input_violations(frame: pd.DataFrame, bounds: InputBounds = InputBounds(), tol: float = 1e-9) -> dict[str, float]:
+    """Largest excursion of the applied inputs outside their bounds (0 when respected) and the count."""
+    u = frame[list(INPUT_NAMES)].to_numpy()
+    excess = np.maximum(u - bounds.upper() - tol, 0.0) + np.maximum(bounds.lower() - u - tol, 0.0)
+    return {"input_violation_max": float(excess.max(initial=0.0)), "input_violation_count": int((excess > 0).sum())}
+
+
+def state_violations(frame: pd.DataFrame, tol: float = 1e-9) -> dict[str, float]:
+    """Samples where a state leaves the Section 4.3.4 box, and the largest excursion."""
+    count, worst = 0, 0.0
+    for name, (lo, hi) in STATE_BOX.items():
+        v = frame[name].to_numpy()
+        ex = np.maximum(v - hi - tol, 0.0) + np.maximum(lo - v - tol, 0.0)
+        count += int((ex > 0).sum())
+        worst = max(worst, float(ex.max(initial=0.0)))
+    return {"state_violation_count": count, "state_violation_max": worst}
+
+
+def load_swing(frame: pd.DataFrame) -> dict[str, float]:
+    """Largest load swing: angle of the rod from its reference, and from the vertical of B [rad]."""
+    e1 = frame["gamma_1"].to_numpy() - frame["gamma_1_ref"].to_numpy()
+    e2 = frame["gamma_2"].to_numpy() - frame["gamma_2_ref"].to_numpy()
+    g1, g2 = frame["gamma_1"].to_numpy(), frame["gamma_2"].to_numpy()
+    return {
+        "max_load_swing_rad": float(np.sqrt(e1**2 + e2**2).max(initial=0.0)),
+        "max_load_angle_rad": float(np.arccos(np.clip(np.cos(g1) * np.cos(g2), -1, 1)).max(initial=0.0)),
+    }
+
+
+def solver_stats(frame: pd.DataFrame) -> dict[str, float]:
+    """Median / p95 solve time [s], QP failures and fallback counts, if the controller logged them."""
+    out: dict[str, float] = {}
+    if "solve_time_s" in frame:
+        t = frame["solve_time_s"].dropna().to_numpy()
+        if len(t):
+            out["solve_time_median_s"] = float(np.median(t))
+            out["solve_time_p95_s"] = float(np.percentile(t, 95))
+    if "fallback_level" in frame:
+        levels = frame["fallback_level"].dropna().to_numpy().astype(int)
+        out["fallback_steps"] = int((levels > 0).sum())
+        for level in range(1, 4):
+            out[f"fallback_level_{level}_steps"] = int((levels == level).sum())
+    if "qp_ok" in frame:
+        out["qp_failures"] = int((frame["qp_ok"].dropna().to_numpy() == 0).sum())
+    return out
+
+
+def compute_metrics(frame: pd.DataFrame, bounds: InputBounds = InputBounds()) -> dict[str, float]:
+    """All indices as one flat dict: ``mse_<coordinate>``, ``tv_<input>``, violations, swing, solver."""
+    out: dict[str, float] = {}
+    out.update({f"mse_{k}": v for k, v in mse(frame).items()})
+    out.update({f"tv_{k}": v for k, v in total_variation(frame).items()})
+    out.update(input_violations(frame, bounds))
+    out.update(state_violations(frame))
+    out.update(load_swing(frame))
+    out.update(solver_stats(frame))
+    out["duration_s"] = float(frame["time"].iloc[-1] - frame["time"].iloc[0]) if len(frame) else 0.0
+    out["position_rmse_m"] = math.sqrt(sum(out[f"mse_{c}"] for c in ("x", "y", "z")))
+    return out

@@ -1,0 +1,508 @@
+"""Scenario schema: one closed-loop diagram per YAML file, loaded strictly.
+
+A scenario is a tree of dataclasses loaded with Drake's ``yaml_load_typed``; before
+that, :func:`load_scenario` checks every key and scalar type against the schema so
+that a misspelt field, a wrong type or a bad value is a one-line ``ValueError``
+naming the field (``controller.horizon: expected int, got 'five'``).
+
+Overrides use dotted paths: ``--set controller.horizon=8``; values are parsed as YAML.
+"""
+
+
+
+import copy
+import dataclasses
+import enum
+import math
+import pathlib
+import types
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from tiltrotor_drake import trajectories as traj
+from tiltrotor_drake.params import COORDINATE_NAMES, TiltrotorParams
+
+
+# ----------------------------------------------------------------------------- enums
+class PlantModel(enum.Enum):
+    """Which plant simulates the vehicle."""
+
+    EULER_LAGRANGE = "euler_lagrange"
+    MULTIBODY = "multibody"
+
+
+class ControllerKind(enum.Enum):
+    """Which controller closes the loop."""
+
+    LQR = "lqr"
+    I_SSMPC = "i_ssmpc"
+    NI_SSMPC = "ni_ssmpc"
+
+
+class QpSolverName(enum.Enum):
+    """QP backend of the MPCs."""
+
+    CLARABEL = "clarabel"
+    OSQP = "osqp"
+    DAQP = "daqp"
+
+
+def _parse_enum(enum_type: type[enum.Enum], value: str, where: str) -> enum.Enum:
+    key = str(value).strip().lower().replace("-", "_")
+    for member in enum_type:
+        if member.value == key:
+            return member
+    choices = ", ".join(m.value for m in enum_type)
+    raise ValueError(f"{where}: unknown value {value!r} (choose one of: {choices})")
+
+
+# ----------------------------------------------------------------------------- trajectories
+@dataclass
+class CircleConfig:
+    """The circle of (5.1–5.2): radius [m], period [s], center [m], z0 and z_amplitude [m], yaw [rad]."""
+
+    radius: float = 3.0
+    period: float = 100.0
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    z0: float = 3.0
+    z_amplitude: float = 2.0
+    yaw: float = 0.0
+
+    def build(self) -> traj.Circle:
+        return traj.Circle(self.radius, self.period, tuple(self.center), self.z0, self.z_amplitude, self.yaw)
+
+
+@dataclass
+class HoverConfig:
+    """Hover at ``position`` [m] with ``yaw`` [rad]."""
+
+    position: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
+    yaw: float = 0.0
+
+    def build(self) -> traj.Hover:
+        return traj.Hover(tuple(self.position), self.yaw)
+
+
+@dataclass
+class HelixConfig:
+    """Helix: radius [m], period [s], center [m], z0 [m], climb_rate [m/s], face_velocity."""
+
+    radius: float = 1.5
+    period: float = 30.0
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    z0: float = 1.0
+    climb_rate: float = 0.05
+    face_velocity: bool = False
+
+    def build(self) -> traj.Helix:
+        return traj.Helix(self.radius, self.period, tuple(self.center), self.z0, self.climb_rate, self.face_velocity)
+
+
+@dataclass
+class LemniscateConfig:
+    """Figure eight: half-widths a, b [m], period [s], center [m], height z [m], yaw [rad]."""
+
+    a: float = 2.0
+    b: float = 1.5
+    period: float = 40.0
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    z: float = 2.0
+    yaw: float = 0.0
+
+    def build(self) -> traj.Lemniscate:
+        return traj.Lemniscate(self.a, self.b, self.period, tuple(self.center), self.z, self.yaw)
+
+
+@dataclass
+class WaypointsConfig:
+    """Minimum-jerk segments through ``points`` [m] with ``durations`` [s] (and optional ``yaws`` [rad])."""
+
+    points: list[list[float]] = field(default_factory=lambda: [[0.0, 0.0, 1.0], [1.0, 0.0, 1.5]])
+    durations: list[float] = field(default_factory=lambda: [5.0])
+    yaws: list[float] | None = None
+
+    def build(self) -> traj.Waypoints:
+        return traj.Waypoints(
+            tuple(tuple(p) for p in self.points), tuple(self.durations), None if self.yaws is None else tuple(self.yaws)
+        )
+
+
+@dataclass
+class TrajectoryConfig:
+    """Exactly one of the trajectory kinds (default: the circle of Chapter 5)."""
+
+    circle: CircleConfig | None = None
+    hover: HoverConfig | None = None
+    helix: HelixConfig | None = None
+    lemniscate: LemniscateConfig | None = None
+    waypoints: WaypointsConfig | None = None
+
+    def selected(self) -> tuple[str, Any]:
+        chosen = [(f.name, getattr(self, f.name)) for f in dataclasses.fields(self) if getattr(self, f.name) is not None]
+        if len(chosen) > 1:
+            raise ValueError(f"trajectory: give exactly one kind, got {[n for n, _ in chosen]}")
+        return chosen[0] if chosen else ("circle", CircleConfig())
+
+    def build(self) -> traj.Trajectory:
+        name, config = self.selected()
+        try:
+            return config.build()
+        except ValueError as err:
+            raise ValueError(f"trajectory.{name}: {err}") from None
+
+
+# ----------------------------------------------------------------------------- plant
+@dataclass
+class UncertaintyConfig:
+    """Parametric uncertainty of the *simulated* plant (the controllers keep nominal values).
+
+    Scale factors: ``mass_scale`` on the main body and rotor masses, ``inertia_scale``
+    on their inertia tensors, ``load_mass_scale`` on the load's mass and inertia,
+    ``cable_length_scale`` on l. Section 5.4 uses 1.3 / 0.7 on the first three.
+    """
+
+    mass_scale: float = 1.0
+    inertia_scale: float = 1.0
+    load_mass_scale: float = 1.0
+    cable_length_scale: float = 1.0
+
+    def apply(self, params: TiltrotorParams) -> TiltrotorParams:
+        def s(matrix, k):
+            return tuple(tuple(k * v for v in row) for row in matrix)
+
+        return params.replace(
+            m1=params.m1 * self.mass_scale,
+            m2=params.m2 * self.mass_scale,
+            m3=params.m3 * self.mass_scale,
+            I1=s(params.I1, self.inertia_scale),
+            I2=s(params.I2, self.inertia_scale),
+            I3=s(params.I3, self.inertia_scale),
+            m4=params.m4 * self.load_mass_scale,
+            I4=s(params.I4, self.load_mass_scale),
+            cable_length=params.cable_length * self.cable_length_scale,
+        )
+
+
+@dataclass
+class PlantConfig:
+    """The simulated plant: ``model`` is ``euler_lagrange`` (default) or ``multibody`` (the SDF twin)."""
+
+    model: str = "euler_lagrange"
+
+
+@dataclass
+class ActuatorLimits:
+    """Saturation of the simulated actuators (Section 4.3.4): thrust [N], servo torque [N·m]."""
+
+    thrust_min: float = 0.0
+    thrust_max: float = 17.0
+    torque_max: float = 2.0
+    enabled: bool = True
+
+
+# ----------------------------------------------------------------------------- controller
+@dataclass
+class ControllerConfig:
+    """Controller choice and settings.
+
+    kind: ``lqr``, ``i_ssmpc`` or ``ni_ssmpc``. sample_time [s] (t_s = 12 ms).
+    horizon N and control_horizon M (default 1 for I-SSMPC, 2 for NI-SSMPC).
+    qp_solver: ``clarabel`` (default), ``osqp`` or ``daqp``. state_constraints: apply the
+    Section 4.3.4 state box. time_varying_prediction: build A_z(k+j) from the future
+    reference accelerations instead of freezing A_z(k). terminal_cost: ``lmi`` (3.47) or
+    ``none`` (L = Σ_ρ). lqr_scheduled: re-schedule the LQR gain with the reference
+    acceleration.
+    """
+
+    kind: str = "lqr"
+    sample_time: float = 0.012
+    horizon: int = 5
+    control_horizon: int | None = None
+    qp_solver: str = "clarabel"
+    state_constraints: bool = True
+    time_varying_prediction: bool = False
+    terminal_cost: str = "lmi"
+    lqr_scheduled: bool = False
+
+
+# ----------------------------------------------------------------------------- disturbances
+@dataclass
+class StepDisturbance:
+    """A generalized force ``value`` on coordinate ``dof`` switched on at ``time`` [s] (and kept)."""
+
+    dof: str = "x"
+    value: float = 0.0
+    time: float = 0.0
+
+
+@dataclass
+class Gust:
+    """A (1 − cos) gust on ``dof``: peak ``value`` from ``start`` [s] for ``duration`` [s]."""
+
+    dof: str = "x"
+    value: float = 0.0
+    start: float = 0.0
+    duration: float = 1.0
+
+
+@dataclass
+class DisturbanceConfig:
+    """Steps (Table 4) and gusts on the generalized coordinates [N or N·m]."""
+
+    steps: list[StepDisturbance] = field(default_factory=list)
+    gusts: list[Gust] = field(default_factory=list)
+
+
+def table_4_steps() -> list[StepDisturbance]:
+    """Table 4 of the dissertation (steps that switch on and stay on)."""
+    rows = [("x", 1.0, 15.0), ("y", 1.0, 25.0), ("z", 2.0, 50.0), ("phi", 0.2, 30.0), ("theta", 0.2, 35.0),
+            ("psi", 0.2, 40.0), ("alpha_r", 0.1, 45.0), ("alpha_l", 0.2, 60.0), ("gamma_1", 0.1, 65.0),
+            ("gamma_2", 0.1, 75.0)]
+    return [StepDisturbance(d, v, t) for d, v, t in rows]
+
+
+# ----------------------------------------------------------------------------- initial state
+@dataclass
+class InitialConfig:
+    """Initial state.
+
+    Either ``state`` (20 values, order of (2.53)) or ``position`` [m] with the angles at
+    zero (Chapter 5) or, with ``at_equilibrium``, at the hover equilibrium; plus
+    ``load_offset`` [γ₁, γ₂] added to the load angles [rad] and ``velocity`` [m/s].
+    """
+
+    position: list[float] = field(default_factory=lambda: [3.0, 0.0, 1.0])
+    at_equilibrium: bool = False
+    load_offset: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    state: list[float] | None = None
+
+
+@dataclass
+class LoggingConfig:
+    """Logging: ``period`` [s] of the time series (default: the controller's sample time)."""
+
+    period: float | None = None
+
+
+@dataclass
+class VisualizationConfig:
+    """Meshcat options: show the vehicle, the reference path, the load trail, the MPC prediction."""
+
+    meshcat: bool = False
+    record: bool = False
+    show_prediction: bool = True
+    trail_length: int = 400
+
+
+@dataclass
+class Scenario:
+    """One closed-loop run: plant, controller, trajectory, disturbances, duration [s], seed."""
+
+    name: str = "scenario"
+    description: str = ""
+    duration: float = 100.0
+    seed: int = 0
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    actuators: ActuatorLimits = field(default_factory=ActuatorLimits)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
+    initial: InitialConfig = field(default_factory=InitialConfig)
+    disturbances: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    logging: LoggingConfig = field(default_factory=LoggingConfig)
+    visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
+
+    # ------------------------------------------------------------------ derived, validated
+    def plant_model(self) -> PlantModel:
+        return _parse_enum(PlantModel, self.plant.model, "plant.model")  # type: ignore[return-value]
+
+    def controller_kind(self) -> ControllerKind:
+        return _parse_enum(ControllerKind, self.controller.kind, "controller.kind")  # type: ignore[return-value]
+
+    def qp_solver(self) -> QpSolverName:
+        return _parse_enum(QpSolverName, self.controller.qp_solver, "controller.qp_solver")  # type: ignore[return-value]
+
+    def control_horizon(self) -> int:
+        if self.controller.control_horizon is not None:
+            return self.controller.control_horizon
+        return 1 if self.controller_kind() is ControllerKind.I_SSMPC else 2
+
+    def nominal_params(self) -> TiltrotorParams:
+        """The controller's model parameters (Table 1)."""
+        return TiltrotorParams()
+
+    def plant_params(self) -> TiltrotorParams:
+        """The simulated plant's parameters (nominal with the uncertainty applied)."""
+        try:
+            return self.uncertainty.apply(self.nominal_params())
+        except ValueError as err:
+            raise ValueError(f"uncertainty: {err}") from None
+
+    def validate(self) -> "Scenario":
+        """Check every value; raise ``ValueError`` naming the first bad field."""
+        _check(math.isfinite(self.duration) and self.duration > 0, "duration", f"must be positive, got {self.duration}")
+        self.plant_model()
+        self.controller_kind()
+        self.qp_solver()
+        c = self.controller
+        _check(math.isfinite(c.sample_time) and c.sample_time > 0, "controller.sample_time", f"must be positive, got {c.sample_time}")
+        _check(c.horizon >= 1, "controller.horizon", f"must be >= 1, got {c.horizon}")
+        M = self.control_horizon()
+        _check(1 <= M <= c.horizon, "controller.control_horizon", f"must be in [1, horizon={c.horizon}], got {M}")
+        _check(c.terminal_cost in ("lmi", "none"), "controller.terminal_cost", f"must be 'lmi' or 'none', got {c.terminal_cost!r}")
+        for name in ("mass_scale", "inertia_scale", "load_mass_scale", "cable_length_scale"):
+            v = getattr(self.uncertainty, name)
+            _check(math.isfinite(v) and v > 0, f"uncertainty.{name}", f"must be positive, got {v}")
+        a = self.actuators
+        _check(a.thrust_min < a.thrust_max, "actuators.thrust_max", f"must exceed thrust_min ({a.thrust_min}), got {a.thrust_max}")
+        _check(a.torque_max > 0, "actuators.torque_max", f"must be positive, got {a.torque_max}")
+        self.trajectory.build()
+        for i, s in enumerate(self.disturbances.steps):
+            _check(s.dof in COORDINATE_NAMES, f"disturbances.steps[{i}].dof", f"unknown coordinate {s.dof!r} (one of {', '.join(COORDINATE_NAMES)})")
+            _check(math.isfinite(s.value) and math.isfinite(s.time), f"disturbances.steps[{i}]", "value and time must be finite")
+        for i, g in enumerate(self.disturbances.gusts):
+            _check(g.dof in COORDINATE_NAMES, f"disturbances.gusts[{i}].dof", f"unknown coordinate {g.dof!r}")
+            _check(g.duration > 0, f"disturbances.gusts[{i}].duration", f"must be positive, got {g.duration}")
+        ini = self.initial
+        if ini.state is not None:
+            _check(len(ini.state) == 20, "initial.state", f"must have 20 entries, got {len(ini.state)}")
+        _check(len(ini.position) == 3, "initial.position", f"must have 3 entries, got {len(ini.position)}")
+        _check(len(ini.load_offset) == 2, "initial.load_offset", f"must have 2 entries, got {len(ini.load_offset)}")
+        _check(len(ini.velocity) == 3, "initial.velocity", f"must have 3 entries, got {len(ini.velocity)}")
+        if self.logging.period is not None:
+            _check(self.logging.period > 0, "logging.period", f"must be positive, got {self.logging.period}")
+        self.plant_params()
+        return self
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (YAML-able; what sweep workers receive)."""
+        return dataclasses.asdict(self)
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.to_dict(), sort_keys=False)
+
+
+def _check(ok: bool, where: str, message: str) -> None:
+    if not ok:
+        raise ValueError(f"{where}: {message}")
+
+
+# ----------------------------------------------------------------------------- strict loading
+def _schema_check(schema: Any, data: Any, where: str) -> None:
+    """Walk ``data`` against the dataclass ``schema``; raise a one-line ValueError naming the field."""
+    origin = typing.get_origin(schema)
+    args = typing.get_args(schema)
+    if origin in (typing.Union, types.UnionType):
+        if data is None and type(None) in args:
+            return
+        non_none = [a for a in args if a is not type(None)]
+        return _schema_check(non_none[0], data, where)
+    if dataclasses.is_dataclass(schema):
+        if data is None:
+            return
+        if not isinstance(data, dict):
+            raise ValueError(f"{where or 'scenario'}: expected a mapping, got {data!r}")
+        hints = typing.get_type_hints(schema)
+        known = {f.name for f in dataclasses.fields(schema)}
+        for key, value in data.items():
+            path = f"{where}.{key}" if where else str(key)
+            if key not in known:
+                close = [k for k in known if k.startswith(str(key)[:3])]
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise ValueError(f"{path}: unknown field{hint}")
+            _schema_check(hints[key], value, path)
+        return
+    if origin is list:
+        if not isinstance(data, list):
+            raise ValueError(f"{where}: expected a list, got {data!r}")
+        for i, item in enumerate(data):
+            _schema_check(args[0], item, f"{where}[{i}]")
+        return
+    if schema is bool:
+        if not isinstance(data, bool):
+            raise ValueError(f"{where}: expected true/false, got {data!r}")
+        return
+    if schema is int:
+        if isinstance(data, bool) or not isinstance(data, int):
+            raise ValueError(f"{where}: expected an integer, got {data!r}")
+        return
+    if schema is float:
+        if isinstance(data, bool) or not isinstance(data, (int, float)):
+            raise ValueError(f"{where}: expected a number, got {data!r}")
+        return
+    if schema is str:
+        if not isinstance(data, str):
+            raise ValueError(f"{where}: expected a string, got {data!r}")
+        return
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str] | None) -> dict[str, Any]:
+    """Apply ``key.sub=value`` overrides (values parsed as YAML) to a raw scenario dict."""
+    data = copy.deepcopy(data) if data else {}
+    for item in overrides or []:
+        if "=" not in item:
+            raise ValueError(f"--set {item!r}: expected key=value, e.g. controller.horizon=8")
+        path, raw = item.split("=", 1)
+        keys = [k for k in path.strip().split(".") if k]
+        if not keys:
+            raise ValueError(f"--set {item!r}: empty key")
+        node = data
+        for k in keys[:-1]:
+            child = node.get(k)
+            if child is None:
+                child = node[k] = {}
+            if not isinstance(child, dict):
+                raise ValueError(f"--set {path}: {k} is not a mapping")
+            node = child
+        node[keys[-1]] = yaml.safe_load(raw)
+    return data
+
+
+def scenario_from_dict(data: dict[str, Any] | None, overrides: list[str] | None = None) -> Scenario:
+    """Build and validate a :class:`Scenario` from a plain dict (strictly typed)."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    data = apply_overrides(data or {}, overrides)
+    _schema_check(Scenario, data, "")
+    text = yaml.safe_dump(data, sort_keys=False) if data else "{}"
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text)
+    except (RuntimeError, ValueError) as err:  # anything the pre-check did not catch
+        raise ValueError(f"scenario: {str(err).splitlines()[0]}") from None
+    return scenario.validate()
+
+
+def load_scenario(path: str | pathlib.Path, overrides: list[str] | None = None) -> Scenario:
+    """Load a scenario YAML file strictly; ``overrides`` as ``["controller.horizon=8", ...]``."""
+    path = pathlib.Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such scenario file") from None
+    except yaml.YAMLError as err:
+        raise ValueError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: a scenario must be a mapping")
+    try:
+        return scenario_from_dict(data, overrides)
+    except ValueError as err:
+        raise ValueError(f"{path.name}: {err}") from None
+
+
+def chapter5_scenario(controller: str = "lqr", uncertainty: float = 0.0, duration: float = 100.0) -> Scenario:
+    """The Chapter 5 protocol: circle, Table 4 steps, q(0) = [3, 0, 1, 0…], ±uncertainty on masses and inertias."""
+    k = 1.0 + uncertainty
+    s = Scenario(
+        name=f"ch5_{controller}_{'nominal' if uncertainty == 0 else f'{uncertainty:+.0%}'}",
+        description="Chapter 5: circular trajectory (5.1-5.2), Table 4 disturbances, actuator saturation",
+        duration=duration,
+        controller=ControllerConfig(kind=controller),
+        trajectory=TrajectoryConfig(circle=CircleConfig()),
+        disturbances=DisturbanceConfig(steps=table_4_steps()),
+        uncertainty=UncertaintyConfig(mass_scale=k, inertia_scale=k, load_mass_scale=k),
+    )
+    return s.validate()
