@@ -34,7 +34,6 @@ def test_mse_closed_forms():
 
 def test_total_variation_closed_forms():
     tv = total_variation(synthetic_frame())
-    # a square wave of period 20 s over 100 s switches 9 times by 2 N
     assert tv["f_r"] == pytest.approx(2.0 * 10)  # 10 switches of 2 N in 100 s
     assert tv["tau_r"] == pytest.approx(1.0)
     assert tv["f_l"] == 0.0
