@@ -265,7 +265,11 @@ def test_sdf_parsed_by_drake_has_the_twins_kinematics(dut: TiltrotorMultibodyPla
     """Drake parses the SDF to the twin's structure; only the (unphysical) inertias it must replace."""
     builder = DiagramBuilder()
     parsed, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    Parser(parsed).AddModels(str(TILTROTOR_SDF_PATH))  # warns about Table 1 inertias
+    try:
+        parser = Parser(parsed)
+    except RuntimeError as err:  # DRAKE_ALLOW_NETWORK without package_map: no Parser at all
+        pytest.skip(f"Drake's Parser cannot be constructed here: {err}")
+    parser.AddModels(str(TILTROTOR_SDF_PATH))  # warns about Table 1 inertias
     parsed.AddJoint(RpyFloatingJoint("floating", parsed.world_frame(), parsed.GetBodyByName("body").body_frame()))
     parsed.Finalize()
     assert "rotor_r has invalid inertia" in caplog.text  # why the twin does not parse the SDF

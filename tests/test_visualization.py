@@ -1,0 +1,179 @@
+"""Meshcat scene, trail and HTML recording, headless; and the same diagrams without Meshcat."""
+
+from __future__ import annotations
+
+import base64
+import os
+import pathlib
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pydrake.geometry import Meshcat, SceneGraph
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from tiltrotor_drake.equilibrium import hover_equilibrium
+from tiltrotor_drake.models import MakeVehicleSpec
+from tiltrotor_drake.systems.multibody import TiltrotorMultibodyPlant
+from tiltrotor_drake.systems.plant import TiltrotorPlant
+from tiltrotor_drake.trajectories import Circle
+from tiltrotor_drake.visualization import (
+    AddMeshcatScene,
+    LoadTrail,
+    ReferencePathPoints,
+    SetReferencePath,
+    StartMeshcatIfAvailable,
+    TiltrotorGeometry,
+)
+
+PLANTS = {"euler_lagrange": TiltrotorPlant, "multibody": TiltrotorMultibodyPlant}
+
+
+@pytest.fixture(scope="module")
+def meshcat() -> Meshcat:
+    meshcat = StartMeshcatIfAvailable()
+    if meshcat is None:
+        pytest.skip("Meshcat cannot start here (e.g. DRAKE_ALLOW_NETWORK=none); the no-viewer tests still run")
+    return meshcat
+
+
+def _commands(html: str) -> list[bytes]:
+    """The msgpack commands Meshcat embeds in its static HTML (base64 data URLs)."""
+    return [base64.b64decode(blob) for blob in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)]
+
+
+def fly(plant_name: str, meshcat: Meshcat | None, html_path: pathlib.Path, duration: float = 1.0):
+    """Build plant + constant input (+ viewer), simulate ``duration`` s (recording if a viewer), save HTML."""
+    eq = hover_equilibrium()
+    builder = DiagramBuilder()
+    plant = builder.AddNamedSystem("plant", PLANTS[plant_name]())
+    control = builder.AddSystem(ConstantVectorSource(eq.u + np.array([0.05, 0.0, 0.0, 0.0])))
+    builder.Connect(control.get_output_port(), plant.GetInputPort("control"))
+    scene = AddMeshcatScene(builder, plant, meshcat, reference_path=Circle(), reference_duration=100.0)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    x0 = eq.state((3.0, 0.0, 1.0))
+    x0[13] = 0.3  # a roll rate, so the vehicle visibly moves
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    if isinstance(plant, TiltrotorMultibodyPlant):
+        plant.SetDissertationState(plant_context, x0)
+    else:
+        plant.SetState(plant_context, x0)
+    if scene is not None:
+        scene.StartRecording()
+    simulator.AdvanceTo(duration)
+    if scene is not None:
+        scene.SaveRecording(html_path, context)
+    return scene, plant.GetOutputPort("state").Eval(plant_context), x0
+
+
+@pytest.mark.parametrize("plant_name", sorted(PLANTS))
+@pytest.mark.parametrize("viewer", ["meshcat", "disabled"])
+def test_recording_is_saved_as_html_or_skipped_without_meshcat(
+    plant_name: str, viewer: str, tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch, request
+) -> None:
+    if viewer == "disabled":
+        monkeypatch.setenv("DRAKE_ALLOW_NETWORK", "none")
+        meshcat = StartMeshcatIfAvailable()
+        assert meshcat is None
+    else:
+        meshcat = request.getfixturevalue("meshcat")
+    html_path = tmp_path / "out" / f"{plant_name}.html"
+    scene, x_final, x0 = fly(plant_name, meshcat, html_path)
+    assert np.max(np.abs(x_final - x0)) > 0.1  # the simulation ran either way
+    if meshcat is None:
+        assert scene is None and not html_path.exists()
+        return
+    html = html_path.read_text(encoding="utf-8")
+    assert html.lstrip().lower().startswith("<!doctype html") or "<html" in html[:200].lower()
+    commands = _commands(html)
+    animations = [c for c in commands if b"set_animation" in c]
+    assert animations, "no animation in the HTML"
+    animation = animations[-1]
+    for link in ("body", "rotor_r", "rotor_l", "load"):
+        assert f"/drake/visualizer/tiltrotor/{link}".encode() in animation
+    assert b"/tiltrotor_trail/load_recorded/0" in animation and b".visible" in animation
+    assert any(b"/tiltrotor_reference" in c for c in commands)
+    msgpack = pytest.importorskip("msgpack")
+    tracks = {a["path"]: a["clip"]["tracks"] for a in msgpack.unpackb(animation)["animations"]}
+    load_track = {t["name"]: t["keys"] for t in tracks["/drake/visualizer/tiltrotor/load"]}
+    assert len(load_track[".position"]) >= 30  # 1 s at 32 frames per second
+    first, last = load_track[".position"][0]["value"], load_track[".position"][-1]["value"]
+    assert np.linalg.norm(np.subtract(last, first)) > 1e-3  # the load moves in the animation
+
+
+def test_meshcat_disabled_in_a_fresh_process(tmp_path: pathlib.Path) -> None:
+    """End to end with DRAKE_ALLOW_NETWORK=none set before pydrake is imported."""
+    script = (
+        "import pathlib, sys\n"
+        "sys.path.insert(0, sys.argv[2])\n"
+        "from test_visualization import fly\n"
+        "from tiltrotor_drake.visualization import StartMeshcatIfAvailable\n"
+        "meshcat = StartMeshcatIfAvailable()\n"
+        "assert meshcat is None, meshcat\n"
+        "scene, x, x0 = fly('multibody', meshcat, pathlib.Path(sys.argv[1]), duration=0.5)\n"
+        "assert scene is None and abs(x - x0).max() > 0.01\n"
+        "print('ok without viewer')\n"
+    )
+    env = {**os.environ, "DRAKE_ALLOW_NETWORK": "none"}
+    html = tmp_path / "never.html"
+    result = subprocess.run(
+        [sys.executable, "-c", script, str(html), str(pathlib.Path(__file__).parent)],
+        env=env, capture_output=True, text=True, timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "ok without viewer" in result.stdout
+    assert not html.exists()
+
+
+def test_geometry_frames_follow_the_twin() -> None:
+    """Frame poses computed from body_poses equal the MultibodyPlant's own body poses."""
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(TiltrotorMultibodyPlant())
+    scene_graph = builder.AddSystem(SceneGraph())
+    geometry = TiltrotorGeometry.AddToBuilder(builder, plant.GetOutputPort("body_poses"), scene_graph, MakeVehicleSpec())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    rng = np.random.default_rng(4)
+    x = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-0.5, 0.5, 7), np.zeros(10)])
+    plant.SetDissertationState(plant.GetMyMutableContextFromRoot(context), x)
+    poses = geometry.get_output_port(0).Eval(geometry.GetMyContextFromRoot(context))
+    mbp = plant.get_multibody_plant()
+    mbp_context = mbp.GetMyContextFromRoot(context)
+    inspector = scene_graph.model_inspector()
+    names = set()
+    for frame_id in poses.ids():
+        name = inspector.GetName(frame_id).split("::")[-1]
+        names.add(name)
+        expected = mbp.EvalBodyPoseInWorld(mbp_context, mbp.GetBodyByName(name))
+        assert poses.value(frame_id).IsNearlyEqualTo(expected, 1e-12), name
+    assert names == {"body", "rotor_r", "rotor_l", "load"}
+    n_visuals = sum(len(link.visuals) for link in MakeVehicleSpec().links)
+    assert len(inspector.GetAllGeometryIds()) == n_visuals
+
+
+def test_add_meshcat_scene_without_meshcat_adds_nothing() -> None:
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(TiltrotorPlant())
+    assert AddMeshcatScene(builder, plant, None) is None
+    assert len(builder.GetSystems()) == 1
+
+
+def test_reference_path_points_and_errors(meshcat: Meshcat) -> None:
+    points = ReferencePathPoints(Circle(), 100.0, count=101)
+    assert points.shape == (101, 3)
+    np.testing.assert_allclose(points[0], [3.0, 0.0, 1.0], atol=1e-12)  # (5.1-5.2) at t = 0
+    np.testing.assert_allclose(points[50], [-3.0, 0.0, 5.0], atol=1e-12)  # half a period
+    with pytest.raises(ValueError, match="duration"):
+        ReferencePathPoints(Circle(), 0.0)
+    with pytest.raises(ValueError, match="reference path"):
+        SetReferencePath(meshcat, np.zeros((5, 2)))
+    with pytest.raises(ValueError, match="finite"):
+        SetReferencePath(meshcat, np.full((3, 3), np.nan))
+    with pytest.raises(ValueError, match="period"):
+        LoadTrail(meshcat, period=0.0)
