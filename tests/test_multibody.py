@@ -218,13 +218,32 @@ def test_nonfinite_inputs_raise(dut: TiltrotorMultibodyPlant, where: str, index:
         dut.CalcDissertationStateDerivative(context)
 
 
-def test_nonfinite_input_stops_a_simulation() -> None:
+@pytest.mark.parametrize("where", ["control", "disturbance"])
+def test_nonfinite_input_stops_a_simulation(where: str) -> None:
     dut = TiltrotorMultibodyPlant()
     simulator = Simulator(dut)
     context = simulator.get_mutable_context()
-    dut.SetDissertationState(context, hover_equilibrium().state())
-    dut.get_control_input_port().FixValue(context, [np.inf, 10.0, 0.0, 0.0])
-    with pytest.raises(NonFiniteValueError, match="control input"):
+    eq = hover_equilibrium()
+    dut.SetDissertationState(context, eq.state())
+    u, d = eq.u.copy(), np.zeros(10)
+    (u if where == "control" else d)[0] = np.inf
+    dut.get_control_input_port().FixValue(context, u)
+    dut.get_disturbance_input_port().FixValue(context, d)
+    # Drake's own NaN check (inf thrust gives NaN spatial forces) or ours; never a hang.
+    with pytest.raises(RuntimeError, match="(?i)nan|non-finite"):
+        simulator.AdvanceTo(0.1)
+    assert context.get_time() < 0.1
+
+
+def test_nonfinite_disturbance_is_named() -> None:
+    dut = TiltrotorMultibodyPlant()
+    simulator = Simulator(dut)
+    context = simulator.get_mutable_context()
+    eq = hover_equilibrium()
+    dut.SetDissertationState(context, eq.state())
+    dut.get_control_input_port().FixValue(context, eq.u)
+    dut.get_disturbance_input_port().FixValue(context, [0, 0, 0, 0, -np.inf, 0, 0, 0, 0, 0])
+    with pytest.raises(NonFiniteValueError, match=r"disturbance input .*entries \[4\]"):
         simulator.AdvanceTo(0.1)
 
 

@@ -214,6 +214,24 @@ def EulerRateMatrixInWorldDot(eta: NDArray[np.float64], eta_dot: NDArray[np.floa
     )
 
 
+def ApplyInverseEulerRateMatrix(eta: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """N(η)⁻¹·w in closed form (for w = ω this is η̇); singular at cos θ = 0."""
+    _, theta, psi = eta
+    st, ct, sp, cp = math.sin(theta), math.cos(theta), math.sin(psi), math.cos(psi)
+    wx, wy, wz = w
+    phi_rate = (cp * wx + sp * wy) / ct
+    return np.array([phi_rate, -sp * wx + cp * wy, wz + st * phi_rate])
+
+
+def ApplyInverseTransposeEulerRateMatrix(eta: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
+    """N(η)⁻ᵀ·f in closed form: the world torque whose generalized forces on (φ, θ, ψ) are f."""
+    _, theta, psi = eta
+    st, ct, sp, cp = math.sin(theta), math.cos(theta), math.sin(psi), math.cos(psi)
+    f_phi, f_theta, f_psi = f
+    a = (f_phi + st * f_psi) / ct
+    return np.array([cp * a - sp * f_theta, sp * a + cp * f_theta, f_psi])
+
+
 def DissertationToMultibodyState(x: NDArray[np.float64], coords: MultibodyCoordinates) -> NDArray[np.float64]:
     """MultibodyPlant state [q; v] from x_s = (q, q̇) of (2.53)."""
     x = np.asarray(x, dtype=float)
@@ -242,7 +260,7 @@ def MultibodyToDissertationState(x_mb: NDArray[np.float64], coords: MultibodyCoo
     out[3:6] = eta
     out[6:10] = x_mb[coords.joint_q]
     out[10:13] = v[coords.linear]
-    out[13:16] = np.linalg.solve(EulerRateMatrixInWorld(eta), v[coords.angular])
+    out[13:16] = ApplyInverseEulerRateMatrix(eta, v[coords.angular])
     out[16:20] = v[coords.joint_v]
     return out
 
@@ -254,8 +272,8 @@ def MultibodyToDissertationAccelerations(
     eta, eta_dot = x[3:6], x[13:16]
     out = np.empty(dynamics.NQ)
     out[0:3] = v_dot[coords.linear]
-    out[3:6] = np.linalg.solve(
-        EulerRateMatrixInWorld(eta), v_dot[coords.angular] - EulerRateMatrixInWorldDot(eta, eta_dot) @ eta_dot
+    out[3:6] = ApplyInverseEulerRateMatrix(
+        eta, v_dot[coords.angular] - EulerRateMatrixInWorldDot(eta, eta_dot) @ eta_dot
     )
     out[6:10] = v_dot[coords.joint_v]
     return out
@@ -270,7 +288,7 @@ def DissertationToMultibodyForces(
     """
     out = np.zeros(coords.num_velocities)
     out[coords.linear] = forces[0:3]
-    out[coords.angular] = np.linalg.solve(EulerRateMatrixInWorld(x_mb[coords.rpy]).T, forces[3:6])
+    out[coords.angular] = ApplyInverseTransposeEulerRateMatrix(x_mb[coords.rpy], forces[3:6])
     out[coords.joint_v] = forces[6:10]
     return out
 
@@ -295,7 +313,9 @@ class DissertationForceToMultibody(LeafSystem):
     Inputs
     ------
     control : 4
-        u = (f_r, f_l, τ_r, τ_l) [N, N, N·m, N·m]; only checked for finiteness here.
+        u = (f_r, f_l, τ_r, τ_l) [N, N, N·m, N·m]; read only to name a non-finite input
+        in the error (the plant's own ports reject NaN; an infinite thrust makes the
+        state non-finite, which is caught here at the next evaluation).
     disturbance : 10
         F_ext [N on x, y, z; N·m on the angles]; zero when not connected.
     multibody_state : nq + nv
@@ -334,25 +354,41 @@ class DissertationForceToMultibody(LeafSystem):
         )
 
     def CalcGeneralizedForce(self, context: Context, output: BasicVector) -> None:
+        # Called at every derivative evaluation: keep the common path (no disturbance) short.
         x_mb = self._state.Eval(context)
-        u = self._control.Eval(context)
+        if not math.isfinite(x_mb.sum()):
+            self._RaiseNonFinite(context, x_mb)
         has_disturbance = self._disturbance.HasValue(context)
-        f_ext = self._disturbance.Eval(context) if has_disturbance else self._zero_forces
-        if not math.isfinite(x_mb.sum() + u.sum() + f_ext.sum()):
-            for name, value in (("state", x_mb), ("control input", u), ("disturbance input", f_ext)):
-                if not np.all(np.isfinite(value)):
-                    raise NonFiniteValueError(_describe_nonfinite(name, value, context.get_time()))
         if not (has_disturbance or self._has_body_friction):
             output.SetZero()
             return
-        forces = np.array(f_ext, dtype=float)
+        forces = self._disturbance.Eval(context) if has_disturbance else self._zero_forces.copy()
+        if not math.isfinite(forces.sum()):
+            self._RaiseNonFinite(context, x_mb)
         if self._has_body_friction:
             coords = self._coords
             v = x_mb[coords.num_positions :]
-            eta_dot = np.linalg.solve(EulerRateMatrixInWorld(x_mb[coords.rpy]), v[coords.angular])
+            eta_dot = ApplyInverseEulerRateMatrix(x_mb[coords.rpy], v[coords.angular])
             forces[0:3] -= self._body_friction[0:3] * v[coords.linear]
             forces[3:6] -= self._body_friction[3:6] * eta_dot
         output.SetFromVector(DissertationToMultibodyForces(x_mb, forces, self._coords))
+
+    def CheckInputs(self, context: Context) -> None:
+        """Raise :class:`NonFiniteValueError` if an input or the state is not finite."""
+        self._RaiseNonFinite(context, self._state.Eval(context), only_if_bad=True)
+
+    def _RaiseNonFinite(self, context: Context, x_mb: NDArray[np.float64], only_if_bad: bool = False) -> None:
+        # An infinite control input is not caught by MultibodyPlant (it checks NaN only):
+        # the state it produces is, one integration stage later; name the inputs then.
+        values = [("control input", self._control.Eval(context))]
+        if self._disturbance.HasValue(context):
+            values.append(("disturbance input", self._disturbance.Eval(context)))
+        values.append(("state", x_mb))
+        for name, value in values:
+            if not np.all(np.isfinite(value)):
+                raise NonFiniteValueError(_describe_nonfinite(name, value, context.get_time()))
+        if not only_if_bad:
+            raise NonFiniteValueError(_describe_nonfinite("state", x_mb, context.get_time()))
 
 
 class MultibodyToDissertationStateSystem(LeafSystem):
@@ -488,6 +524,7 @@ class TiltrotorMultibodyPlant(Diagram):
         forces = builder.AddNamedSystem(
             "generalized_forces", DissertationForceToMultibody(self.coordinates, self.params.friction)
         )
+        self._forces = forces
         to_state = builder.AddNamedSystem("state_converter", MultibodyToDissertationStateSystem(self.coordinates))
         to_poses = builder.AddNamedSystem("pose_converter", BodyPosesToComPoses(plant, self.model))
 
@@ -542,6 +579,7 @@ class TiltrotorMultibodyPlant(Diagram):
 
     def CalcDissertationStateDerivative(self, context: Context) -> NDArray[np.float64]:
         """ẋ_s (20): q̇ then q̈ in the order of (2.53), at this Diagram's ``context``."""
+        self._forces.CheckInputs(self.GetSubsystemContext(self._forces, context))
         plant_context = self.GetSubsystemContext(self._plant, context)
         x = self.GetDissertationState(context)
         nq = self.coordinates.num_positions
