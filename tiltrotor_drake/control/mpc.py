@@ -1,0 +1,885 @@
+"""I-SSMPC (Sections 3.1, 4.1) and NI-SSMPC (Sections 3.2, 4.2) on the error model.
+
+Plain math, no Diagram: :class:`IncrementalMpc` and :class:`NonIncrementalMpc` turn the
+error state at one sample into the error input, through a dense QP (:mod:`.qp`) built
+from the prediction matrices (:mod:`.prediction`). The Drake wrapper is
+:mod:`tiltrotor_drake.systems.mpc_controller`.
+
+Error coordinates (Section 2.7): x̃ = [x_s − x_r; ∫C·(x_s − x_r)] (24 states, SI,
+order of (2.53) then ∫x̃, ∫ỹ, ∫z̃ [m·s], ∫ψ̃ [rad·s]); ũ = u − u_r [N, N·m]. The tracking
+target of the error model is the origin (``SEED_NOTES.md``), so the cost is
+
+    J = Σ_{i=1}^{N−1} x̂(k+i)ᵀ·Σ_ρ·x̂(k+i) + x̂(k+N)ᵀ·L·x̂(k+N) + Σ_{j=0}^{M−1} v(k+j)ᵀ·Σ_λ·v(k+j)
+
+with v = Δũ and x̂ = [x̃; ũ(k−1)] (28 states) for I-SSMPC, v = ũ and x̂ = x̃ for NI-SSMPC:
+(3.11)/(3.29) with W_y carrying L in its last block (4.12). Non-zero targets (x̂_r, û_r
+of (4.13), (4.33)) are accepted by the math for completeness.
+
+Constraints on every sample of the horizon: inputs u_min ≤ u_r(k+j) + ũ(k+j) ≤ u_max
+(4.18), j = 0…M−1, and states x_min ≤ x_r(k+i) + x̃(k+i) ≤ x_max (4.20), i = 1…N, on the
+24 states of x̃ (the integral states are bounded directly).
+
+Failure handling (:class:`FallbackLevel`), in order, each logged by name: the hard QP;
+a soft QP with one slack per constrained state component (shared over the horizon,
+exact ℓ₁ penalty plus a small quadratic term); the previous plan shifted by one
+sample; the LQR input. Inputs are clipped to their bounds on the last two levels. The
+next sample starts again at the hard QP.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+import time
+from dataclasses import dataclass, field, fields
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tiltrotor_drake.control.prediction import free_response, input_response, validate_horizons
+from tiltrotor_drake.control.qp import QpBackend, QpData, QpResult, QpSolverSettings, make_qp_solver
+
+_log = logging.getLogger(__name__)
+
+#: Physical states (2.53), error states (with the integrals) and inputs.
+N_PHYSICAL: int = 20
+N_ERROR: int = 24
+N_INPUT: int = 4
+
+_ANGLE = 0.5236  # ±30° [rad], Section 4.3.4
+#: Lower bounds of Section 4.3.4 (Table 3 with its columns swapped back): x, y, z [m], 7 angles [rad],
+#: 3 velocities [m/s], 7 angular rates [rad/s], 4 integral states.
+STATE_LOWER: tuple[float, ...] = (-4.0, -4.0, 0.0) + (-_ANGLE,) * 7 + (-3.0,) * 10 + (-0.5,) * 4
+#: Upper bounds of Section 4.3.4, same order as :data:`STATE_LOWER`.
+STATE_UPPER: tuple[float, ...] = (4.0, 4.0, 5.5) + (_ANGLE,) * 7 + (3.0,) * 10 + (0.5,) * 4
+#: Input bounds of Section 4.3.4: f_r, f_l ∈ [0, 17] N; τ_r, τ_l ∈ [−2, 2] N·m.
+INPUT_LOWER: tuple[float, ...] = (0.0, 0.0, -2.0, -2.0)
+INPUT_UPPER: tuple[float, ...] = (17.0, 17.0, 2.0, 2.0)
+
+
+class PredictionModel(enum.Enum):
+    """A_z over the horizon."""
+
+    FROZEN = "frozen"  #: A_z(k+j) = A_z(k), as the dissertation (4.7, 4.28)
+    TIME_VARYING = "time_varying"  #: A_z(k+j) from the future reference accelerations (4.4, 4.25)
+
+
+class IntegralLimit(enum.Enum):
+    """How the integral-state bounds of Section 4.3.4 (±0.5) are enforced.
+
+    The integral states ξ are the controller's own states, and the input moves ξ(k+i)
+    only through four integrations (input → angle → velocity → position → ξ): over a
+    60 ms horizon the QP has almost no authority over them. As QP rows, once ξ reaches
+    its bound under a sustained disturbance (the Table 4 disturbances need ξ_x ≈ 0.5 m·s
+    at hover), the hard QP becomes infeasible and any exact-penalty relaxation drives
+    the inputs to their bounds trying to undo it.
+    """
+
+    ANTI_WINDUP = "anti_windup"  #: clamp the integrator to its bounds; no integral rows in the QP
+    QP_ROWS = "qp_rows"  #: bound ξ(k+1…k+N) in the QP like the other states (literal (4.20))
+
+
+class FallbackLevel(enum.IntEnum):
+    """Which level of the failure handling produced the applied input."""
+
+    HARD_QP = 0
+    SOFT_QP = 1
+    SHIFTED_PLAN = 2
+    LQR = 3
+
+
+class ControllerKind(enum.Enum):
+    """Which MPC."""
+
+    INCREMENTAL = "incremental"  #: I-SSMPC, decision variables Δũ, 28-state model
+    NONINCREMENTAL = "nonincremental"  #: NI-SSMPC, decision variables ũ, 24-state model
+
+
+def _tuple(name: str, value: ArrayLike, n: int) -> tuple[float, ...]:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (n,) or np.any(np.isnan(arr)):
+        raise ValueError(f"{name} must have {n} numbers, got {value!r}")
+    return tuple(float(v) for v in arr)
+
+
+def _positive(name: str, value: float) -> float:
+    if isinstance(value, bool) or not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class MpcSettings:
+    """Settings of one MPC, validated at construction (errors name the field).
+
+    Attributes
+    ----------
+    prediction_horizon : int
+        N, samples predicted (default 5, Section 4.3.3).
+    control_horizon : int
+        M ≤ N, moves optimized; the last one is held to the end of the horizon
+        (1 for I-SSMPC, 2 for NI-SSMPC: see the two subclasses).
+    sample_time : float
+        t_s [s] (12 ms); must match the design's discretization.
+    input_lower, input_upper : 4 floats
+        u_min, u_max [N, N, N·m, N·m] (Section 4.3.4).
+    state_lower, state_upper : 24 floats
+        x_min, x_max on x_s (20, units of (2.53)) and on the integral states (4);
+        ±inf disables a bound.
+    input_constraints, state_constraints : bool
+        Whether (4.18) and (4.20) enter the QP.
+    prediction : PredictionModel
+        Frozen A_z(k) or the time-varying A_z(k+j).
+    integral_limit : IntegralLimit
+        How the integral-state bounds are enforced (default: anti-windup clamp).
+    backend : QpBackend
+        QP solver (a string is parsed once, here).
+    soft_penalty : float
+        ℓ₁ weight per unit of normalized slack in the soft QP (an exact penalty: it must
+        exceed the multipliers of the state constraints).
+    soft_quadratic : float
+        Quadratic weight on the normalized slacks (keeps the soft QP strictly convex).
+    max_plan_shifts : int or None
+        Consecutive samples a previous plan may be shifted (default N − 1).
+    qp : QpSolverSettings
+        Solver tolerances and the result check.
+    """
+
+    prediction_horizon: int = 5
+    control_horizon: int = 1
+    sample_time: float = 0.012
+    input_lower: tuple[float, ...] = INPUT_LOWER
+    input_upper: tuple[float, ...] = INPUT_UPPER
+    state_lower: tuple[float, ...] = STATE_LOWER
+    state_upper: tuple[float, ...] = STATE_UPPER
+    input_constraints: bool = True
+    state_constraints: bool = True
+    prediction: PredictionModel = PredictionModel.FROZEN
+    integral_limit: IntegralLimit = IntegralLimit.ANTI_WINDUP
+    backend: QpBackend = QpBackend.DAQP
+    soft_penalty: float = 1e5
+    soft_quadratic: float = 1.0
+    max_plan_shifts: int | None = None
+    qp: QpSolverSettings = field(default_factory=QpSolverSettings)
+
+    def __post_init__(self) -> None:
+        validate_horizons(self.prediction_horizon, self.control_horizon)
+        _positive("sample_time", self.sample_time)
+        for name, n in (("input_lower", N_INPUT), ("input_upper", N_INPUT),
+                        ("state_lower", N_ERROR), ("state_upper", N_ERROR)):
+            object.__setattr__(self, name, _tuple(name, getattr(self, name), n))
+        for lo, up in (("input_lower", "input_upper"), ("state_lower", "state_upper")):
+            a, b = np.array(getattr(self, lo)), np.array(getattr(self, up))
+            if np.any(a > b):
+                bad = int(np.argmax(a > b))
+                raise ValueError(f"{lo}[{bad}] = {a[bad]} exceeds {up}[{bad}] = {b[bad]}")
+        if not np.all(np.isfinite(self.input_lower + self.input_upper)):
+            raise ValueError("input_lower and input_upper must be finite")
+        for name in ("input_constraints", "state_constraints"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")
+        if isinstance(self.prediction, str):
+            try:
+                object.__setattr__(self, "prediction", PredictionModel(self.prediction.strip().lower()))
+            except ValueError:
+                raise ValueError(f"prediction must be one of {[p.value for p in PredictionModel]}, "
+                                 f"got {self.prediction!r}") from None
+        if not isinstance(self.prediction, PredictionModel):
+            raise ValueError(f"prediction must be a PredictionModel, got {self.prediction!r}")
+        if isinstance(self.integral_limit, str):
+            try:
+                object.__setattr__(self, "integral_limit", IntegralLimit(self.integral_limit.strip().lower()))
+            except ValueError:
+                raise ValueError(f"integral_limit must be one of {[p.value for p in IntegralLimit]}, "
+                                 f"got {self.integral_limit!r}") from None
+        if not isinstance(self.integral_limit, IntegralLimit):
+            raise ValueError(f"integral_limit must be an IntegralLimit, got {self.integral_limit!r}")
+        object.__setattr__(self, "backend", QpBackend.parse(self.backend))
+        _positive("soft_penalty", self.soft_penalty)
+        _positive("soft_quadratic", self.soft_quadratic)
+        if self.max_plan_shifts is None:
+            object.__setattr__(self, "max_plan_shifts", self.prediction_horizon - 1)
+        if isinstance(self.max_plan_shifts, bool) or not isinstance(self.max_plan_shifts, int) \
+                or self.max_plan_shifts < 0:
+            raise ValueError(f"max_plan_shifts must be a non-negative integer, got {self.max_plan_shifts!r}")
+        if not isinstance(self.qp, QpSolverSettings):
+            raise ValueError(f"qp must be a QpSolverSettings, got {self.qp!r}")
+
+    def replace(self, **changes) -> MpcSettings:
+        """A validated copy with ``changes``."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        if "prediction_horizon" in changes and "max_plan_shifts" not in changes:
+            values["max_plan_shifts"] = None
+        values.update(changes)
+        return type(self)(**values)
+
+
+@dataclass(frozen=True)
+class IncrementalMpcSettings(MpcSettings):
+    """:class:`MpcSettings` with the I-SSMPC default M = 1 (Section 4.3.3)."""
+
+    control_horizon: int = 1
+
+
+@dataclass(frozen=True)
+class NonIncrementalMpcSettings(MpcSettings):
+    """:class:`MpcSettings` with the NI-SSMPC default M = 2 (Section 4.3.3)."""
+
+    control_horizon: int = 2
+
+
+def _array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    arr = np.array(value, dtype=float)
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite")
+    arr.setflags(write=False)
+    return arr
+
+
+def _symmetric_psd(name: str, value: ArrayLike, n: int, strict: bool) -> NDArray[np.float64]:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape == (n,):
+        arr = np.diag(arr)
+    arr = np.array(_array(name, arr, (n, n)))
+    if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12):
+        raise ValueError(f"{name} must be symmetric")
+    arr = 0.5 * (arr + arr.T)
+    lam = float(np.linalg.eigvalsh(arr).min())
+    if (strict and lam <= 0) or lam < -1e-10 * max(1.0, float(np.abs(arr).max())):
+        raise ValueError(f"{name} must be positive {'definite' if strict else 'semidefinite'} "
+                         f"(smallest eigenvalue {lam:.3g})")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class MpcDesign:
+    """Model and weights of one MPC, as arrays (from the error model, the LMI and the LQR designs).
+
+    Attributes
+    ----------
+    kind : ControllerKind
+        Which MPC the design is for; fixes n = 28 (incremental) or 24.
+    A_basis : (4, n, n)
+        Discrete A_z(a) = A_basis[0] + Σⱼ aⱼ·A_basis[1+j] for the reference
+        acceleration a = (ẍ_r, ÿ_r, z̈_r) [m/s²] (forward Euler keeps A_z affine in a).
+    B : (n, 4)
+        Discrete B_z (or B̄_z) [state units per N or N·m].
+    state_weight : (n, n)
+        Stage weight Σ_ρ (or blkdiag(Σ_ρ, weight on ũ(k−1)) for I-SSMPC).
+    input_weight : (4, 4)
+        Σ_λ, on ũ (NI-SSMPC) or on Δũ (I-SSMPC).
+    terminal_weight : (n, n)
+        L, the last block of W_y (4.12).
+    lqr_gain : (4, 24)
+        K of the LQR fallback, ũ = −K·x̃ (24-state error).
+    """
+
+    kind: ControllerKind
+    A_basis: NDArray[np.float64]
+    B: NDArray[np.float64]
+    state_weight: NDArray[np.float64]
+    input_weight: NDArray[np.float64]
+    terminal_weight: NDArray[np.float64]
+    lqr_gain: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.kind, ControllerKind):
+            raise ValueError(f"MpcDesign.kind must be a ControllerKind, got {self.kind!r}")
+        n = self.num_states
+        object.__setattr__(self, "A_basis", _array("MpcDesign.A_basis", self.A_basis, (4, n, n)))
+        object.__setattr__(self, "B", _array("MpcDesign.B", self.B, (n, N_INPUT)))
+        object.__setattr__(self, "state_weight",
+                           _symmetric_psd("MpcDesign.state_weight", self.state_weight, n, False))
+        object.__setattr__(self, "input_weight",
+                           _symmetric_psd("MpcDesign.input_weight", self.input_weight, N_INPUT, True))
+        object.__setattr__(self, "terminal_weight",
+                           _symmetric_psd("MpcDesign.terminal_weight", self.terminal_weight, n, False))
+        object.__setattr__(self, "lqr_gain", _array("MpcDesign.lqr_gain", self.lqr_gain, (N_INPUT, N_ERROR)))
+
+    @property
+    def num_states(self) -> int:
+        """n: 28 for I-SSMPC, 24 for NI-SSMPC."""
+        return N_ERROR + N_INPUT if self.kind is ControllerKind.INCREMENTAL else N_ERROR
+
+    def A(self, acceleration: ArrayLike) -> NDArray[np.float64]:
+        """A_z(a) for one acceleration (3,) → (n, n), or a sequence (N, 3) → (N, n, n)."""
+        a = np.asarray(acceleration, dtype=float)
+        n = self.num_states
+        flat = self.A_basis.reshape(4, n * n)
+        return (flat[0] + a @ flat[1:]).reshape(a.shape[:-1] + (n, n))
+
+    def replace(self, **changes) -> MpcDesign:
+        """A validated copy with ``changes`` (e.g. another ``terminal_weight``)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update(changes)
+        return MpcDesign(**values)
+
+    @classmethod
+    def from_matrices(
+        cls,
+        kind: ControllerKind,
+        A: ArrayLike,
+        B: ArrayLike,
+        state_weight: ArrayLike,
+        input_weight: ArrayLike,
+        terminal_weight: ArrayLike,
+        lqr_gain: ArrayLike,
+    ) -> MpcDesign:
+        """A design whose A_z does not depend on the reference acceleration."""
+        A = np.asarray(A, dtype=float)
+        basis = np.zeros((4,) + A.shape)
+        basis[0] = A
+        return cls(kind, basis, B, state_weight, input_weight, terminal_weight, lqr_gain)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The moves of the last accepted QP and how many samples ago they were computed.
+
+    Attributes
+    ----------
+    moves : (M, 4) Δũ (I-SSMPC) or ũ (NI-SSMPC) [N, N·m].
+    age : samples since the plan was computed (0 = this sample).
+    """
+
+    moves: NDArray[np.float64]
+    age: int = 0
+
+
+#: Names of the entries of :meth:`MpcStep.log_vector` (the controller's ``mpc_log`` output).
+LOG_FIELDS: tuple[str, ...] = (
+    "solve_time_s", "qp_backend", "qp_status", "qp_iterations", "qp_active_constraints",
+    "fallback_level", "cost", "soft_qp_status",
+)
+
+
+@dataclass(frozen=True)
+class MpcStep:
+    """Result of one MPC sample.
+
+    Attributes
+    ----------
+    u : (4,) input to apply, u = u_r(k) + ũ(k) [N, N, N·m, N·m].
+    u_error : (4,) ũ(k) (the I-SSMPC keeps it as ũ(k−1) of the next sample).
+    level : FallbackLevel that produced it.
+    plan : Plan to keep for the next sample (``None`` when no plan is valid).
+    hard : checked result of the hard QP.
+    soft : checked result of the soft QP, if it ran.
+    predicted_states : (N, n) x̂(k+1…k+N) of the applied QP solution (NaN on levels 2–3).
+    cost : J of the applied solution including its constant term, slacks excluded
+        (NaN on levels 2–3).
+    solve_time_s : wall time of the whole sample (build + every solve) [s].
+    """
+
+    u: NDArray[np.float64]
+    u_error: NDArray[np.float64]
+    level: FallbackLevel
+    plan: Plan | None
+    hard: QpResult
+    soft: QpResult | None
+    predicted_states: NDArray[np.float64]
+    cost: float
+    solve_time_s: float
+
+    @property
+    def applied(self) -> QpResult | None:
+        """The QP result that produced the input (``None`` on levels 2–3)."""
+        if self.level is FallbackLevel.HARD_QP:
+            return self.hard
+        if self.level is FallbackLevel.SOFT_QP:
+            return self.soft
+        return None
+
+    def log_vector(self) -> NDArray[np.float64]:
+        """The per-step log in the order of :data:`LOG_FIELDS` (enums as their integer codes).
+
+        Status, iterations and active constraints are those of the applied QP, or of the
+        hard QP on levels 2–3; ``soft_qp_status`` is −1 when the soft QP did not run.
+        """
+        r = self.applied or self.hard
+        return np.array([
+            self.solve_time_s, r.backend.code, int(r.status), r.iterations, r.n_active,
+            int(self.level), self.cost, int(self.soft.status) if self.soft is not None else -1,
+        ], dtype=float)
+
+
+def _stack(value: ArrayLike, rows: int, cols: int, name: str) -> NDArray[np.float64]:
+    """A held (cols,) or a full (rows, cols) reference, checked (held values broadcast in use)."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape == (cols,) or arr.shape == (rows, cols):
+        return arr
+    raise ValueError(f"{name} must have shape ({cols},) or ({rows}, {cols}), got {arr.shape}")
+
+
+class _SsMpc:
+    """The machinery common to both MPCs (see the module docstring)."""
+
+    kind: ClassVar[ControllerKind]
+    settings_type: ClassVar[type[MpcSettings]] = MpcSettings
+
+    def __init__(self, design: MpcDesign, settings: MpcSettings | None = None) -> None:
+        if not isinstance(design, MpcDesign) or design.kind is not self.kind:
+            raise ValueError(f"{type(self).__name__} needs an MpcDesign of kind {self.kind}")
+        settings = settings if settings is not None else self.settings_type()
+        if not isinstance(settings, MpcSettings):
+            raise ValueError(f"settings must be an MpcSettings, got {settings!r}")
+        self.design, self.settings = design, settings
+        N, M, m = settings.prediction_horizon, settings.control_horizon, N_INPUT
+        n = design.num_states
+        self.N, self.M, self.n, self.m, self.nz = N, M, n, m, M * m
+        self._time_varying = settings.prediction is PredictionModel.TIME_VARYING
+        # Weights: Σ_ρ on samples 1…N−1, L on sample N (4.12); W_u = blkdiag(Σ_λ, …) (3.13).
+        W = np.array(design.state_weight)
+        self._W = W
+        self._W_diag = np.diag(W).copy() if np.count_nonzero(W - np.diag(np.diag(W))) == 0 else None
+        self._w_tiled = np.tile(self._W_diag, N - 1) if self._W_diag is not None else None
+        self._L = np.array(design.terminal_weight)
+        self._Wu = np.zeros((self.nz, self.nz))
+        for j in range(M):
+            self._Wu[j * m:(j + 1) * m, j * m:(j + 1) * m] = design.input_weight
+        # Constraint data.
+        self._u_lo = np.array(settings.input_lower)
+        self._u_hi = np.array(settings.input_upper)
+        lo, hi = np.array(settings.state_lower), np.array(settings.state_upper)
+        # The first nc error states are constrained (an infinite bound is a row that never binds).
+        self._clamp_integral = settings.integral_limit is IntegralLimit.ANTI_WINDUP
+        nc = N_PHYSICAL if self._clamp_integral else N_ERROR
+        self._nx_c = nc if settings.state_constraints else 0
+        self._x_lo, self._x_hi = lo, hi
+        self._int_lo = np.broadcast_to(lo[N_PHYSICAL:], (N, N_ERROR - N_PHYSICAL))
+        self._int_hi = np.broadcast_to(hi[N_PHYSICAL:], (N, N_ERROR - N_PHYSICAL))
+        self._input_rows = self._num_input_rows()
+        self._has_bounds = settings.input_constraints and self._input_rows == 0
+        self._hard = make_qp_solver(settings.backend, self.nz, self._input_rows + N * self._nx_c,
+                                    self._has_bounds, settings.qp)
+        # Soft QP: [z; s], one slack per constrained component, scaled by the half-width of its box.
+        self._soft = None
+        if self._nx_c:
+            width = np.where(np.isfinite(hi - lo), 0.5 * (hi - lo), 1.0)[:nc]
+            width = np.where(width > 0, width, 1.0)
+            self._E = np.tile(np.diag(width), (N, 1))  # (N·nc, nc), constant
+            self._soft = make_qp_solver(settings.backend, self.nz + self._nx_c,
+                                        self._input_rows + 2 * N * self._nx_c, True, settings.qp)
+
+    # ------------------------------------------------------------------ per-controller hooks
+    def _num_input_rows(self) -> int:
+        return 0
+
+    def _initial_state(self, x_error: NDArray[np.float64], u_error_prev: NDArray[np.float64] | None
+                       ) -> NDArray[np.float64]:
+        return x_error
+
+    def _input_constraint(self, lo: NDArray[np.float64], hi: NDArray[np.float64],
+                          u_error_prev: NDArray[np.float64] | None):
+        """(z_lower, z_upper, rows, row_lower, row_upper) of (4.18) on the decision vector."""
+        return lo, hi, np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
+
+    def _u_error_from_move(self, move0: NDArray[np.float64], u_error_prev: NDArray[np.float64] | None
+                           ) -> NDArray[np.float64]:
+        return move0
+
+    # ------------------------------------------------------------------ prediction and QP data
+    def model_matrices(self, acceleration: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(A, B) of the prediction: A is (n, n) frozen or (N, n, n) time-varying.
+
+        ``acceleration`` is (3,) (held) or (N, 3): a_r(k), …, a_r(k+N−1) [m/s²]; the
+        frozen model uses a_r(k).
+        """
+        a = np.asarray(acceleration, dtype=float)
+        if self._time_varying:
+            a = _stack(a, self.N, 3, "acceleration")
+            return self.design.A(np.broadcast_to(a, (self.N, 3))), self.design.B
+        if a.ndim == 2:
+            a = a[0]
+        if a.shape != (3,):
+            raise ValueError(f"acceleration must have shape (3,) or ({self.N}, 3), got {a.shape}")
+        return self.design.A(a), self.design.B
+
+    def cost_terms(
+        self,
+        P: NDArray[np.float64],
+        f: NDArray[np.float64],
+        x_target: NDArray[np.float64] | None = None,
+        v_target: NDArray[np.float64] | None = None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+        """H, g, c with J = ½zᵀHz + gᵀz + c (3.16, 4.17, 4.36).
+
+        H = 2(PᵀW_yP + W_u), g = 2Pᵀ·W_y·(f − x̂_r) − 2W_u·û_r, c = ‖f − x̂_r‖²_{W_y} + ‖û_r‖²_{W_u},
+        with f = Q·x̂(k) the free response (N·n).
+        """
+        n, N, nz = self.n, self.N, self.nz
+        e = f if x_target is None else f - np.asarray(x_target, dtype=float).reshape(-1)
+        k = (N - 1) * n
+        Ps, Pn, es, en = P[:k], P[k:], e[:k], e[k:]
+        if self._w_tiled is not None:
+            WPs, Wes = self._w_tiled[:, None] * Ps, self._w_tiled * es
+        else:
+            WPs = np.matmul(self._W, Ps.reshape(N - 1, n, nz)).reshape(k, nz)
+            Wes = (es.reshape(N - 1, n) @ self._W).reshape(k)
+        LPn, Len = self._L @ Pn, self._L @ en
+        H = Ps.T @ WPs + Pn.T @ LPn
+        H += self._Wu
+        H = H + H.T  # 2·(PᵀW_yP + W_u), symmetrized
+        g = 2.0 * (Ps.T @ Wes + Pn.T @ Len)
+        c = float(es @ Wes + en @ Len)
+        if v_target is not None:
+            vt = np.asarray(v_target, dtype=float).reshape(-1)
+            Wv = self._Wu @ vt
+            g = g - 2.0 * Wv
+            c += float(vt @ Wv)
+        return H, g, c
+
+    def _state_rows(self, P: NDArray[np.float64], f: NDArray[np.float64], x_ref: NDArray[np.float64]):
+        """Rows and bounds of (4.20): x_min − x_r(k+i) − (Q·x̂)_i ≤ (P·z)_i ≤ x_max − x_r(k+i) − (Q·x̂)_i."""
+        N, n, nz, nc = self.N, self.n, self.nz, self._nx_c
+        if n == nc:
+            C, free = P, f.reshape(N, n)
+        else:  # only the first nc states are bounded (not ũ(k−1), nor ξ with the anti-windup clamp)
+            C = np.ascontiguousarray(P.reshape(N, n, nz)[:, :nc, :]).reshape(N * nc, nz)
+            free = f.reshape(N, n)[:, :nc]
+        lo = np.empty((N, nc))
+        hi = np.empty((N, nc))
+        np.subtract(self._x_lo[:N_PHYSICAL], x_ref, out=lo[:, :N_PHYSICAL])
+        np.subtract(self._x_hi[:N_PHYSICAL], x_ref, out=hi[:, :N_PHYSICAL])
+        if nc > N_PHYSICAL:
+            lo[:, N_PHYSICAL:] = self._int_lo
+            hi[:, N_PHYSICAL:] = self._int_hi
+        lo -= free
+        hi -= free
+        return C, lo.reshape(-1), hi.reshape(-1)
+
+    def qp_data(
+        self,
+        x_error: ArrayLike,
+        u_ref: ArrayLike,
+        x_ref: ArrayLike,
+        acceleration: ArrayLike = (0.0, 0.0, 0.0),
+        u_error_prev: ArrayLike | None = None,
+        x_target: ArrayLike | None = None,
+        v_target: ArrayLike | None = None,
+    ) -> tuple[QpData, NDArray[np.float64], NDArray[np.float64], float]:
+        """The hard QP of one sample, with P, the free response f = Q·x̂(k) and the constant c.
+
+        Parameters
+        ----------
+        x_error : (24,) x̃(k).
+        u_ref : (4,) held, or (M, 4): u_r(k…k+M−1) [N, N·m].
+        x_ref : (20,) held, or (N, 20): x_r(k+1…k+N) (units of (2.53)).
+        acceleration : (3,) held, or (N, 3): a_r(k…k+N−1) [m/s²].
+        u_error_prev : (4,) ũ(k−1) (I-SSMPC only).
+        x_target, v_target : optional targets x̂_r (N, n) and û_r (M, 4) (default zero).
+        """
+        x_error = np.asarray(x_error, dtype=float)
+        if x_error.shape != (N_ERROR,):
+            raise ValueError(f"x_error must have {N_ERROR} entries, got shape {x_error.shape}")
+        u_prev = None if u_error_prev is None else np.asarray(u_error_prev, dtype=float)
+        x0 = self._initial_state(x_error, u_prev)
+        A, B = self.model_matrices(acceleration)
+        P = input_response(A, B, self.N, self.M)
+        f = free_response(A, x0, self.N)
+        xt = None if x_target is None else np.broadcast_to(_stack(x_target, self.N, self.n, "x_target"),
+                                                            (self.N, self.n))
+        vt = None if v_target is None else np.broadcast_to(_stack(v_target, self.M, self.m, "v_target"),
+                                                            (self.M, self.m))
+        H, g, c = self.cost_terms(P, f, xt, vt)
+        if self.settings.input_constraints:
+            u_ref = _stack(u_ref, self.M, self.m, "u_ref")
+            if u_ref.ndim == 1:
+                lo, hi = np.tile(self._u_lo - u_ref, self.M), np.tile(self._u_hi - u_ref, self.M)
+            else:
+                lo, hi = (self._u_lo - u_ref).reshape(-1), (self._u_hi - u_ref).reshape(-1)
+            z_lo, z_hi, Ci, ci_lo, ci_hi = self._input_constraint(lo, hi, u_prev)
+        else:
+            z_lo = z_hi = None
+            Ci, ci_lo, ci_hi = np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
+        if self._nx_c:
+            C, c_lo, c_hi = self._state_rows(P, f, _stack(x_ref, self.N, N_PHYSICAL, "x_ref"))
+            if Ci.shape[0]:
+                C, c_lo, c_hi = np.vstack([Ci, C]), np.concatenate([ci_lo, c_lo]), np.concatenate([ci_hi, c_hi])
+        else:
+            C, c_lo, c_hi = Ci, ci_lo, ci_hi
+        return QpData(H, g, C, c_lo, c_hi, z_lo, z_hi), P, f, c
+
+    def unconstrained_gain(self, acceleration: ArrayLike = (0.0, 0.0, 0.0)) -> NDArray[np.float64]:
+        """K_mpc (4 × n): the unconstrained first move v(k) = K_mpc·x̂(k), zero targets.
+
+        From (3.25)/(3.34): v̂ = −H⁻¹·2PᵀW_yQ·x̂(k); x̂ = [x̃; ũ(k−1)] and v = Δũ for
+        I-SSMPC, x̂ = x̃ and v = ũ for NI-SSMPC.
+        """
+        A, B = self.model_matrices(acceleration)
+        P = input_response(A, B, self.N, self.M)
+        H, _, _ = self.cost_terms(P, np.zeros(self.N * self.n))
+        G = np.column_stack([self.cost_terms(P, free_response(A, e, self.N))[1] for e in np.eye(self.n)])
+        return -np.linalg.solve(H, G)[: self.m]
+
+    def next_integral(self, x_error: ArrayLike, u_error: ArrayLike) -> NDArray[np.float64]:
+        """ξ(k+1) (4) from the integral rows of the sampled model: ξ(k+1) = [A_z x̃(k) + B_z ũ(k)]_{20:24}.
+
+        With forward Euler this is ξ(k) + t_s·C·(x_s(k) − x_r(k)) (2.63–2.65); ``x_error``
+        is x̃(k) (24) including ξ(k), ``u_error`` the applied ũ(k) (4). With
+        ``IntegralLimit.ANTI_WINDUP`` the result is clipped to the integral-state bounds.
+        """
+        A0 = self.design.A_basis[0]
+        B24 = self.design.B[:N_ERROR] if self.n == N_ERROR else A0[:N_ERROR, N_ERROR:]
+        rows = slice(N_PHYSICAL, N_ERROR)
+        xi = A0[rows, :N_ERROR] @ np.asarray(x_error, dtype=float) + B24[rows] @ np.asarray(u_error, dtype=float)
+        if self._clamp_integral:
+            xi = np.clip(xi, self._x_lo[N_PHYSICAL:], self._x_hi[N_PHYSICAL:])
+        return xi
+
+    # ------------------------------------------------------------------ one sample
+    def _solve(self, x_error, u_ref, x_ref, acceleration, u_error_prev, plan: Plan | None) -> MpcStep:
+        t0 = time.perf_counter()
+        data, P, f, c = self.qp_data(x_error, u_ref, x_ref, acceleration, u_error_prev)
+        x_error = np.asarray(x_error, dtype=float)
+        u_ref0 = np.asarray(u_ref, dtype=float)
+        u_ref0 = u_ref0 if u_ref0.ndim == 1 else u_ref0[0]
+        name = type(self).__name__
+        hard = self._hard.solve(data)
+        if hard.success:
+            return self._accept(FallbackLevel.HARD_QP, hard, None, data, P, f, c, hard.z, u_ref0, u_error_prev, t0)
+        _log.info("%s: %s failed (%s: %s); trying %s", name, FallbackLevel.HARD_QP.name, hard.status.name,
+                  hard.detail, FallbackLevel.SOFT_QP.name)
+        soft = None
+        if self._soft is not None:
+            soft = self._soft.solve(self._soften(data))
+            if soft.success:
+                return self._accept(FallbackLevel.SOFT_QP, hard, soft, data, P, f, c, soft.z[: self.nz], u_ref0,
+                                    u_error_prev, t0)
+            _log.warning("%s: %s failed (%s: %s); trying %s", name, FallbackLevel.SOFT_QP.name, soft.status.name,
+                         soft.detail, FallbackLevel.SHIFTED_PLAN.name)
+        nan_states = np.full((self.N, self.n), np.nan)
+        if plan is not None and plan.age + 1 <= self.settings.max_plan_shifts:
+            move = plan.moves[min(plan.age + 1, self.M - 1)]
+            u_err = self._clip(self._u_error_from_move(move, u_error_prev), u_ref0)
+            _log.warning("%s: applying %s (age %d)", name, FallbackLevel.SHIFTED_PLAN.name, plan.age + 1)
+            return MpcStep(u_ref0 + u_err, u_err, FallbackLevel.SHIFTED_PLAN, Plan(plan.moves, plan.age + 1), hard,
+                           soft, nan_states, math.nan, time.perf_counter() - t0)
+        _log.warning("%s: no plan to shift; applying %s", name, FallbackLevel.LQR.name)
+        u_err = self._clip(-self.design.lqr_gain @ x_error, u_ref0)
+        return MpcStep(u_ref0 + u_err, u_err, FallbackLevel.LQR, None, hard, soft, nan_states, math.nan,
+                       time.perf_counter() - t0)
+
+    def _clip(self, u_err: NDArray[np.float64], u_ref0: NDArray[np.float64]) -> NDArray[np.float64]:
+        if not self.settings.input_constraints:
+            return u_err
+        return np.clip(u_err, self._u_lo - u_ref0, self._u_hi - u_ref0)
+
+    def _soften(self, data: QpData) -> QpData:
+        """The soft QP: [z; s], s ≥ 0, state rows relaxed by E·s, cost + ρ·1ᵀs + ½·ε·sᵀs."""
+        nz, ns, ni = self.nz, self._nx_c, self._input_rows
+        s = self.settings
+        H = np.zeros((nz + ns, nz + ns))
+        H[:nz, :nz] = data.H
+        H[nz:, nz:] = s.soft_quadratic * np.eye(ns)
+        g = np.concatenate([data.g, np.full(ns, s.soft_penalty)])
+        Ci, Cs = data.C[:ni], data.C[ni:]
+        C = np.block([[Ci, np.zeros((ni, ns))], [Cs, self._E], [Cs, -self._E]])
+        inf = np.full(Cs.shape[0], np.inf)
+        lo = np.concatenate([data.c_lower[:ni], data.c_lower[ni:], -inf])
+        hi = np.concatenate([data.c_upper[:ni], inf, data.c_upper[ni:]])
+        z_lo = np.concatenate([data.z_lower if data.z_lower is not None else np.full(nz, -np.inf), np.zeros(ns)])
+        z_hi = np.concatenate([data.z_upper if data.z_upper is not None else np.full(nz, np.inf),
+                               np.full(ns, np.inf)])
+        return QpData(H, g, C, lo, hi, z_lo, z_hi)
+
+    def _accept(self, level, hard, soft, data, P, f, c, z, u_ref0, u_error_prev, t0) -> MpcStep:
+        moves = z.reshape(self.M, self.m)
+        u_err = self._u_error_from_move(moves[0], u_error_prev)
+        predicted = (P @ z + f).reshape(self.N, self.n)
+        # J of (3.15)/(4.32) with its constant, slacks excluded.
+        cost = (hard.objective if level is FallbackLevel.HARD_QP else data.objective(z)) + c
+        if level is not FallbackLevel.HARD_QP:
+            _log.info("%s: applied %s", type(self).__name__, level.name)
+        return MpcStep(u_ref0 + u_err, u_err, level, Plan(moves.copy(), 0), hard, soft, predicted, cost,
+                       time.perf_counter() - t0)
+
+
+class NonIncrementalMpc(_SsMpc):
+    """NI-SSMPC (Sections 3.2, 4.2): decision variables ũ(k…k+M−1), 24-state error model.
+
+    Parameters
+    ----------
+    design : MpcDesign of kind ``NONINCREMENTAL``.
+    settings : NonIncrementalMpcSettings (default N = 5, M = 2).
+    """
+
+    kind = ControllerKind.NONINCREMENTAL
+    settings_type = NonIncrementalMpcSettings
+
+    def solve(
+        self,
+        x_error: ArrayLike,
+        u_ref: ArrayLike,
+        x_ref: ArrayLike,
+        acceleration: ArrayLike = (0.0, 0.0, 0.0),
+        plan: Plan | None = None,
+    ) -> MpcStep:
+        """One sample: ũ(k) (4.35) from x̃(k) (24), the reference and the previous plan.
+
+        Shapes as in :meth:`qp_data`; the returned ``u`` = u_r(k) + ũ(k) [N, N·m] is the
+        input to apply, ``plan`` the plan to pass next time.
+        """
+        return self._solve(x_error, u_ref, x_ref, acceleration, None, plan)
+
+
+class IncrementalMpc(_SsMpc):
+    """I-SSMPC (Sections 3.1, 4.1): decision variables Δũ(k…k+M−1), 28-state model [x̃; ũ(k−1)].
+
+    Parameters
+    ----------
+    design : MpcDesign of kind ``INCREMENTAL``.
+    settings : IncrementalMpcSettings (default N = 5, M = 1).
+    """
+
+    kind = ControllerKind.INCREMENTAL
+    settings_type = IncrementalMpcSettings
+
+    def __init__(self, design: MpcDesign, settings: MpcSettings | None = None) -> None:
+        super().__init__(design, settings)
+        # T_m of (3.19): block lower-triangular matrix of identities (M·4 × M·4).
+        Tm = np.tril(np.ones((self.M, self.M)))
+        self._Tm = (Tm[:, None, :, None] * np.eye(self.m)[None, :, None, :]).reshape(self.nz, self.nz)
+
+    def _num_input_rows(self) -> int:
+        # (4.19): simple bounds when M = 1 (T_m = I), general rows otherwise.
+        return 0 if self.M == 1 or not self.settings.input_constraints else self.M * self.m
+
+    def _initial_state(self, x_error, u_error_prev):
+        if u_error_prev is None or u_error_prev.shape != (N_INPUT,):
+            raise ValueError(f"IncrementalMpc needs u_error_prev = ũ(k−1) with {N_INPUT} entries")
+        return np.concatenate([x_error, u_error_prev])
+
+    def _input_constraint(self, lo, hi, u_error_prev):
+        """(4.19): ũ_min(k+j) − ũ(k−1) ≤ Σ_{l≤j} Δũ(k+l) ≤ ũ_max(k+j) − ũ(k−1)."""
+        u_prev = np.tile(u_error_prev, self.M)
+        if self.M == 1:
+            return lo - u_prev, hi - u_prev, np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
+        return None, None, self._Tm, lo - u_prev, hi - u_prev
+
+    def _u_error_from_move(self, move0, u_error_prev):
+        return u_error_prev + move0  # (4.15)
+
+    def solve(
+        self,
+        x_error: ArrayLike,
+        u_error_prev: ArrayLike,
+        u_ref: ArrayLike,
+        x_ref: ArrayLike,
+        acceleration: ArrayLike = (0.0, 0.0, 0.0),
+        plan: Plan | None = None,
+    ) -> MpcStep:
+        """One sample: ũ(k) = ũ(k−1) + Δũ(k) (4.15) from x̃(k) (24) and ũ(k−1) (4).
+
+        Shapes as in :meth:`qp_data`; the returned ``u`` = u_r(k) + ũ(k) (4.16) [N, N·m]
+        is the input to apply, ``u_error`` the ũ(k) to pass as ``u_error_prev`` next time.
+        """
+        return self._solve(x_error, u_ref, x_ref, acceleration, np.asarray(u_error_prev, dtype=float), plan)
+
+
+Mpc = IncrementalMpc | NonIncrementalMpc
+
+
+# ----------------------------------------------------------------------------- designs from the error model
+class TerminalWeight(enum.Enum):
+    """Where the terminal weight L of (4.12) comes from."""
+
+    LMI = "lmi"  #: the terminal-cost LMI (3.47) over the acceleration polytope (the dissertation)
+    RICCATI = "riccati"  #: the discrete Riccati solution of the hover model (LQR cost-to-go)
+    STAGE = "stage"  #: L = Σ_ρ (no terminal cost beyond the stage weight)
+
+
+def riccati_solution(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(S, K) of the infinite-horizon discrete LQR: S = AᵀSA − AᵀSB(R + BᵀSB)⁻¹BᵀSA + Q, K = (R + BᵀSB)⁻¹BᵀSA.
+
+    The optimal input is v = −K·x; S is the cost-to-go matrix.
+    """
+    import scipy.linalg
+
+    A, B, Q, R = (np.asarray(v, dtype=float) for v in (A, B, Q, R))
+    S = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    S = 0.5 * (S + S.T)
+    K = np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A)
+    return S, K
+
+
+def affine_basis(model, kind: ControllerKind) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(A_basis (4, n, n), B) of a :class:`~tiltrotor_drake.linearization.DiscreteErrorModel`.
+
+    A_basis[0] = A_z(0), A_basis[1+j] = A_z(e_j) − A_z(0). Exact for forward Euler (A_z is
+    then affine in a); for a zero-order hold this is the linearization of A_z in a.
+    """
+    from tiltrotor_drake.linearization import ModelKind
+
+    mk = ModelKind.INCREMENTAL if kind is ControllerKind.INCREMENTAL else ModelKind.NONINCREMENTAL
+    A0, B = model.model(np.zeros(3), mk)
+    basis = [A0] + [model.model(e, mk)[0] - A0 for e in np.eye(3)]
+    return np.stack(basis), B
+
+
+def build_design(
+    kind: ControllerKind,
+    params=None,
+    weights=None,
+    terminal: TerminalWeight = TerminalWeight.LMI,
+    model=None,
+    terminal_settings=None,
+) -> MpcDesign:
+    """The dissertation's design of one MPC from the plant parameters.
+
+    Parameters
+    ----------
+    kind : ControllerKind
+    params : TiltrotorParams (default Table 1).
+    weights : linearization.Weights (default (4.43–4.45) at the hover equilibrium).
+    terminal : TerminalWeight; ``LMI`` solves (or loads from the cache) the terminal-cost
+        design of :mod:`tiltrotor_drake.terminal_cost` for the matching model kind.
+    model : linearization.DiscreteErrorModel (default: built from ``params``, forward
+        Euler at t_s = 12 ms).
+    terminal_settings : terminal_cost.TerminalCostSettings (``LMI`` only; its kind is set
+        to match ``kind``).
+
+    The LQR fallback gain is the discrete LQR of the 24-state hover model with the same
+    Σ_ρ, Σ_λ (the LQR baseline of Section 4.3).
+    """
+    from tiltrotor_drake.linearization import DiscreteErrorModel, ModelKind, default_weights
+    from tiltrotor_drake.params import TiltrotorParams
+
+    if not isinstance(kind, ControllerKind):
+        raise ValueError(f"kind must be a ControllerKind, got {kind!r}")
+    if not isinstance(terminal, TerminalWeight):
+        raise ValueError(f"terminal must be a TerminalWeight, got {terminal!r}")
+    params = params if params is not None else TiltrotorParams()
+    weights = weights if weights is not None else default_weights(params)
+    model = model if model is not None else DiscreteErrorModel.build(params)
+    mk = ModelKind.INCREMENTAL if kind is ControllerKind.INCREMENTAL else ModelKind.NONINCREMENTAL
+    basis, B = affine_basis(model, kind)
+    Q, R = weights.state_weight(mk), weights.input_weight()
+    A24, B24 = model.model(np.zeros(3), ModelKind.NONINCREMENTAL)
+    _, K_lqr = riccati_solution(A24, B24, weights.state_weight(ModelKind.NONINCREMENTAL), R)
+    if terminal is TerminalWeight.STAGE:
+        L = Q
+    elif terminal is TerminalWeight.RICCATI:
+        L, _ = riccati_solution(basis[0], B, Q, R)
+    else:
+        import dataclasses
+
+        from tiltrotor_drake.terminal_cost import TerminalCostSettings, solve_terminal_cost
+
+        ts = terminal_settings if terminal_settings is not None else TerminalCostSettings()
+        ts = dataclasses.replace(ts, kind=mk, sample_time=model.sample_time, discretization=model.method)
+        L = solve_terminal_cost(params, weights, ts).L
+    return MpcDesign(kind, basis, B, Q, R, L, K_lqr)
+
+
+def make_mpc(design: MpcDesign, settings: MpcSettings | None = None) -> IncrementalMpc | NonIncrementalMpc:
+    """The MPC class matching ``design.kind``."""
+    cls = IncrementalMpc if design.kind is ControllerKind.INCREMENTAL else NonIncrementalMpc
+    return cls(design, settings)

@@ -1,0 +1,477 @@
+"""Dense convex QPs of the MPCs and the solvers behind one small interface.
+
+Every QP here has the form
+
+    minimize    ½·zᵀ·H·z + gᵀ·z
+    subject to  z_lower ≤ z ≤ z_upper          (optional simple bounds)
+                c_lower ≤ C·z ≤ c_upper        (general rows, ±inf allowed)
+
+which is (3.16)/(3.32) with 𝒢 = H, f′ = g and A_r·z ≤ b_r written two-sided.
+
+Backends (:class:`QpBackend`):
+
+- ``DAQP`` — the ``daqp`` package, a dual active-set solver made for small dense MPC
+  QPs: the fast path.
+- ``CLARABEL`` — Drake's ``ClarabelSolver`` (interior point), the accurate default
+  for Drake users.
+- ``OSQP`` — Drake's ``OsqpSolver`` (ADMM), with tight tolerances.
+
+The Drake backends build one ``MathematicalProgram`` per solver object and update its
+cost and constraint coefficients in place at every solve. Every result is checked:
+the solver's own status (Drake reports OSQP's "solved inaccurate" and Clarabel's
+"AlmostSolved" as success, so the details are read), finiteness and the primal
+residual of the returned point. A result whose ``success`` is ``False`` must not be
+applied.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import daqp
+import numpy as np
+from numpy.typing import NDArray
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
+
+__all__ = [
+    "QpBackend",
+    "QpStatus",
+    "QpData",
+    "QpResult",
+    "QpSolver",
+    "QpSolverSettings",
+    "DaqpQpSolver",
+    "DrakeQpSolver",
+    "make_qp_solver",
+    "check_solution",
+    "stacked_bounds",
+]
+
+
+class QpBackend(enum.Enum):
+    """Which QP solver runs the MPC's optimization."""
+
+    DAQP = "daqp"
+    CLARABEL = "clarabel"
+    OSQP = "osqp"
+
+    @classmethod
+    def parse(cls, value: QpBackend | str) -> QpBackend:
+        """From a YAML/CLI string (case-insensitive) or an existing member."""
+        if isinstance(value, cls):
+            return value
+        try:
+            return cls(str(value).strip().lower())
+        except ValueError:
+            choices = ", ".join(m.value for m in cls)
+            raise ValueError(f"backend must be one of {choices}, got {value!r}") from None
+
+    @property
+    def code(self) -> int:
+        """A small integer for vector logs (0 DAQP, 1 Clarabel, 2 OSQP)."""
+        return list(QpBackend).index(self)
+
+
+class QpStatus(enum.IntEnum):
+    """Outcome of one QP solve, after checking (the integer goes into vector logs)."""
+
+    OPTIMAL = 0
+    INACCURATE = 1
+    INFEASIBLE = 2
+    ITERATION_LIMIT = 3
+    NUMERICAL_ERROR = 4
+    CHECK_FAILED = 5
+    NOT_SOLVED = 6
+
+
+@dataclass
+class QpData:
+    """Data of one QP (see the module docstring). Arrays are float64, C-contiguous.
+
+    Attributes
+    ----------
+    H : (nz, nz) symmetric positive definite Hessian.
+    g : (nz,) linear term.
+    C : (nc, nz) general constraint rows (nc may be 0).
+    c_lower, c_upper : (nc,) row bounds (±inf allowed).
+    z_lower, z_upper : (nz,) simple bounds, or ``None`` for none.
+    """
+
+    H: NDArray[np.float64]
+    g: NDArray[np.float64]
+    C: NDArray[np.float64]
+    c_lower: NDArray[np.float64]
+    c_upper: NDArray[np.float64]
+    z_lower: NDArray[np.float64] | None = None
+    z_upper: NDArray[np.float64] | None = None
+
+    @property
+    def n_var(self) -> int:
+        """Number of decision variables."""
+        return int(self.g.shape[0])
+
+    @property
+    def n_rows(self) -> int:
+        """Number of general constraint rows."""
+        return int(self.C.shape[0])
+
+    @property
+    def has_bounds(self) -> bool:
+        """Whether simple bounds are present."""
+        return self.z_lower is not None
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` on inconsistent shapes or non-finite H, g, C."""
+        nz = self.n_var
+        if self.H.shape != (nz, nz):
+            raise ValueError(f"QpData.H must be ({nz}, {nz}), got {self.H.shape}")
+        if self.C.ndim != 2 or self.C.shape[1] != nz:
+            raise ValueError(f"QpData.C must have {nz} columns, got {self.C.shape}")
+        nc = self.C.shape[0]
+        if self.c_lower.shape != (nc,) or self.c_upper.shape != (nc,):
+            raise ValueError(f"QpData.c_lower/c_upper must have {nc} entries")
+        if (self.z_lower is None) != (self.z_upper is None):
+            raise ValueError("QpData.z_lower and z_upper must both be given or both be None")
+        if self.z_lower is not None and (self.z_lower.shape != (nz,) or self.z_upper.shape != (nz,)):
+            raise ValueError(f"QpData.z_lower/z_upper must have {nz} entries")
+        for name in ("H", "g", "C"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise ValueError(f"QpData.{name} has non-finite entries")
+
+    def objective(self, z: NDArray[np.float64]) -> float:
+        """½·zᵀHz + gᵀz."""
+        return float(0.5 * z @ self.H @ z + self.g @ z)
+
+
+@dataclass(frozen=True)
+class QpResult:
+    """A checked QP result.
+
+    Attributes
+    ----------
+    z : (nz,) solution (NaN when none was returned).
+    status : QpStatus after checking.
+    success : bool, ``status is OPTIMAL``: the only results that may be applied.
+    backend : QpBackend that produced it.
+    iterations : solver iterations.
+    solve_time_s : wall time of the solver call [s] (including Drake's setup for the
+        Drake backends).
+    objective : ½·zᵀHz + gᵀz at z (NaN without a solution).
+    n_active : constraints (rows and bounds) within the activity tolerance of a bound.
+    max_violation : largest absolute primal violation of the returned point (rows' units).
+    detail : the solver's own status text.
+    """
+
+    z: NDArray[np.float64]
+    status: QpStatus
+    backend: QpBackend
+    iterations: int
+    solve_time_s: float
+    objective: float
+    n_active: int
+    max_violation: float
+    detail: str
+
+    @property
+    def success(self) -> bool:
+        """True only for a checked optimal solution."""
+        return self.status is QpStatus.OPTIMAL
+
+
+@dataclass(frozen=True)
+class QpSolverSettings:
+    """Tolerances of the QP solvers and of the result check.
+
+    Attributes
+    ----------
+    feasibility_tol : float
+        Largest accepted primal violation, absolute plus relative to the bound's
+        magnitude (|violation| ≤ tol·(1 + |bound|)).
+    active_tol : float
+        A constraint counts as active when within active_tol·(1 + |bound|) of a bound.
+    iteration_limit : int
+        Iteration cap passed to every solver.
+    clarabel_tol : float
+        Clarabel's gap and feasibility tolerances (tol_gap_abs, tol_gap_rel, tol_feas).
+    osqp_tol : float
+        OSQP's eps_abs and eps_rel.
+    """
+
+    feasibility_tol: float = 1e-6
+    active_tol: float = 1e-6
+    iteration_limit: int = 10_000
+    clarabel_tol: float = 1e-10
+    osqp_tol: float = 1e-9
+
+    def __post_init__(self) -> None:
+        for name in ("feasibility_tol", "active_tol", "clarabel_tol", "osqp_tol"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"QpSolverSettings.{name} must be a positive number, got {v!r}")
+        if not isinstance(self.iteration_limit, int) or self.iteration_limit < 1:
+            raise ValueError(f"QpSolverSettings.iteration_limit must be a positive integer, got {self.iteration_limit!r}")
+
+
+def stacked_bounds(data: QpData) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(lower, upper) over [z (if it has simple bounds); C·z], as DAQP takes them."""
+    if data.z_lower is None:
+        return data.c_lower, data.c_upper
+    return np.concatenate([data.z_lower, data.c_lower]), np.concatenate([data.z_upper, data.c_upper])
+
+
+def check_solution(
+    data: QpData,
+    z: NDArray[np.float64],
+    settings: QpSolverSettings,
+    bounds: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+) -> tuple[float, int, bool]:
+    """Check ``z`` against the constraints of ``data``.
+
+    For each bounded quantity r (z itself if it has simple bounds, then C·z) the
+    violation is v = max(lower − r, r − upper); the bound is met when
+    v ≤ feasibility_tol·(1 + |r|) and active when v ≥ −active_tol·(1 + |r|). Infinite
+    bounds are never violated nor active. ``bounds`` may pass :func:`stacked_bounds`.
+
+    Returns
+    -------
+    (max_violation, n_active, feasible) : the largest absolute violation (``inf`` for a
+    non-finite z), the number of active rows and bounds, and whether every bound is met.
+    """
+    if not np.isfinite(z).all():
+        return math.inf, 0, False
+    lo, up = bounds if bounds is not None else stacked_bounds(data)
+    r = data.C @ z
+    if data.z_lower is not None:
+        r = np.concatenate([z, r])
+    if r.size == 0:
+        return 0.0, 0, True
+    v = np.maximum(lo - r, r - up)
+    scale = np.abs(r)
+    scale += 1.0
+    worst = float(v.max())
+    feasible = bool((v <= settings.feasibility_tol * scale).all())
+    n_active = int(np.count_nonzero(v >= -settings.active_tol * scale))
+    return max(worst, 0.0), n_active, feasible
+
+
+class QpSolver(Protocol):
+    """Anything that solves a :class:`QpData` of fixed size into a checked :class:`QpResult`."""
+
+    backend: QpBackend
+
+    def solve(self, data: QpData) -> QpResult: ...
+
+
+def _finish(
+    data: QpData,
+    z: NDArray[np.float64],
+    status: QpStatus,
+    backend: QpBackend,
+    iterations: int,
+    elapsed: float,
+    detail: str,
+    settings: QpSolverSettings,
+    bounds: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+) -> QpResult:
+    z = np.asarray(z, dtype=float).reshape(-1)
+    if z.shape != (data.n_var,):
+        z = np.full(data.n_var, np.nan)
+        status = QpStatus.NUMERICAL_ERROR if status is QpStatus.OPTIMAL else status
+    violation, n_active, feasible = check_solution(data, z, settings, bounds)
+    if status is QpStatus.OPTIMAL and not feasible:
+        status = QpStatus.CHECK_FAILED
+        detail = f"{detail}; primal violation {violation:.3g} above tolerance"
+    objective = data.objective(z) if math.isfinite(violation) else math.nan
+    return QpResult(z, status, backend, int(iterations), float(elapsed), objective, n_active, violation, detail)
+
+
+#: DAQP exit flags (daqp/include/constants.h).
+_DAQP_STATUS: dict[int, tuple[QpStatus, str]] = {
+    1: (QpStatus.OPTIMAL, "optimal"),
+    2: (QpStatus.INACCURATE, "soft optimal"),
+    -1: (QpStatus.INFEASIBLE, "infeasible"),
+    -2: (QpStatus.NUMERICAL_ERROR, "cycling"),
+    -3: (QpStatus.INFEASIBLE, "unbounded"),
+    -4: (QpStatus.ITERATION_LIMIT, "iteration limit"),
+    -5: (QpStatus.NUMERICAL_ERROR, "nonconvex"),
+    -6: (QpStatus.NUMERICAL_ERROR, "initial active set overdetermined"),
+}
+
+
+@dataclass
+class DaqpQpSolver:
+    """DAQP on the dense QP (the fast path).
+
+    Simple bounds are passed as DAQP's leading bounds; general rows follow. The
+    previous active set warm-starts the next solve of the same structure.
+    """
+
+    settings: QpSolverSettings = field(default_factory=QpSolverSettings)
+    backend: QpBackend = QpBackend.DAQP
+
+    def solve(self, data: QpData) -> QpResult:
+        """Solve ``data`` and check the result."""
+        H = np.ascontiguousarray(data.H)
+        g = np.ascontiguousarray(data.g)
+        C = np.ascontiguousarray(data.C)
+        lower, upper = stacked_bounds(data)
+        # DAQP wants finite numbers; ±1e30 is its "no bound".
+        upper_d = np.minimum(upper, 1e30)
+        lower_d = np.maximum(lower, -1e30)
+        sense = np.zeros(upper.shape[0], dtype=np.int32)
+        t0 = time.perf_counter()
+        try:
+            x, _fval, exitflag, info = daqp.solve(
+                H, g, C, upper_d, lower_d, sense, iter_limit=self.settings.iteration_limit
+            )
+        except Exception as err:  # noqa: BLE001 — any solver crash is a failed solve, reported
+            elapsed = time.perf_counter() - t0
+            return _finish(data, np.full(data.n_var, np.nan), QpStatus.NUMERICAL_ERROR, self.backend, 0, elapsed,
+                           f"daqp raised {type(err).__name__}: {err}", self.settings)
+        elapsed = time.perf_counter() - t0
+        status, detail = _DAQP_STATUS.get(int(exitflag), (QpStatus.NUMERICAL_ERROR, f"exitflag {exitflag}"))
+        return _finish(data, x, status, self.backend, int(info.get("iterations", 0)), elapsed,
+                       f"daqp: {detail}", self.settings, (lower, upper))
+
+
+#: Clarabel status strings (Drake's ClarabelSolverDetails.status).
+_CLARABEL_STATUS: dict[str, QpStatus] = {
+    "Solved": QpStatus.OPTIMAL,
+    "AlmostSolved": QpStatus.INACCURATE,
+    "PrimalInfeasible": QpStatus.INFEASIBLE,
+    "AlmostPrimalInfeasible": QpStatus.INFEASIBLE,
+    "DualInfeasible": QpStatus.INFEASIBLE,
+    "AlmostDualInfeasible": QpStatus.INFEASIBLE,
+    "MaxIterations": QpStatus.ITERATION_LIMIT,
+    "MaxTime": QpStatus.ITERATION_LIMIT,
+    "NumericalError": QpStatus.NUMERICAL_ERROR,
+    "InsufficientProgress": QpStatus.NUMERICAL_ERROR,
+}
+
+#: OSQP status_val codes (osqp/include/constants.h, OSQP 0.6).
+_OSQP_STATUS: dict[int, tuple[QpStatus, str]] = {
+    1: (QpStatus.OPTIMAL, "solved"),
+    2: (QpStatus.INACCURATE, "solved inaccurate"),
+    -2: (QpStatus.ITERATION_LIMIT, "maximum iterations reached"),
+    -3: (QpStatus.INFEASIBLE, "primal infeasible"),
+    3: (QpStatus.INFEASIBLE, "primal infeasible inaccurate"),
+    -4: (QpStatus.INFEASIBLE, "dual infeasible"),
+    4: (QpStatus.INFEASIBLE, "dual infeasible inaccurate"),
+    -6: (QpStatus.ITERATION_LIMIT, "time limit reached"),
+    -7: (QpStatus.NUMERICAL_ERROR, "problem non convex"),
+    -10: (QpStatus.NUMERICAL_ERROR, "unsolved"),
+}
+
+
+class DrakeQpSolver:
+    """A Drake ``MathematicalProgram`` built once and updated in place, solved by Clarabel or OSQP.
+
+    Parameters
+    ----------
+    backend : QpBackend
+        ``CLARABEL`` or ``OSQP``.
+    n_var, n_rows : int
+        Size of the QPs this solver accepts (fixed at construction).
+    has_bounds : bool
+        Whether the QPs carry simple bounds.
+    settings : QpSolverSettings
+        Tolerances.
+    """
+
+    def __init__(
+        self,
+        backend: QpBackend,
+        n_var: int,
+        n_rows: int,
+        has_bounds: bool,
+        settings: QpSolverSettings | None = None,
+    ) -> None:
+        if backend not in (QpBackend.CLARABEL, QpBackend.OSQP):
+            raise ValueError(f"DrakeQpSolver backend must be CLARABEL or OSQP, got {backend}")
+        self.backend = backend
+        self.settings = settings if settings is not None else QpSolverSettings()
+        self.n_var, self.n_rows, self.has_bounds = int(n_var), int(n_rows), bool(has_bounds)
+        self._prog = MathematicalProgram()
+        self._z = self._prog.NewContinuousVariables(self.n_var, "z")
+        self._cost = self._prog.AddQuadraticCost(np.eye(self.n_var), np.zeros(self.n_var), self._z, is_convex=True)
+        self._rows = (
+            self._prog.AddLinearConstraint(
+                np.zeros((self.n_rows, self.n_var)), -np.ones(self.n_rows), np.ones(self.n_rows), self._z
+            )
+            if self.n_rows
+            else None
+        )
+        self._box = (
+            self._prog.AddBoundingBoxConstraint(-np.ones(self.n_var), np.ones(self.n_var), self._z)
+            if self.has_bounds
+            else None
+        )
+        self._options = SolverOptions()
+        s = self.settings
+        if backend is QpBackend.CLARABEL:
+            self._solver = ClarabelSolver()
+            sid = self._solver.solver_id()
+            for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio"):
+                self._options.SetOption(sid, name, s.clarabel_tol)
+            self._options.SetOption(sid, "max_iter", s.iteration_limit)
+        else:
+            self._solver = OsqpSolver()
+            sid = self._solver.solver_id()
+            self._options.SetOption(sid, "eps_abs", s.osqp_tol)
+            self._options.SetOption(sid, "eps_rel", s.osqp_tol)
+            self._options.SetOption(sid, "max_iter", s.iteration_limit * 4)
+            self._options.SetOption(sid, "polishing", 0)
+            self._options.SetOption(sid, "verbose", 0)
+        if not self._solver.available() or not self._solver.enabled():
+            raise RuntimeError(f"Drake solver {sid.name()} is not available in this build")
+
+    def solve(self, data: QpData) -> QpResult:
+        """Update the program's coefficients from ``data``, solve and check."""
+        if data.n_var != self.n_var or data.n_rows != self.n_rows or data.has_bounds != self.has_bounds:
+            raise ValueError(
+                f"QP of size ({data.n_var} vars, {data.n_rows} rows, bounds={data.has_bounds}) does not fit "
+                f"this solver ({self.n_var}, {self.n_rows}, bounds={self.has_bounds})"
+            )
+        self._cost.evaluator().UpdateCoefficients(data.H, data.g, 0.0, True)
+        if self._rows is not None:
+            self._rows.evaluator().UpdateCoefficients(data.C, data.c_lower, data.c_upper)
+        if self._box is not None:
+            self._box.evaluator().set_bounds(data.z_lower, data.z_upper)
+        t0 = time.perf_counter()
+        result = self._solver.Solve(self._prog, None, self._options)
+        elapsed = time.perf_counter() - t0
+        details = result.get_solver_details()
+        if self.backend is QpBackend.CLARABEL:
+            text = str(details.status)
+            status = _CLARABEL_STATUS.get(text, QpStatus.NUMERICAL_ERROR)
+            iterations = int(details.iterations)
+        else:
+            status, text = _OSQP_STATUS.get(int(details.status_val), (QpStatus.NUMERICAL_ERROR, "unknown"))
+            iterations = int(details.iter)
+        if status is QpStatus.OPTIMAL and not result.is_success():
+            status = QpStatus.CHECK_FAILED
+            text = f"{text}; Drake: {result.get_solution_result()}"
+        z = result.GetSolution(self._z) if result.is_success() or status is QpStatus.INACCURATE else None
+        if z is None:
+            z = np.full(self.n_var, np.nan)
+        return _finish(data, z, status, self.backend, iterations, elapsed,
+                       f"{self._solver.solver_id().name().lower()}: {text}", self.settings)
+
+
+def make_qp_solver(
+    backend: QpBackend | str,
+    n_var: int,
+    n_rows: int,
+    has_bounds: bool,
+    settings: QpSolverSettings | None = None,
+) -> QpSolver:
+    """The solver for ``backend`` and QPs of the given size (strings parsed here, once)."""
+    backend = QpBackend.parse(backend)
+    settings = settings if settings is not None else QpSolverSettings()
+    if backend is QpBackend.DAQP:
+        return DaqpQpSolver(settings)
+    return DrakeQpSolver(backend, n_var, n_rows, has_bounds, settings)

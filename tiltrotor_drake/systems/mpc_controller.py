@@ -1,0 +1,193 @@
+"""I-SSMPC and NI-SSMPC as sampled Drake controllers (zero-order hold at t_s).
+
+The math is in :mod:`tiltrotor_drake.control.mpc`; this module only wires it: it reads
+the plant state and the reference, keeps the controller's memory in the Context's
+discrete state, and holds the input between samples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+
+from tiltrotor_drake.control.mpc import (
+    LOG_FIELDS,
+    N_ERROR,
+    N_INPUT,
+    N_PHYSICAL,
+    ControllerKind,
+    IncrementalMpc,
+    NonIncrementalMpc,
+    Plan,
+)
+from tiltrotor_drake.trajectories import Trajectory
+
+#: Layout of the ``reference`` input (the reference source's output): x_r (20), u_r (4), a_r (3).
+REFERENCE_STATE = slice(0, N_PHYSICAL)
+REFERENCE_INPUT = slice(N_PHYSICAL, N_PHYSICAL + N_INPUT)
+REFERENCE_ACCELERATION = slice(N_PHYSICAL + N_INPUT, N_PHYSICAL + N_INPUT + 3)
+REFERENCE_SIZE: int = N_PHYSICAL + N_INPUT + 3
+
+#: Indices of x, y, z and ψ, and of their rates, in the 20-state vector (2.53).
+_POSITION = np.array([0, 1, 2])
+_VELOCITY = np.array([10, 11, 12])
+
+
+def extrapolate_reference(
+    x_r: NDArray[np.float64], a_r: NDArray[np.float64], sample_time: float, horizon: int
+) -> NDArray[np.float64]:
+    """x_r(k+1…k+N) (N, 20) from x_r(k) and a constant acceleration a_r (3) [m/s²].
+
+    Positions advance by v·τ + ½a·τ², velocities by a·τ (τ = i·t_s); the other states
+    of the reference (2.60) are held (ψ advances with its rate).
+    """
+    tau = sample_time * np.arange(1, horizon + 1)[:, None]
+    out = np.tile(x_r, (horizon, 1))
+    out[:, _POSITION] += x_r[_VELOCITY] * tau + 0.5 * a_r * tau**2
+    out[:, _VELOCITY] += a_r * tau
+    out[:, 5] += x_r[15] * tau[:, 0]
+    return out
+
+
+class MpcController(LeafSystem):
+    """A sampled I-SSMPC or NI-SSMPC controller.
+
+    Inputs
+    ------
+    state : 20
+        Plant state x_s (2.53) [m, rad, m/s, rad/s].
+    reference : 27
+        x_r (20), u_r (4) [N, N·m], a_r (3) [m/s²] (:data:`REFERENCE_STATE`,
+        :data:`REFERENCE_INPUT`, :data:`REFERENCE_ACCELERATION`).
+
+    Outputs
+    -------
+    control : 4
+        u = (f_r, f_l, τ_r, τ_l) [N, N, N·m, N·m], held between samples.
+    mpc_log : 8
+        Per-sample log in the order of :data:`~tiltrotor_drake.control.mpc.LOG_FIELDS`
+        (solve time [s], backend code, QP status, iterations, active constraints,
+        fallback level, cost, soft-QP status), held between samples.
+
+    State
+    -----
+    Discrete, updated every t_s (offset 0): group 0 the held input u (4); group 1 the
+    memory [ξ (4 integral states, m·s / rad·s), ũ(k−1) (4), plan moves (M·4), plan age,
+    plan valid]; group 2 the log.
+
+    Parameters
+    ----------
+    mpc : IncrementalMpc or NonIncrementalMpc
+        The controller math (its settings give t_s, N, M).
+    initial_input : 4 floats, optional
+        u held before the first sample [N, N·m] (default zeros; the first sample is at
+        t = 0). ũ(−1) starts at 0: the first I-SSMPC move is taken from u_r(0).
+    trajectory : Trajectory, optional
+        When given, the reference over the horizon (x_r(k+i) for the moving state bounds,
+        a_r(k+j) for the time-varying prediction) is sampled from it; otherwise it is
+        extrapolated from the ``reference`` input with a constant acceleration.
+    equilibrium : Equilibrium, optional
+        The hover equilibrium that fixes the constant reference angles (needed with
+        ``trajectory``; default: that of the default parameters).
+    """
+
+    def __init__(
+        self,
+        mpc: IncrementalMpc | NonIncrementalMpc,
+        initial_input: NDArray[np.float64] | None = None,
+        trajectory: Trajectory | None = None,
+        equilibrium=None,
+    ) -> None:
+        super().__init__()
+        if not isinstance(mpc, IncrementalMpc | NonIncrementalMpc):
+            raise ValueError(f"mpc must be an IncrementalMpc or NonIncrementalMpc, got {type(mpc).__name__}")
+        self.mpc = mpc
+        self._incremental = mpc.design.kind is ControllerKind.INCREMENTAL
+        self._ts = mpc.settings.sample_time
+        self._N, self._M = mpc.N, mpc.M
+        u0 = np.zeros(N_INPUT) if initial_input is None else np.asarray(initial_input, dtype=float)
+        if u0.shape != (N_INPUT,) or not np.all(np.isfinite(u0)):
+            raise ValueError(f"initial_input must be {N_INPUT} finite numbers, got {initial_input!r}")
+        self._trajectory = trajectory
+        if trajectory is not None and equilibrium is None:
+            from tiltrotor_drake.equilibrium import hover_equilibrium
+
+            equilibrium = hover_equilibrium()
+        self._equilibrium = equilibrium
+        self.set_name("i_ssmpc" if self._incremental else "ni_ssmpc")
+        self._state_port = self.DeclareVectorInputPort(name="state", size=N_PHYSICAL)
+        self._reference_port = self.DeclareVectorInputPort(name="reference", size=REFERENCE_SIZE)
+        self._u_index = self.DeclareDiscreteState(BasicVector(u0))
+        # memory: ξ (4), ũ(k−1) (4), plan (M·4), age, valid
+        self._n_memory = 8 + self._M * N_INPUT + 2
+        self._memory_index = self.DeclareDiscreteState(self._n_memory)
+        self._log_index = self.DeclareDiscreteState(len(LOG_FIELDS))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._ts, offset_sec=0.0, update=self._update)
+        self._control_port = self.DeclareStateOutputPort("control", self._u_index)
+        self._log_port = self.DeclareStateOutputPort("mpc_log", self._log_index)
+
+    # ---------------------------------------------------------------- ports
+    def get_state_input_port(self):
+        """The ``state`` input (20)."""
+        return self._state_port
+
+    def get_reference_input_port(self):
+        """The ``reference`` input (27)."""
+        return self._reference_port
+
+    def get_control_output_port(self):
+        """The ``control`` output (4)."""
+        return self._control_port
+
+    def get_log_output_port(self):
+        """The ``mpc_log`` output (len(LOG_FIELDS))."""
+        return self._log_port
+
+    # ---------------------------------------------------------------- memory helpers
+    def integral_state(self, context: Context) -> NDArray[np.float64]:
+        """ξ(k): the integral states [m·s, m·s, m·s, rad·s] held in ``context``."""
+        return context.get_discrete_state(self._memory_index).get_value()[0:4].copy()
+
+    def previous_input_error(self, context: Context) -> NDArray[np.float64]:
+        """ũ(k−1) held in ``context`` [N, N·m]."""
+        return context.get_discrete_state(self._memory_index).get_value()[4:8].copy()
+
+    def _horizon_reference(self, t: float, x_r: NDArray[np.float64], a_r: NDArray[np.float64]):
+        if self._trajectory is None:
+            return extrapolate_reference(x_r, a_r, self._ts, self._N), a_r
+        from tiltrotor_drake.equilibrium import reference_state
+
+        samples = [self._trajectory.evaluate(t + i * self._ts) for i in range(self._N + 1)]
+        x_ref = np.array([reference_state(s, self._equilibrium) for s in samples[1:]])
+        acc = np.array([s.acceleration for s in samples[:-1]])
+        return x_ref, acc
+
+    # ---------------------------------------------------------------- the sample
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        x = self._state_port.Eval(context)
+        ref = self._reference_port.Eval(context)
+        x_r, u_r, a_r = ref[REFERENCE_STATE], ref[REFERENCE_INPUT], ref[REFERENCE_ACCELERATION]
+        memory = context.get_discrete_state(self._memory_index).get_value()
+        xi, u_prev = memory[0:4], memory[4:8]
+        m0 = 8 + self._M * N_INPUT
+        plan = Plan(memory[8:m0].reshape(self._M, N_INPUT).copy(), int(memory[m0])) if memory[m0 + 1] > 0.5 else None
+        x_error = np.empty(N_ERROR)
+        x_error[:N_PHYSICAL] = x - x_r
+        x_error[N_PHYSICAL:] = xi
+        x_ref, acc = self._horizon_reference(context.get_time(), x_r, a_r)
+        if self._incremental:
+            step = self.mpc.solve(x_error, u_prev, u_r, x_ref, acc, plan)
+        else:
+            step = self.mpc.solve(x_error, u_r, x_ref, acc, plan)
+        new_memory = np.empty(self._n_memory)
+        new_memory[0:4] = self.mpc.next_integral(x_error, step.u_error)
+        new_memory[4:8] = step.u_error
+        if step.plan is not None:
+            new_memory[8:m0] = step.plan.moves.reshape(-1)
+            new_memory[m0], new_memory[m0 + 1] = step.plan.age, 1.0
+        else:
+            new_memory[8:m0], new_memory[m0], new_memory[m0 + 1] = 0.0, 0.0, 0.0
+        discrete_state.get_mutable_vector(self._u_index).SetFromVector(step.u)
+        discrete_state.get_mutable_vector(self._memory_index).SetFromVector(new_memory)
+        discrete_state.get_mutable_vector(self._log_index).SetFromVector(step.log_vector())
