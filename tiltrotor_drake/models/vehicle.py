@@ -144,7 +144,8 @@ class LinkSpec:
 class JointSpec:
     """A revolute joint. The joint frame is ``pose`` in the child link frame; ``axis`` is in it.
 
-    ``coordinate`` is the index of the joint angle in q (2.1); ``damping`` [N·m·s/rad] is μ of it.
+    ``coordinate`` is the index of the joint angle in q (2.1); ``damping`` [N·m·s/rad] is μ of it;
+    ``actuated`` joints take a servo torque (the order of actuated joints is that of u[2:]).
     """
 
     name: str
@@ -154,6 +155,7 @@ class JointSpec:
     axis: Vector3
     damping: float
     coordinate: int
+    actuated: bool = False
 
 
 @dataclass(frozen=True)
@@ -239,8 +241,8 @@ def MakeVehicleSpec(params: TiltrotorParams | None = None, visuals: VehicleVisua
     )
     mu = params.friction
     joints = (
-        JointSpec("alpha_r", "body", "rotor_r", Pose(), (0.0, 1.0, 0.0), mu[6], 6),
-        JointSpec("alpha_l", "body", "rotor_l", Pose(), (0.0, 1.0, 0.0), mu[7], 7),
+        JointSpec("alpha_r", "body", "rotor_r", Pose(), (0.0, 1.0, 0.0), mu[6], 6, actuated=True),
+        JointSpec("alpha_l", "body", "rotor_l", Pose(), (0.0, 1.0, 0.0), mu[7], 7, actuated=True),
         JointSpec("gamma_2", "body", "load_gimbal", Pose(), (0.0, 1.0, 0.0), mu[9], 9),
         JointSpec("gamma_1", "load_gimbal", "load", Pose((0.0, 0.0, length)), (1.0, 0.0, 0.0), mu[8], 8),
     )

@@ -59,9 +59,9 @@ from tiltrotor_drake.models.vehicle import LinkSpec, MakeVehicleSpec, Pose, Shap
 from tiltrotor_drake.params import TiltrotorParams
 from tiltrotor_drake.systems.plant import BODY_NAMES, NonFiniteValueError
 
-#: Links of the vehicle whose centre-of-mass poses form the ``body_poses`` output, in order.
-POSE_LINKS: tuple[str, ...] = ("body", "rotor_r", "rotor_l", "load")
-assert len(POSE_LINKS) == len(BODY_NAMES)
+#: Links of the vehicle whose centre-of-mass poses form the ``body_poses`` output, in order
+#: (the same bodies, and names, as ``TiltrotorPlant.body_poses``).
+POSE_LINKS: tuple[str, ...] = BODY_NAMES
 
 
 # ----------------------------------------------------------------------------- model building
@@ -108,8 +108,11 @@ class TiltrotorMultibodyModel:
     spec: VehicleSpec
 
 
-def AddTiltrotorToPlant(plant: MultibodyPlant, spec: VehicleSpec, add_floating_joint: bool = True) -> TiltrotorMultibodyModel:
+def AddTiltrotorToPlant(plant: MultibodyPlant, spec: VehicleSpec) -> TiltrotorMultibodyModel:
     """Add the links, joints and servo actuators of ``spec`` to ``plant`` (not finalized).
+
+    The base link gets an ``RpyFloatingJoint`` to the world; each spec joint becomes a
+    ``RevoluteJoint`` with its damping, and the actuated ones get a ``JointActuator``.
 
     Visual geometry is registered when ``plant`` is registered with a SceneGraph.
     The propellers are returned as ``PropellerInfo`` for a ``Propeller`` system.
@@ -127,11 +130,9 @@ def AddTiltrotorToPlant(plant: MultibodyPlant, spec: VehicleSpec, add_floating_j
                     body, PoseToRigidTransform(visual.pose), MakeShape(visual), visual.name,
                     np.asarray(visual.rgba, dtype=float),
                 )
-    floating = None
-    if add_floating_joint:
-        floating = plant.AddJoint(
-            RpyFloatingJoint("floating", plant.world_frame(), bodies[spec.base_link].body_frame())
-        )
+    floating = plant.AddJoint(
+        RpyFloatingJoint("floating", plant.world_frame(), bodies[spec.base_link].body_frame())
+    )
     joints: dict[str, RevoluteJoint] = {}
     for joint in spec.joints:
         X_CJ = PoseToRigidTransform(joint.pose)
@@ -146,8 +147,9 @@ def AddTiltrotorToPlant(plant: MultibodyPlant, spec: VehicleSpec, add_floating_j
         joints[joint.name] = plant.AddJoint(
             RevoluteJoint(joint.name, parent_frame, child_frame, np.asarray(joint.axis, dtype=float), joint.damping)
         )
-    for name in ("alpha_r", "alpha_l"):
-        plant.AddJointActuator(name, joints[name])
+    for joint in spec.joints:
+        if joint.actuated:
+            plant.AddJointActuator(joint.name, joints[joint.name])
     propeller_info = tuple(
         PropellerInfo(bodies[p.link].index(), RigidTransform(), 1.0, p.moment_ratio) for p in spec.propellers
     )
