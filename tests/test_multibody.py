@@ -326,7 +326,8 @@ def test_sdf_parsed_by_drake_has_the_twins_kinematics(dut: TiltrotorMultibodyPla
 
 # ----------------------------------------------------------------------------- benchmark
 def test_bench_reports_both_plants() -> None:
-    result = bench(repeats=1, calls=20, duration=0.2)
-    for key in ("multibody_derivative_us", "euler_lagrange_derivative_us",
+    result = bench(quick=True, repeats=1, calls=20, duration=0.2)
+    for key in ("multibody_derivative_us", "euler_lagrange_derivative_us", "multibody_plant_only_derivative_us",
                 "multibody_real_time_factor", "euler_lagrange_real_time_factor"):
         assert result[key] > 0.0, key
+    assert all(isinstance(v, float) for v in result.values())  # flat numbers for `tiltrotor bench`

@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import base64
-import os
 import pathlib
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -16,6 +13,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from tests.conftest import run_python
 from tiltrotor_drake.equilibrium import hover_equilibrium
 from tiltrotor_drake.models import MakeVehicleSpec
 from tiltrotor_drake.systems.multibody import TiltrotorMultibodyPlant
@@ -109,23 +107,20 @@ def test_recording_is_saved_as_html_or_skipped_without_meshcat(
 
 def test_meshcat_disabled_in_a_fresh_process(tmp_path: pathlib.Path) -> None:
     """End to end with DRAKE_ALLOW_NETWORK=none set before pydrake is imported."""
+    html = tmp_path / "never.html"
+    tests_dir = pathlib.Path(__file__).parent
     script = (
         "import pathlib, sys\n"
-        "sys.path.insert(0, sys.argv[2])\n"
+        f"sys.path.insert(0, {str(tests_dir)!r})\n"
         "from test_visualization import fly\n"
         "from tiltrotor_drake.visualization import StartMeshcatIfAvailable\n"
         "meshcat = StartMeshcatIfAvailable()\n"
         "assert meshcat is None, meshcat\n"
-        "scene, x, x0 = fly('multibody', meshcat, pathlib.Path(sys.argv[1]), duration=0.5)\n"
+        f"scene, x, x0 = fly('multibody', meshcat, pathlib.Path({str(html)!r}), duration=0.5)\n"
         "assert scene is None and abs(x - x0).max() > 0.01\n"
         "print('ok without viewer')\n"
     )
-    env = {**os.environ, "DRAKE_ALLOW_NETWORK": "none"}
-    html = tmp_path / "never.html"
-    result = subprocess.run(
-        [sys.executable, "-c", script, str(html), str(pathlib.Path(__file__).parent)],
-        env=env, capture_output=True, text=True, timeout=120,
-    )
+    result = run_python(script, env={"DRAKE_ALLOW_NETWORK": "none"})
     assert result.returncode == 0, result.stderr
     assert "ok without viewer" in result.stdout
     assert not html.exists()

@@ -622,12 +622,12 @@ def _real_time_factor(system, x0: NDArray[np.float64], u: NDArray[np.float64], d
     return duration / wall, integrator.get_num_derivative_evaluations()
 
 
-def bench(params: TiltrotorParams | None = None, repeats: int = 7, calls: int = 500, duration: float = 10.0,
-          accuracy: float = 1e-6, max_step: float = 0.012) -> dict:
-    """Cost of the twin's derivative and real-time factors of both plants.
+def bench(params: TiltrotorParams | None = None, quick: bool = False, repeats: int = 7, calls: int = 500,
+          duration: float = 10.0, accuracy: float = 1e-6, max_step: float = 0.012) -> dict[str, float]:
+    """Cost of the twin's derivative and real-time factors of both plants (a flat dict of numbers).
 
-    Returns a dict with, for ``multibody`` (the twin) and ``euler_lagrange``
-    (``TiltrotorPlant``):
+    ``quick`` shortens everything (3 repeats of 100 calls, 2 s simulations) for smoke tests.
+    Returns, for ``multibody`` (the twin) and ``euler_lagrange`` (``TiltrotorPlant``):
 
     * ``*_derivative_us``: median over ``repeats`` of the mean cost of ``calls`` calls of
       ``SetContinuousState`` (a new state near hover, so caches hide nothing) followed by
@@ -637,12 +637,14 @@ def bench(params: TiltrotorParams | None = None, repeats: int = 7, calls: int = 
       simulation from a slightly perturbed hover at u*, default integrator (RK3) at
       ``accuracy`` with steps ≤ ``max_step`` [s] (the controllers' sample time), and
       ``*_derivative_evaluations`` it took;
-    * ``derivative_speedup``: Euler–Lagrange cost / twin cost; ``settings``.
+    * ``derivative_speedup``: Euler–Lagrange cost / twin cost, and the ``settings_*`` used.
     """
     from tiltrotor_drake.equilibrium import hover_equilibrium
     from tiltrotor_drake.systems.plant import TiltrotorPlant
 
     params = params if params is not None else TiltrotorParams()
+    if quick:
+        repeats, calls, duration = min(repeats, 3), min(calls, 100), min(duration, 2.0)
     eq = hover_equilibrium(params)
     rng = np.random.default_rng(0)
     x_hover = eq.state((0.0, 0.0, 1.0))
@@ -654,7 +656,7 @@ def bench(params: TiltrotorParams | None = None, repeats: int = 7, calls: int = 
     el = TiltrotorPlant(params)
     coords = twin.coordinates
 
-    results: dict = {}
+    results: dict[str, float] = {}
     for name, system, to_state in (
         ("multibody", twin, lambda x: DissertationToMultibodyState(x, coords)),
         ("euler_lagrange", el, lambda x: np.asarray(x, dtype=float)),
@@ -666,7 +668,7 @@ def bench(params: TiltrotorParams | None = None, repeats: int = 7, calls: int = 
         )
         rtf, evaluations = _real_time_factor(system, to_state(x0), eq.u, duration, accuracy, max_step)
         results[f"{name}_real_time_factor"] = rtf
-        results[f"{name}_derivative_evaluations"] = evaluations
+        results[f"{name}_derivative_evaluations"] = float(evaluations)
     plant = twin.get_multibody_plant()
     plant_context = plant.CreateDefaultContext()
     plant.get_actuation_input_port().FixValue(plant_context, eq.u[2:])
@@ -674,6 +676,8 @@ def bench(params: TiltrotorParams | None = None, repeats: int = 7, calls: int = 
         plant, plant_context, [DissertationToMultibodyState(x, coords) for x in states], repeats, calls
     )
     results["derivative_speedup"] = results["euler_lagrange_derivative_us"] / results["multibody_derivative_us"]
-    results["settings"] = {"repeats": repeats, "calls": calls, "duration_s": duration, "accuracy": accuracy,
-                           "max_step_s": max_step, "integrator": "RungeKutta3"}
+    results.update({
+        "settings_repeats": float(repeats), "settings_calls": float(calls), "settings_duration_s": duration,
+        "settings_rk3_accuracy": accuracy, "settings_max_step_s": max_step,
+    })
     return results
