@@ -108,11 +108,11 @@ def test_recording_is_saved_as_html_or_skipped_without_meshcat(
 def test_meshcat_disabled_in_a_fresh_process(tmp_path: pathlib.Path) -> None:
     """End to end with DRAKE_ALLOW_NETWORK=none set before pydrake is imported."""
     html = tmp_path / "never.html"
-    tests_dir = pathlib.Path(__file__).parent
+    repo = pathlib.Path(__file__).parent.parent
     script = (
         "import pathlib, sys\n"
-        f"sys.path.insert(0, {str(tests_dir)!r})\n"
-        "from test_visualization import fly\n"
+        f"sys.path.insert(0, {str(repo)!r})\n"
+        "from tests.test_visualization import fly\n"
         "from tiltrotor_drake.visualization import StartMeshcatIfAvailable\n"
         "meshcat = StartMeshcatIfAvailable()\n"
         "assert meshcat is None, meshcat\n"
