@@ -33,6 +33,14 @@ RICH_PARAMS = TiltrotorParams(
     drag_ratio=0.013,
     friction=(0.1, 0.2, 0.3, 0.01, 0.02, 0.03, 0.30485, 0.25, 0.005, 0.007),
 )
+#: Inertia tensors with products of inertia (Table 1's are diagonal), and asymmetric rotors.
+FULL_INERTIA_PARAMS = TiltrotorParams(
+    I1=((0.0174, 0.0012, -0.0008), (0.0012, 0.0057, 0.0005), (-0.0008, 0.0005, 0.0273)),
+    I2=((0.00011, 0.00002, 0.00001), (0.00002, 0.021978, -0.00003), (0.00001, -0.00003, 0.00084)),
+    I3=((0.00013, -0.00001, 0.0), (-0.00001, 0.02, 0.00002), (0.0, 0.00002, 0.0009)),
+    I4=((0.00004, 0.000001, 0.0), (0.000001, 0.00003, 0.0), (0.0, 0.0, 0.00005)),
+    d2=(0.01, -0.25, 0.007), d3=(-0.005, 0.24, 0.01), m3=0.2,
+)
 
 
 def random_case(rng: np.random.Generator):
@@ -51,7 +59,11 @@ def dut() -> TiltrotorMultibodyPlant:
 
 
 # ----------------------------------------------------------------------------- dynamics
-@pytest.mark.parametrize("params, count", [(TiltrotorParams(), 200), (RICH_PARAMS, 100)], ids=["table1", "drag+friction"])
+@pytest.mark.parametrize(
+    "params, count",
+    [(TiltrotorParams(), 200), (RICH_PARAMS, 100), (FULL_INERTIA_PARAMS, 100), (TiltrotorParams().scaled(1.3), 50)],
+    ids=["table1", "drag+friction", "full-inertias", "scaled+30%"],
+)
 def test_accelerations_equal_euler_lagrange(params: TiltrotorParams, count: int) -> None:
     dut = TiltrotorMultibodyPlant(params)
     context = dut.CreateDefaultContext()
