@@ -316,6 +316,7 @@ def AddMeshcatScene(
     trail = None
     if load_trail:
         trail = builder.AddNamedSystem("load_trail", LoadTrail(meshcat, trail_period))
+        meshcat.Delete(trail.path.rsplit("/", 1)[0] or trail.path)  # the trails of earlier runs
         builder.Connect(body_poses, trail.get_input_port(0))
     if reference_path is not None:
         points = (
