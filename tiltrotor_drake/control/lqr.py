@@ -1,0 +1,190 @@
+"""Infinite-horizon discrete LQR on the integral-augmented error model (Section 4.3, Appendix A.2).
+
+The state is x̃_a = [x_s − x_sr; ∫(x − x_r); ∫(y − y_r); ∫(z − z_r); ∫(ψ − ψ_r)] (24, (2.64)),
+the input ũ = u − u_r (4), the model the sampled (A_z, B_z) of (2.65) and the weights
+Σ_ρ, Σ_λ of (4.43–4.45). The control law is ũ = −K x̃_a with
+K = (R + B_zᵀ P B_z)⁻¹ B_zᵀ P A_z and P the stabilizing solution of the discrete Riccati equation.
+
+``GainSchedule.HOVER`` uses the hover model (a = 0), as Appendix A.2;
+``GainSchedule.REFERENCE_ACCELERATION`` re-solves the Riccati equation at the reference
+acceleration of each step (memoized on a grid of ``schedule_resolution``).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from tiltrotor_drake.linearization import (
+    NU,
+    NX_AUGMENTED,
+    SAMPLE_TIME,
+    DiscreteErrorModel,
+    Discretization,
+    ModelKind,
+    Weights,
+    default_weights,
+)
+from tiltrotor_drake.params import TiltrotorParams
+
+
+class GainSchedule(enum.Enum):
+    """Which linear model the LQR gain is computed from."""
+
+    HOVER = "hover"  #: one gain from the hover model (a = 0), as Appendix A.2
+    REFERENCE_ACCELERATION = "reference_acceleration"  #: re-solved at the reference acceleration
+
+
+@dataclass(frozen=True)
+class LqrSettings:
+    """Settings of :class:`LqrController`.
+
+    Attributes
+    ----------
+    sample_time : t_s [s].
+    discretization : forward Euler (2.65) or exact zero-order hold.
+    schedule : :class:`GainSchedule`.
+    schedule_resolution : grid of the memoized scheduled gains [m/s²] (> 0).
+    yaw : constant reference yaw of the linearization [rad].
+    """
+
+    sample_time: float = SAMPLE_TIME
+    discretization: Discretization = Discretization.FORWARD_EULER
+    schedule: GainSchedule = GainSchedule.HOVER
+    schedule_resolution: float = 0.01
+    yaw: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.sample_time) and self.sample_time > 0):
+            raise ValueError(f"LqrSettings.sample_time must be positive, got {self.sample_time}")
+        if not isinstance(self.discretization, Discretization):
+            raise ValueError(f"LqrSettings.discretization must be a Discretization, got {self.discretization!r}")
+        if not isinstance(self.schedule, GainSchedule):
+            raise ValueError(f"LqrSettings.schedule must be a GainSchedule, got {self.schedule!r}")
+        if not (math.isfinite(self.schedule_resolution) and self.schedule_resolution > 0):
+            raise ValueError(f"LqrSettings.schedule_resolution must be positive, got {self.schedule_resolution}")
+        if not math.isfinite(self.yaw):
+            raise ValueError(f"LqrSettings.yaw must be finite, got {self.yaw}")
+
+
+def discrete_lqr(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(K, P) of the infinite-horizon discrete LQR: u = −K x, P the stabilizing Riccati solution.
+
+    Raises ``ValueError`` for inconsistent sizes and ``RuntimeError`` if no stabilizing solution exists.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    R = np.asarray(R, dtype=float)
+    n, m = B.shape
+    for name, M, shape in (("A", A, (n, n)), ("Q", Q, (n, n)), ("R", R, (m, m))):
+        if M.shape != shape:
+            raise ValueError(f"{name} must have shape {shape}, got {M.shape}")
+    try:
+        P = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    except (ValueError, np.linalg.LinAlgError) as err:
+        raise RuntimeError(f"discrete Riccati equation has no stabilizing solution: {err}") from None
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    if np.max(np.abs(np.linalg.eigvals(A - B @ K))) >= 1.0:
+        raise RuntimeError("LQR gain does not stabilize the model")
+    return K, P
+
+
+class LqrController:
+    """The LQR baseline as plain math: ``compute(x̃_a, a) -> ũ``.
+
+    Parameters
+    ----------
+    params : plant parameters of the design model (default Table 1).
+    weights : Σ_ρ (24), Σ_λ (4) (default (4.43–4.45)).
+    settings : :class:`LqrSettings`.
+
+    Attributes
+    ----------
+    K_hover : (4, 24) hover gain [N or N·m per state unit]; ũ = −K x̃_a.
+    P_hover : (24, 24) its Riccati solution.
+    """
+
+    def __init__(
+        self,
+        params: TiltrotorParams | None = None,
+        weights: Weights | None = None,
+        settings: LqrSettings | None = None,
+    ) -> None:
+        self.params = params if params is not None else TiltrotorParams()
+        self.weights = weights if weights is not None else default_weights(self.params)
+        self.settings = settings if settings is not None else LqrSettings()
+        if not isinstance(self.weights, Weights):
+            raise ValueError(f"weights must be a Weights, got {type(self.weights).__name__}")
+        if not isinstance(self.settings, LqrSettings):
+            raise ValueError(f"settings must be an LqrSettings, got {type(self.settings).__name__}")
+        self.model = DiscreteErrorModel.build(
+            self.params, self.settings.sample_time, self.settings.discretization, yaw=self.settings.yaw
+        )
+        self._Q = self.weights.state_weight(ModelKind.NONINCREMENTAL)
+        self._R = self.weights.input_weight()
+        self.K_hover, self.P_hover = self._solve(np.zeros(3))
+        self._memo: dict[tuple[int, int, int], NDArray[np.float64]] = {}
+
+    def _solve(self, acceleration: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        A, B = self.model.model(acceleration, ModelKind.NONINCREMENTAL)
+        return discrete_lqr(A, B, self._Q, self._R)
+
+    def gain(self, acceleration: ArrayLike | None = None) -> NDArray[np.float64]:
+        """K (4×24) for the reference acceleration (ẍ_r, ÿ_r, z̈_r) [m/s²] under the schedule."""
+        if self.settings.schedule is GainSchedule.HOVER or acceleration is None:
+            return self.K_hover
+        a = np.asarray(acceleration, dtype=float)
+        if a.shape != (3,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"acceleration must be 3 finite numbers, got {acceleration!r}")
+        h = self.settings.schedule_resolution
+        key = tuple(int(round(v / h)) for v in a)
+        K = self._memo.get(key)
+        if K is None:
+            K = self._solve(np.array(key, dtype=float) * h)[0]
+            self._memo[key] = K
+        return K
+
+    def compute(self, x_error_aug: ArrayLike, acceleration: ArrayLike | None = None) -> NDArray[np.float64]:
+        """ũ = −K(a)·x̃_a [N, N, N·m, N·m] for the 24-state error x̃_a (units of (2.64))."""
+        x = np.asarray(x_error_aug, dtype=float)
+        if x.shape != (NX_AUGMENTED,):
+            raise ValueError(f"x_error_aug must have {NX_AUGMENTED} entries, got shape {x.shape}")
+        return -self.gain(acceleration) @ x
+
+    @property
+    def num_inputs(self) -> int:
+        return NU
+
+
+def bench(quick: bool = False, steps: int = 2000) -> dict[str, float]:
+    """Per-step cost [µs] of the LQR math (``compute``, hover and scheduled gain) and of the
+    Drake controller's periodic update (``quick``: fewer steps)."""
+    from tiltrotor_drake.systems.controllers import bench_controller_update
+
+    steps = min(steps, 300) if quick else steps
+    ctrl = LqrController()
+    rng = np.random.default_rng(0)
+    xs = rng.standard_normal((steps, NX_AUGMENTED)) * 1e-2
+    t0 = time.perf_counter()
+    for x in xs:
+        ctrl.compute(x)
+    math_us = (time.perf_counter() - t0) / steps * 1e6
+    sched = LqrController(settings=LqrSettings(schedule=GainSchedule.REFERENCE_ACCELERATION))
+    t0 = time.perf_counter()
+    for k in range(200):
+        sched.compute(xs[k], np.array([0.3 * math.cos(k / 50), 0.3 * math.sin(k / 50), 0.2]))
+    sched_us = (time.perf_counter() - t0) / 200 * 1e6
+    return {
+        "lqr_compute_us": math_us,
+        "lqr_scheduled_compute_us": sched_us,
+        "lqr_controller_update_us": bench_controller_update(steps),
+    }

@@ -1,0 +1,114 @@
+"""Sampled controllers as Drake systems (the LQR baseline; MPCs live in ``mpc_controller.py``).
+
+Every controller here has inputs ``state`` (20) and ``reference`` (27, layout in
+:mod:`tiltrotor_drake.systems.reference`) and output ``control`` (4), held between samples:
+the control is a discrete state updated by a periodic event every t_s and exposed with
+``DeclareStateOutputPort`` (a zero-order hold).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from tiltrotor_drake import dynamics
+from tiltrotor_drake.control.lqr import LqrController
+from tiltrotor_drake.equilibrium import hover_equilibrium
+from tiltrotor_drake.linearization import INTEGRATED_STATES, NX_AUGMENTED
+from tiltrotor_drake.systems.reference import REFERENCE_SIZE, split_reference
+
+
+class LqrControllerSystem(LeafSystem):
+    """The discrete LQR baseline with integral action (Section 4.3), sampled every t_s.
+
+    At each sample k (t = k·t_s): x̃ = x_s − x_sr, x̃_a = [x̃; ξ(k)], u(k) = u_r − K(a)·x̃_a,
+    then ξ(k+1) = ξ(k) + t_s·C·x̃ (forward Euler of (2.64)). u is held until the next sample.
+
+    Inputs
+    ------
+    state : 20
+        Measured plant state x_s (2.53) [m, rad, m/s, rad/s].
+    reference : 27
+        [x_sr; u_r; (ẍ_r, ÿ_r, z̈_r)] from :class:`~tiltrotor_drake.systems.reference.ReferenceSource`.
+
+    Outputs
+    -------
+    control : 4
+        u = (f_r, f_l [N], τ_r, τ_l [N·m]), held between samples (not saturated: put a
+        ``Saturation`` between the controller and the plant for actuator limits).
+    integral : 4
+        ξ = (∫x̃, ∫ỹ, ∫z̃ [m·s], ∫ψ̃ [rad·s]).
+
+    State
+    -----
+    Discrete group 0 ``integral`` (4): ξ, initially 0.
+    Discrete group 1 ``control`` (4): the held u, initially the hover input u*.
+
+    Parameters
+    ----------
+    controller : :class:`~tiltrotor_drake.control.lqr.LqrController` (gain, sample time, schedule).
+    """
+
+    def __init__(self, controller: LqrController | None = None) -> None:
+        super().__init__()
+        self.controller = controller if controller is not None else LqrController()
+        if not isinstance(self.controller, LqrController):
+            raise ValueError(f"controller must be an LqrController, got {type(self.controller).__name__}")
+        self.sample_time = self.controller.settings.sample_time
+        self._integrated = np.array(INTEGRATED_STATES)
+        self._state = self.DeclareVectorInputPort(name="state", size=dynamics.NX)
+        self._reference = self.DeclareVectorInputPort(name="reference", size=REFERENCE_SIZE)
+        u0 = hover_equilibrium(self.controller.params).u
+        self._xi_index = self.DeclareDiscreteState(BasicVector(np.zeros(len(INTEGRATED_STATES))))
+        self._u_index = self.DeclareDiscreteState(BasicVector(u0))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self.sample_time, offset_sec=0.0, update=self._update)
+        self._control = self.DeclareStateOutputPort("control", self._u_index)
+        self._integral = self.DeclareStateOutputPort("integral", self._xi_index)
+        self._x_aug = np.zeros(NX_AUGMENTED)
+
+    def get_state_input_port(self):
+        return self._state
+
+    def get_reference_input_port(self):
+        return self._reference
+
+    def get_control_output_port(self):
+        return self._control
+
+    def _update(self, context, discrete_state) -> None:
+        x = self._state.Eval(context)
+        x_r, u_r, acc = split_reference(self._reference.Eval(context))
+        xi = context.get_discrete_state(self._xi_index).get_value()
+        err = x - x_r
+        x_aug = np.concatenate([err, xi])
+        u = u_r + self.controller.compute(x_aug, acc)
+        if not np.all(np.isfinite(u)):
+            raise RuntimeError(f"LqrControllerSystem: non-finite control at t = {context.get_time():.6g} s")
+        discrete_state.get_mutable_vector(self._xi_index).SetFromVector(xi + self.sample_time * err[self._integrated])
+        discrete_state.get_mutable_vector(self._u_index).SetFromVector(u)
+
+
+def bench_controller_update(steps: int = 2000) -> float:
+    """Mean cost [µs] of one periodic update of :class:`LqrControllerSystem`, measured through
+    Drake's ``Simulator`` on a diagram of the controller with constant inputs (includes the
+    event dispatch and the input evaluation)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    builder = DiagramBuilder()
+    dut = builder.AddSystem(LqrControllerSystem())
+    eq = hover_equilibrium(dut.controller.params)
+    ref = np.concatenate([eq.state((0.0, 0.0, 1.0)), eq.u, np.zeros(3)])
+    state = builder.AddSystem(ConstantVectorSource(eq.state((0.01, 0.0, 1.0))))
+    reference = builder.AddSystem(ConstantVectorSource(ref))
+    builder.Connect(state.get_output_port(), dut.get_state_input_port())
+    builder.Connect(reference.get_output_port(), dut.get_reference_input_port())
+    simulator = Simulator(builder.Build())
+    simulator.Initialize()
+    simulator.AdvanceTo(10 * dut.sample_time)
+    t0 = time.perf_counter()
+    simulator.AdvanceTo((10 + steps) * dut.sample_time)
+    return (time.perf_counter() - t0) / steps * 1e6

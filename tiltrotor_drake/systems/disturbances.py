@@ -1,0 +1,105 @@
+"""Disturbance sources: step generalized forces on the plant's ``disturbance`` input (Table 4)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from tiltrotor_drake import dynamics
+from tiltrotor_drake.params import COORDINATE_NAMES
+
+
+@dataclass(frozen=True)
+class DisturbanceStep:
+    """A step of ``value`` on generalized coordinate ``coordinate`` switching on at ``time`` and staying on.
+
+    Attributes
+    ----------
+    coordinate : one of :data:`~tiltrotor_drake.params.COORDINATE_NAMES` (x, y, z, phi, …, gamma_2).
+    time : switch-on time [s].
+    value : generalized force [N on x, y, z; N·m on the angles].
+    """
+
+    coordinate: str
+    time: float
+    value: float
+
+    def __post_init__(self) -> None:
+        if self.coordinate not in COORDINATE_NAMES:
+            raise ValueError(f"DisturbanceStep.coordinate must be one of {COORDINATE_NAMES}, got {self.coordinate!r}")
+        if not math.isfinite(self.time):
+            raise ValueError(f"DisturbanceStep.time must be finite, got {self.time}")
+        if not math.isfinite(self.value):
+            raise ValueError(f"DisturbanceStep.value must be finite, got {self.value}")
+
+    @property
+    def index(self) -> int:
+        return COORDINATE_NAMES.index(self.coordinate)
+
+
+#: Table 4 of the dissertation (steps accumulate).
+TABLE_4: tuple[DisturbanceStep, ...] = (
+    DisturbanceStep("x", 15.0, 1.0),
+    DisturbanceStep("y", 25.0, 1.0),
+    DisturbanceStep("z", 50.0, 2.0),
+    DisturbanceStep("phi", 30.0, 0.2),
+    DisturbanceStep("theta", 35.0, 0.2),
+    DisturbanceStep("psi", 40.0, 0.2),
+    DisturbanceStep("alpha_r", 45.0, 0.1),
+    DisturbanceStep("alpha_l", 60.0, 0.2),
+    DisturbanceStep("gamma_1", 65.0, 0.1),
+    DisturbanceStep("gamma_2", 75.0, 0.1),
+)
+
+
+def step_disturbance(steps: Sequence[DisturbanceStep], t: float) -> NDArray[np.float64]:
+    """F_ext(t) (10): the sum of the steps that have switched on at or before ``t`` [s]."""
+    out = np.zeros(dynamics.NQ)
+    for s in steps:
+        if t >= s.time:
+            out[s.index] += s.value
+    return out
+
+
+class StepDisturbanceSource(LeafSystem):
+    """Piecewise-constant generalized forces made of accumulating steps.
+
+    Inputs
+    ------
+    None.
+
+    Outputs
+    -------
+    disturbance : 10
+        F_ext in the coordinate order of (2.1) [N on x, y, z; N·m on the angles].
+
+    State
+    -----
+    None (a function of time; the error-controlled integrator resolves the steps).
+
+    Parameters
+    ----------
+    steps : sequence of :class:`DisturbanceStep` (default :data:`TABLE_4`).
+    """
+
+    def __init__(self, steps: Sequence[DisturbanceStep] = TABLE_4) -> None:
+        super().__init__()
+        steps = tuple(steps)
+        for s in steps:
+            if not isinstance(s, DisturbanceStep):
+                raise ValueError(f"steps must be DisturbanceStep objects, got {type(s).__name__}")
+        self.steps = steps
+        self._output = self.DeclareVectorOutputPort(
+            name="disturbance", size=dynamics.NQ, calc=self._calc, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def get_disturbance_output_port(self):
+        return self._output
+
+    def _calc(self, context, output: BasicVector) -> None:
+        output.SetFromVector(step_disturbance(self.steps, context.get_time()))

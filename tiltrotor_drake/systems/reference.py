@@ -1,0 +1,131 @@
+"""The reference source: x_sr (2.60), u_r (2.61) and the reference acceleration along a trajectory.
+
+Layout of the concatenated ``reference`` output (what every controller's ``reference``
+input expects), :data:`REFERENCE_SIZE` = 27 entries:
+
+===========  =======  ==========================================================
+slice        size     content
+===========  =======  ==========================================================
+0:20         20       reference state x_sr (2.60), order of (2.53) [m, rad, m/s, rad/s]
+20:24        4        reference input u_r (2.61) (f_r, f_l [N], τ_r, τ_l [N·m])
+24:27        3        reference acceleration (ẍ_r, ÿ_r, z̈_r) [m/s²]
+===========  =======  ==========================================================
+
+Use :data:`REFERENCE_STATE`, :data:`REFERENCE_INPUT`, :data:`REFERENCE_ACCELERATION` (slices)
+or :func:`split_reference` rather than literal indices.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from tiltrotor_drake import dynamics
+from tiltrotor_drake.equilibrium import Equilibrium, hover_equilibrium, reference_input, reference_state
+from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.trajectories import Trajectory
+
+#: Slice of the reference state x_sr (20) in the ``reference`` vector.
+REFERENCE_STATE: slice = slice(0, dynamics.NX)
+#: Slice of the reference input u_r (4).
+REFERENCE_INPUT: slice = slice(dynamics.NX, dynamics.NX + dynamics.NU)
+#: Slice of the reference acceleration (ẍ_r, ÿ_r, z̈_r) (3).
+REFERENCE_ACCELERATION: slice = slice(dynamics.NX + dynamics.NU, dynamics.NX + dynamics.NU + 3)
+#: Size of the ``reference`` vector.
+REFERENCE_SIZE: int = dynamics.NX + dynamics.NU + 3
+
+
+def reference_vector(
+    trajectory: Trajectory, t: float, params: TiltrotorParams, equilibrium: Equilibrium
+) -> NDArray[np.float64]:
+    """The 27-entry ``reference`` vector at time ``t`` [s] (layout in the module docstring)."""
+    sample = trajectory.evaluate(t)
+    out = np.empty(REFERENCE_SIZE)
+    out[REFERENCE_STATE] = reference_state(sample, equilibrium)
+    out[REFERENCE_INPUT] = reference_input(sample, equilibrium, params)
+    out[REFERENCE_ACCELERATION] = sample.acceleration
+    return out
+
+
+def split_reference(reference: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """(x_sr, u_r, acceleration) from a ``reference`` vector; ``ValueError`` on a wrong size."""
+    r = np.asarray(reference, dtype=float)
+    if r.shape != (REFERENCE_SIZE,):
+        raise ValueError(f"reference must have {REFERENCE_SIZE} entries, got shape {r.shape}")
+    return r[REFERENCE_STATE], r[REFERENCE_INPUT], r[REFERENCE_ACCELERATION]
+
+
+class ReferenceSource(LeafSystem):
+    """Evaluates a trajectory at the context time and publishes the error model's reference.
+
+    Inputs
+    ------
+    None.
+
+    Outputs
+    -------
+    reference : 27
+        [x_sr (20); u_r (4); (ẍ_r, ÿ_r, z̈_r) (3)], layout in the module docstring.
+    reference_state : 20
+        x_sr (2.60) [m, rad, m/s, rad/s].
+    reference_input : 4
+        u_r (2.61) [N, N, N·m, N·m].
+    reference_acceleration : 3
+        (ẍ_r, ÿ_r, z̈_r) [m/s²].
+
+    State
+    -----
+    None (a pure function of time).
+
+    Parameters
+    ----------
+    trajectory : anything with ``evaluate(t) -> TrajectorySample``.
+    params : plant parameters used for the equilibrium and u_r (default Table 1).
+    equilibrium : hover equilibrium (default: solved from ``params``).
+    """
+
+    def __init__(
+        self,
+        trajectory: Trajectory,
+        params: TiltrotorParams | None = None,
+        equilibrium: Equilibrium | None = None,
+    ) -> None:
+        super().__init__()
+        if not hasattr(trajectory, "evaluate"):
+            raise ValueError(f"trajectory must have evaluate(t), got {type(trajectory).__name__}")
+        self.trajectory = trajectory
+        self.params = params if params is not None else TiltrotorParams()
+        self.equilibrium = equilibrium if equilibrium is not None else hover_equilibrium(self.params)
+        self._reference = self.DeclareVectorOutputPort(
+            name="reference", size=REFERENCE_SIZE, calc=self._calc_reference, prerequisites_of_calc={self.time_ticket()}
+        )
+        self._state = self.DeclareVectorOutputPort(
+            name="reference_state", size=dynamics.NX, calc=self._calc_state, prerequisites_of_calc={self.time_ticket()}
+        )
+        self._input = self.DeclareVectorOutputPort(
+            name="reference_input", size=dynamics.NU, calc=self._calc_input, prerequisites_of_calc={self.time_ticket()}
+        )
+        self._acceleration = self.DeclareVectorOutputPort(
+            name="reference_acceleration", size=3, calc=self._calc_acceleration,
+            prerequisites_of_calc={self.time_ticket()},
+        )
+
+    def get_reference_output_port(self):
+        return self._reference
+
+    def _vector(self, context) -> NDArray[np.float64]:
+        return reference_vector(self.trajectory, context.get_time(), self.params, self.equilibrium)
+
+    def _calc_reference(self, context, output: BasicVector) -> None:
+        output.SetFromVector(self._vector(context))
+
+    def _calc_state(self, context, output: BasicVector) -> None:
+        output.SetFromVector(reference_state(self.trajectory.evaluate(context.get_time()), self.equilibrium))
+
+    def _calc_input(self, context, output: BasicVector) -> None:
+        sample = self.trajectory.evaluate(context.get_time())
+        output.SetFromVector(reference_input(sample, self.equilibrium, self.params))
+
+    def _calc_acceleration(self, context, output: BasicVector) -> None:
+        output.SetFromVector(np.asarray(self.trajectory.evaluate(context.get_time()).acceleration, dtype=float))
