@@ -271,14 +271,16 @@ class MeshcatScene:
         animation = self.visualizer.get_mutable_recording()
         self.meshcat.Delete(self.trail.path)
         root = f"{self.trail.path}_recorded"
+        start_time = animation.start_time()
         bounds = np.unique(np.linspace(0, len(samples) - 1, self.trail_segments + 1).astype(int))
         for k, (i, j) in enumerate(zip(bounds[:-1], bounds[1:])):
             segment = f"{root}/{k}"
             self.meshcat.SetLine(segment, np.asfortranarray(samples[i : j + 1, 1:].T), self.trail.line_width,
                                  self.trail.rgba)
-            start = animation.frame(max(animation.start_time(), 0.0))
-            animation.SetProperty(start, segment, "visible", False)
-            animation.SetProperty(max(animation.frame(samples[j, 0]), start + 1), segment, "visible", True)
+            # Hidden at the first frame, shown from the frame at which its last point was recorded.
+            shown = animation.frame(max(float(samples[j, 0]), start_time))
+            animation.SetProperty(0, segment, "visible", False)
+            animation.SetProperty(max(shown, 1), segment, "visible", True)
 
 
 def AddMeshcatScene(
