@@ -48,7 +48,8 @@ from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem, Outpu
 
 from tiltrotor_drake.models.vehicle import MakeVehicleSpec, VehicleSpec, VehicleVisuals
 from tiltrotor_drake.params import TiltrotorParams
-from tiltrotor_drake.systems.multibody import POSE_LINKS, MakeShape, PoseToRigidTransform
+from tiltrotor_drake.systems.multibody import POSE_LINKS, MakeShape, PoseToRigidTransform, TiltrotorMultibodyPlant
+from tiltrotor_drake.systems.plant import TiltrotorPlant
 from tiltrotor_drake.trajectories import Trajectory
 
 _logger = logging.getLogger(__name__)
@@ -70,7 +71,7 @@ def StartMeshcatIfAvailable() -> Meshcat | None:
         return None
 
 
-def _rgba(values) -> Rgba:
+def _rgba(values: tuple[float, ...] | list[float]) -> Rgba:
     return Rgba(*[float(v) for v in values])
 
 
@@ -285,7 +286,7 @@ class MeshcatScene:
 
 def AddMeshcatScene(
     builder: DiagramBuilder,
-    plant,
+    plant: TiltrotorPlant | TiltrotorMultibodyPlant,
     meshcat: Meshcat | None,
     *,
     params: TiltrotorParams | None = None,

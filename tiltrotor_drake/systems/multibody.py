@@ -51,7 +51,7 @@ from pydrake.multibody.tree import (
     UnitInertia,
 )
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, InputPort, LeafSystem, OutputPort
 from pydrake.systems.primitives import Demultiplexer
 
 from tiltrotor_drake import dynamics
@@ -548,19 +548,19 @@ class TiltrotorMultibodyPlant(Diagram):
         self.set_name("tiltrotor_multibody_plant")
 
     # -------------------------------------------------------------------- ports and parts
-    def get_control_input_port(self):
+    def get_control_input_port(self) -> InputPort:
         """The ``control`` input (4)."""
         return self.GetInputPort("control")
 
-    def get_disturbance_input_port(self):
+    def get_disturbance_input_port(self) -> InputPort:
         """The ``disturbance`` input (10)."""
         return self.GetInputPort("disturbance")
 
-    def get_state_output_port(self):
+    def get_state_output_port(self) -> OutputPort:
         """The ``state`` output (20)."""
         return self.GetOutputPort("state")
 
-    def get_body_poses_output_port(self):
+    def get_body_poses_output_port(self) -> OutputPort:
         """The ``body_poses`` output (28)."""
         return self.GetOutputPort("body_poses")
 
