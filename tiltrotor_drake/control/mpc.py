@@ -159,7 +159,7 @@ class MpcSettings:
     prediction: PredictionModel = PredictionModel.FROZEN
     integral_limit: IntegralLimit = IntegralLimit.ANTI_WINDUP
     backend: QpBackend = QpBackend.DAQP
-    soft_penalty: float = 1e5
+    soft_penalty: float = 1e3
     soft_quadratic: float = 1.0
     max_plan_shifts: int | None = None
     qp: QpSolverSettings = field(default_factory=QpSolverSettings)
@@ -794,22 +794,6 @@ class TerminalWeight(enum.Enum):
     STAGE = "stage"  #: L = Σ_ρ (no terminal cost beyond the stage weight)
 
 
-def riccati_solution(
-    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(S, K) of the infinite-horizon discrete LQR: S = AᵀSA − AᵀSB(R + BᵀSB)⁻¹BᵀSA + Q, K = (R + BᵀSB)⁻¹BᵀSA.
-
-    The optimal input is v = −K·x; S is the cost-to-go matrix.
-    """
-    import scipy.linalg
-
-    A, B, Q, R = (np.asarray(v, dtype=float) for v in (A, B, Q, R))
-    S = scipy.linalg.solve_discrete_are(A, B, Q, R)
-    S = 0.5 * (S + S.T)
-    K = np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A)
-    return S, K
-
-
 def affine_basis(model, kind: ControllerKind) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(A_basis (4, n, n), B) of a :class:`~tiltrotor_drake.linearization.DiscreteErrorModel`.
 
@@ -849,6 +833,7 @@ def build_design(
     The LQR fallback gain is the discrete LQR of the 24-state hover model with the same
     Σ_ρ, Σ_λ (the LQR baseline of Section 4.3).
     """
+    from tiltrotor_drake.control.lqr import discrete_lqr
     from tiltrotor_drake.linearization import DiscreteErrorModel, ModelKind, default_weights
     from tiltrotor_drake.params import TiltrotorParams
 
@@ -863,11 +848,11 @@ def build_design(
     basis, B = affine_basis(model, kind)
     Q, R = weights.state_weight(mk), weights.input_weight()
     A24, B24 = model.model(np.zeros(3), ModelKind.NONINCREMENTAL)
-    _, K_lqr = riccati_solution(A24, B24, weights.state_weight(ModelKind.NONINCREMENTAL), R)
+    K_lqr, _ = discrete_lqr(A24, B24, weights.state_weight(ModelKind.NONINCREMENTAL), R)
     if terminal is TerminalWeight.STAGE:
         L = Q
     elif terminal is TerminalWeight.RICCATI:
-        L, _ = riccati_solution(basis[0], B, Q, R)
+        _, L = discrete_lqr(basis[0], B, Q, R)
     else:
         import dataclasses
 
@@ -883,3 +868,79 @@ def make_mpc(design: MpcDesign, settings: MpcSettings | None = None) -> Incremen
     """The MPC class matching ``design.kind``."""
     cls = IncrementalMpc if design.kind is ControllerKind.INCREMENTAL else NonIncrementalMpc
     return cls(design, settings)
+
+
+# ----------------------------------------------------------------------------- benchmark
+def bench(quick: bool = False) -> dict[str, float]:
+    """MPC step (build + solve) per controller and backend, and Chapter 5 closed-loop wall times.
+
+    Step timings solve a sequence of samples recorded along the circle (errors of a few cm
+    and mrad, as in closed loop) and report the median and 95th percentile [µs]. The
+    closed loops are the 100 s Chapter 5 scenario with the Table 4 disturbances on
+    ``TiltrotorPlant`` (2 s when ``quick``), on the DAQP and Clarabel paths; their MSE of
+    x, y, z [m²] is reported too.
+    """
+    import statistics
+
+    from tiltrotor_drake.equilibrium import hover_equilibrium
+    from tiltrotor_drake.params import TiltrotorParams
+    from tiltrotor_drake.systems.reference import reference_vector, split_reference
+    from tiltrotor_drake.trajectories import Circle
+
+    params = TiltrotorParams()
+    eq = hover_equilibrium(params)
+    trajectory = Circle()
+    rng = np.random.default_rng(0)
+    n_samples = 300 if quick else 3000
+    samples = []
+    for k in range(n_samples):
+        x_r, u_r, a_r = split_reference(reference_vector(trajectory, 0.012 * k, params, eq))
+        x_error = np.concatenate([0.02 * rng.standard_normal(N_PHYSICAL), 0.01 * rng.standard_normal(4)])
+        samples.append((x_error, 0.05 * rng.standard_normal(N_INPUT), u_r, x_r, a_r))
+    out: dict[str, float] = {}
+    for kind in ControllerKind:
+        design = build_design(kind, params)
+        for backend in QpBackend:
+            base = IncrementalMpcSettings() if kind is ControllerKind.INCREMENTAL else NonIncrementalMpcSettings()
+            mpc = make_mpc(design, base.replace(backend=backend))
+            times = []
+            for x_error, u_prev, u_r, x_r, a_r in samples[: (n_samples if backend is QpBackend.DAQP else n_samples // 3)]:
+                t0 = time.perf_counter()
+                if kind is ControllerKind.INCREMENTAL:
+                    mpc.solve(x_error, u_prev, u_r, x_r, a_r)
+                else:
+                    mpc.solve(x_error, u_r, x_r, a_r)
+                times.append((time.perf_counter() - t0) * 1e6)
+            times = times[5:]  # warm-up
+            key = f"mpc_step_{kind.value}_{backend.value}"
+            out[f"{key}_median_us"] = statistics.median(times)
+            out[f"{key}_p95_us"] = float(np.percentile(times, 95))
+    from pydrake.systems.analysis import Simulator
+
+    from tiltrotor_drake.systems.disturbances import TABLE_4
+    from tiltrotor_drake.systems.mpc_controller import MakeMpcClosedLoopDiagram
+
+    duration = 2.0 if quick else 100.0
+    for kind in ControllerKind:
+        design = build_design(kind, params)
+        for backend in (QpBackend.DAQP, QpBackend.CLARABEL):
+            base = IncrementalMpcSettings() if kind is ControllerKind.INCREMENTAL else NonIncrementalMpcSettings()
+            mpc = make_mpc(design, base.replace(backend=backend))
+            diagram, plant, _, loggers = MakeMpcClosedLoopDiagram(mpc, trajectory, params, TABLE_4)
+            sim = Simulator(diagram)
+            ctx = sim.get_mutable_context()
+            x0 = np.zeros(N_PHYSICAL)
+            x0[0], x0[2] = 3.0, 1.0
+            plant.SetState(plant.GetMyMutableContextFromRoot(ctx), x0)
+            t0 = time.perf_counter()
+            sim.AdvanceTo(duration)
+            key = f"closed_loop_{kind.value}_{backend.value}"
+            out[f"{key}_wall_s"] = time.perf_counter() - t0
+            X, R = loggers["state"].FindLog(ctx).data(), loggers["reference"].FindLog(ctx).data()
+            for i, axis in enumerate("xyz"):
+                out[f"{key}_mse_{axis}"] = float(np.mean((X[i] - R[i]) ** 2))
+            L = loggers["mpc_log"].FindLog(ctx).data()
+            out[f"{key}_step_median_us"] = float(np.median(L[0]) * 1e6)
+            out[f"{key}_fallback_fraction"] = float(np.mean(L[LOG_FIELDS.index("fallback_level")] > 0))
+    out["closed_loop_duration_s"] = duration
+    return out

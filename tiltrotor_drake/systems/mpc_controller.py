@@ -21,13 +21,13 @@ from tiltrotor_drake.control.mpc import (
     NonIncrementalMpc,
     Plan,
 )
+from tiltrotor_drake.systems.reference import (
+    REFERENCE_ACCELERATION,
+    REFERENCE_INPUT,
+    REFERENCE_SIZE,
+    REFERENCE_STATE,
+)
 from tiltrotor_drake.trajectories import Trajectory
-
-#: Layout of the ``reference`` input (the reference source's output): x_r (20), u_r (4), a_r (3).
-REFERENCE_STATE = slice(0, N_PHYSICAL)
-REFERENCE_INPUT = slice(N_PHYSICAL, N_PHYSICAL + N_INPUT)
-REFERENCE_ACCELERATION = slice(N_PHYSICAL + N_INPUT, N_PHYSICAL + N_INPUT + 3)
-REFERENCE_SIZE: int = N_PHYSICAL + N_INPUT + 3
 
 #: Indices of x, y, z and ψ, and of their rates, in the 20-state vector (2.53).
 _POSITION = np.array([0, 1, 2])
@@ -58,8 +58,8 @@ class MpcController(LeafSystem):
     state : 20
         Plant state x_s (2.53) [m, rad, m/s, rad/s].
     reference : 27
-        x_r (20), u_r (4) [N, N·m], a_r (3) [m/s²] (:data:`REFERENCE_STATE`,
-        :data:`REFERENCE_INPUT`, :data:`REFERENCE_ACCELERATION`).
+        The :class:`~tiltrotor_drake.systems.reference.ReferenceSource` layout: x_r (20),
+        u_r (4) [N, N·m], a_r (3) [m/s²].
 
     Outputs
     -------
@@ -191,3 +191,64 @@ class MpcController(LeafSystem):
         discrete_state.get_mutable_vector(self._u_index).SetFromVector(step.u)
         discrete_state.get_mutable_vector(self._memory_index).SetFromVector(new_memory)
         discrete_state.get_mutable_vector(self._log_index).SetFromVector(step.log_vector())
+
+
+def MakeMpcClosedLoopDiagram(
+    mpc: IncrementalMpc | NonIncrementalMpc,
+    trajectory: Trajectory,
+    params=None,
+    disturbance_steps=None,
+    log_period: float | None = None,
+    use_future_reference: bool = False,
+):
+    """TiltrotorPlant + ReferenceSource (+ StepDisturbanceSource) + :class:`MpcController`, with loggers.
+
+    Parameters
+    ----------
+    mpc : the controller math.
+    trajectory : reference trajectory.
+    params : TiltrotorParams of the plant (default Table 1; the design keeps its own).
+    disturbance_steps : sequence of ``DisturbanceStep`` (e.g. ``TABLE_4``) or ``None``.
+    log_period : period of the loggers [s] (default t_s).
+    use_future_reference : sample x_r(k+i), a_r(k+j) from ``trajectory`` (else extrapolate).
+
+    Returns
+    -------
+    (diagram, plant, controller, loggers) where ``loggers`` maps ``"state"``, ``"reference"``,
+    ``"control"``, ``"mpc_log"`` to VectorLogSink systems.
+    """
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import LogVectorOutput
+
+    from tiltrotor_drake.equilibrium import hover_equilibrium
+    from tiltrotor_drake.params import TiltrotorParams
+    from tiltrotor_drake.systems.disturbances import StepDisturbanceSource
+    from tiltrotor_drake.systems.plant import TiltrotorPlant
+    from tiltrotor_drake.systems.reference import ReferenceSource
+
+    params = params if params is not None else TiltrotorParams()
+    equilibrium = hover_equilibrium(params)
+    period = log_period if log_period is not None else mpc.settings.sample_time
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(TiltrotorPlant(params))
+    plant.set_name("plant")
+    reference = builder.AddSystem(ReferenceSource(trajectory, params, equilibrium))
+    reference.set_name("reference")
+    controller = builder.AddSystem(MpcController(
+        mpc, equilibrium.u, trajectory if use_future_reference else None, equilibrium))
+    builder.Connect(plant.get_state_output_port(), controller.get_state_input_port())
+    builder.Connect(reference.get_reference_output_port(), controller.get_reference_input_port())
+    builder.Connect(controller.get_control_output_port(), plant.get_control_input_port())
+    if disturbance_steps is not None:
+        disturbance = builder.AddSystem(StepDisturbanceSource(tuple(disturbance_steps)))
+        disturbance.set_name("disturbance")
+        builder.Connect(disturbance.get_disturbance_output_port(), plant.get_disturbance_input_port())
+    loggers = {
+        "state": LogVectorOutput(plant.get_state_output_port(), builder, period),
+        "reference": LogVectorOutput(reference.get_reference_output_port(), builder, period),
+        "control": LogVectorOutput(controller.get_control_output_port(), builder, period),
+        "mpc_log": LogVectorOutput(controller.get_log_output_port(), builder, period),
+    }
+    diagram = builder.Build()
+    diagram.set_name("mpc_closed_loop")
+    return diagram, plant, controller, loggers
