@@ -35,7 +35,7 @@ from tiltrotor_drake.control.mpc import (
     build_design,
     make_mpc,
 )
-from tiltrotor_drake.control.qp import QpBackend, QpResult, QpStatus, make_qp_solver
+from tiltrotor_drake.control.qp import QpBackend, QpResult, QpSolverSettings, QpStatus, make_qp_solver
 from tiltrotor_drake.equilibrium import hover_equilibrium
 from tiltrotor_drake.linearization import DiscreteErrorModel, ModelKind, Weights, augment_incremental
 from tiltrotor_drake.params import TiltrotorParams
@@ -296,11 +296,13 @@ def recorded_run(designs):
 
 
 def test_backends_agree_on_200_recorded_closed_loop_qps(recorded_run):
+    """DAQP, Clarabel and OSQP: same moves to 1e-6 (Clarabel's gap tolerance tightened from 1e-8 to 1e-10)."""
     mpc, records = recorded_run
     qps = [r["qp"] for r in records]
     assert len(qps) == 200
     n_with_active = 0
-    solvers = {b: make_qp_solver(b, mpc.nz, qps[0].n_rows, qps[0].has_bounds) for b in QpBackend}
+    tight = QpSolverSettings(clarabel_tol=1e-10)
+    solvers = {b: make_qp_solver(b, mpc.nz, qps[0].n_rows, qps[0].has_bounds, tight) for b in QpBackend}
     for qp in qps:
         results = {b: s.solve(qp) for b, s in solvers.items()}
         for b, r in results.items():
@@ -500,3 +502,38 @@ def test_bench_reports_medians_and_p95():
             assert out[f"mpc_step_{kind}_{backend}_median_us"] > 0
             assert out[f"mpc_step_{kind}_{backend}_p95_us"] >= out[f"mpc_step_{kind}_{backend}_median_us"]
     assert out["closed_loop_nonincremental_daqp_wall_s"] > 0
+
+
+def test_integral_limit_modes(designs):
+    """Anti-windup clamps ξ and leaves the integral rows out of the QP; QP_ROWS bounds the predicted ξ."""
+    design = designs[NONINC]
+    x_r, u_r, acc = _hover_reference()
+    clamp = make_mpc(design)
+    rows = make_mpc(design, _settings(NONINC, integral_limit=IntegralLimit.QP_ROWS))
+    x_error = np.zeros(24)
+    x_error[0], x_error[20] = 0.3, 0.499  # ξ_x close to its bound 0.5 and growing
+    assert clamp.qp_data(x_error, u_r, x_r, acc)[0].n_rows == 5 * 20
+    assert rows.qp_data(x_error, u_r, x_r, acc)[0].n_rows == 5 * 24
+    xi = clamp.next_integral(x_error, np.zeros(4))
+    assert xi[0] == pytest.approx(0.5)  # 0.499 + 0.012·0.3 = 0.5026, clipped
+    np.testing.assert_allclose(rows.next_integral(x_error, np.zeros(4))[0], 0.499 + TS * 0.3, rtol=1e-12)
+    # Literal (4.20): ξ_x(k+1) = 0.5026 > 0.5 whatever the input, so the hard QP is infeasible.
+    step = rows.solve(x_error, u_r, x_r, acc)
+    assert step.hard.status is QpStatus.INFEASIBLE and step.level is FallbackLevel.SOFT_QP
+    assert clamp.solve(x_error, u_r, x_r, acc).level is FallbackLevel.HARD_QP
+
+
+@pytest.mark.parametrize("kind", list(ControllerKind))
+def test_logged_cost_is_the_objective_of_the_applied_moves(kind, designs, rng):
+    """cost = Σ x̂ᵀΣ_ρx̂ + x̂_NᵀLx̂_N + Σ vᵀΣ_λv, recomputed from a simulation of the model."""
+    design = designs[kind]
+    mpc = make_mpc(design)
+    x_r, u_r, acc = _hover_reference()
+    x_error = 0.02 * rng.standard_normal(24)
+    u_prev = 0.05 * rng.standard_normal(4)
+    step = _solve(mpc, x_error, u_prev, u_r, x_r, acc)
+    x0 = np.concatenate([x_error, u_prev]) if kind is INC else x_error
+    pred = _simulate_prediction(design, x0, step.plan.moves, acc, mpc.N)
+    J = sum(x @ design.state_weight @ x for x in pred[:-1]) + pred[-1] @ design.terminal_weight @ pred[-1]
+    J += sum(v @ design.input_weight @ v for v in step.plan.moves)
+    assert step.cost == pytest.approx(J, rel=1e-9)

@@ -38,7 +38,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake.control.prediction import free_response, input_response, validate_horizons
+from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
 from tiltrotor_drake.control.qp import QpBackend, QpData, QpResult, QpSolverSettings, make_qp_solver
 
 _log = logging.getLogger(__name__)
@@ -512,21 +512,24 @@ class _SsMpc:
         H = 2(PᵀW_yP + W_u), g = 2Pᵀ·W_y·(f − x̂_r) − 2W_u·û_r, c = ‖f − x̂_r‖²_{W_y} + ‖û_r‖²_{W_u},
         with f = Q·x̂(k) the free response (N·n).
         """
-        n, N, nz = self.n, self.N, self.nz
+        n, N = self.n, self.N
         e = f if x_target is None else f - np.asarray(x_target, dtype=float).reshape(-1)
         k = (N - 1) * n
-        Ps, Pn, es, en = P[:k], P[k:], e[:k], e[k:]
+        WP = np.empty_like(P)  # W_y·P with W_y = blkdiag(Σ_ρ, …, Σ_ρ, L) (4.12)
+        We = np.empty_like(e)
         if self._w_tiled is not None:
-            WPs, Wes = self._w_tiled[:, None] * Ps, self._w_tiled * es
+            np.multiply(self._w_tiled[:, None], P[:k], out=WP[:k])
+            np.multiply(self._w_tiled, e[:k], out=We[:k])
         else:
-            WPs = np.matmul(self._W, Ps.reshape(N - 1, n, nz)).reshape(k, nz)
-            Wes = (es.reshape(N - 1, n) @ self._W).reshape(k)
-        LPn, Len = self._L @ Pn, self._L @ en
-        H = Ps.T @ WPs + Pn.T @ LPn
+            WP[:k] = np.matmul(self._W, P[:k].reshape(N - 1, n, -1)).reshape(k, -1)
+            We[:k] = (e[:k].reshape(N - 1, n) @ self._W).reshape(k)
+        np.matmul(self._L, P[k:], out=WP[k:])
+        np.matmul(self._L, e[k:], out=We[k:])
+        H = P.T @ WP
         H += self._Wu
         H = H + H.T  # 2·(PᵀW_yP + W_u), symmetrized
-        g = 2.0 * (Ps.T @ Wes + Pn.T @ Len)
-        c = float(es @ Wes + en @ Len)
+        g = 2.0 * (P.T @ We)
+        c = float(e @ We)
         if v_target is not None:
             vt = np.asarray(v_target, dtype=float).reshape(-1)
             Wv = self._Wu @ vt
@@ -580,7 +583,7 @@ class _SsMpc:
         u_prev = None if u_error_prev is None else np.asarray(u_error_prev, dtype=float)
         x0 = self._initial_state(x_error, u_prev)
         A, B = self.model_matrices(acceleration)
-        P = input_response(A, B, self.N, self.M)
+        P = _input_response(A, B, self.N, self.M, self._time_varying)
         f = free_response(A, x0, self.N)
         xt = None if x_target is None else np.broadcast_to(_stack(x_target, self.N, self.n, "x_target"),
                                                             (self.N, self.n))
@@ -590,7 +593,9 @@ class _SsMpc:
         if self.settings.input_constraints:
             u_ref = _stack(u_ref, self.M, self.m, "u_ref")
             if u_ref.ndim == 1:
-                lo, hi = np.tile(self._u_lo - u_ref, self.M), np.tile(self._u_hi - u_ref, self.M)
+                lo, hi = self._u_lo - u_ref, self._u_hi - u_ref
+                if self.M > 1:
+                    lo, hi = np.concatenate([lo] * self.M), np.concatenate([hi] * self.M)
             else:
                 lo, hi = (self._u_lo - u_ref).reshape(-1), (self._u_hi - u_ref).reshape(-1)
             z_lo, z_hi, Ci, ci_lo, ci_hi = self._input_constraint(lo, hi, u_prev)
@@ -757,7 +762,7 @@ class IncrementalMpc(_SsMpc):
 
     def _input_constraint(self, lo, hi, u_error_prev):
         """(4.19): ũ_min(k+j) − ũ(k−1) ≤ Σ_{l≤j} Δũ(k+l) ≤ ũ_max(k+j) − ũ(k−1)."""
-        u_prev = np.tile(u_error_prev, self.M)
+        u_prev = u_error_prev if self.M == 1 else np.concatenate([u_error_prev] * self.M)
         if self.M == 1:
             return lo - u_prev, hi - u_prev, np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
         return None, None, self._Tm, lo - u_prev, hi - u_prev

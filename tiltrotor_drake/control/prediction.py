@@ -120,7 +120,13 @@ def input_response(A: NDArray[np.float64], B: NDArray[np.float64], N: int, M: in
     validate_horizons(N, M)
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
-    n, m, tv = _check_model(A, B, N)
+    _, _, tv = _check_model(A, B, N)
+    return _input_response(A, B, N, M, tv)
+
+
+def _input_response(A: NDArray[np.float64], B: NDArray[np.float64], N: int, M: int, tv: bool) -> NDArray[np.float64]:
+    """:func:`input_response` without the checks (for callers that validated once)."""
+    n, m = B.shape
     P = np.zeros((N, n, M, m))
     if not tv:
         # Toeplitz: block (i, j) = A^(i−j)·B; N−1 products, then block copies per column.
@@ -130,7 +136,7 @@ def input_response(A: NDArray[np.float64], B: NDArray[np.float64], N: int, M: in
             np.matmul(A, G[k - 1], out=G[k])
         for j in range(M - 1):
             P[j:, :, j, :] = G[: N - j]
-        P[M - 1:, :, M - 1, :] = np.cumsum(G[: N - M + 1], axis=0)  # held last move: ε of (4.9)
+        np.cumsum(G[: N - M + 1], axis=0, out=P[M - 1:, :, M - 1, :])  # held last move: ε of (4.9)
         return P.reshape(N * n, M * m)
     T = _impulse_blocks(A, B, N, tv)
     P[:, :, : M - 1, :] = T[:, : M - 1].transpose(0, 2, 1, 3)

@@ -196,7 +196,10 @@ class QpSolverSettings:
     iteration_limit : int
         Iteration cap passed to every solver.
     clarabel_tol : float
-        Clarabel's gap and feasibility tolerances (tol_gap_abs, tol_gap_rel, tol_feas).
+        Clarabel's gap and feasibility tolerances (tol_gap_abs, tol_gap_rel, tol_feas,
+        tol_ktratio). Measured on 200 closed-loop NI-SSMPC QPs: moves within 3e-5 of DAQP
+        at 1e-8, 3e-8 at 1e-10; at 1e-10 Clarabel stalls ("InsufficientProgress") on most
+        28-state I-SSMPC QPs, hence the default 1e-8.
     osqp_tol : float
         OSQP's eps_abs and eps_rel.
     """
@@ -204,7 +207,7 @@ class QpSolverSettings:
     feasibility_tol: float = 1e-6
     active_tol: float = 1e-6
     iteration_limit: int = 10_000
-    clarabel_tol: float = 1e-10
+    clarabel_tol: float = 1e-8
     osqp_tol: float = 1e-9
 
     def __post_init__(self) -> None:
