@@ -430,6 +430,7 @@ def test_controller_ports_and_names(designs):
     assert dut.get_input_port(1).get_name() == "reference" and dut.get_input_port(1).size() == 27
     assert dut.GetOutputPort("control").size() == 4
     assert dut.GetOutputPort("mpc_log").size() == len(LOG_FIELDS)
+    assert dut.GetOutputPort("mpc_prediction").size() == 3 * 5
     with pytest.raises(ValueError, match="initial_input"):
         MpcController(make_mpc(designs[INC]), np.zeros(3))
 
@@ -537,3 +538,26 @@ def test_logged_cost_is_the_objective_of_the_applied_moves(kind, designs, rng):
     J = sum(x @ design.state_weight @ x for x in pred[:-1]) + pred[-1] @ design.terminal_weight @ pred[-1]
     J += sum(v @ design.input_weight @ v for v in step.plan.moves)
     assert step.cost == pytest.approx(J, rel=1e-9)
+
+
+def test_time_varying_prediction_with_the_future_reference_in_closed_loop(designs):
+    """TV prediction fed from the trajectory flies the circle at level 0, and ``mpc_prediction``
+    forecasts the (nonlinear) plant's position N samples ahead to within 2 mm (off by one sample: ≈ 3 mm)."""
+    mpc = make_mpc(designs[NONINC], _settings(NONINC, prediction=PredictionModel.TIME_VARYING))
+    diagram, plant, _, loggers = MakeMpcClosedLoopDiagram(mpc, Circle(), use_future_reference=True)
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    x0 = hover_equilibrium().state((3.0, 0.0, 1.0))
+    plant.SetState(plant.GetMyMutableContextFromRoot(ctx), x0)
+    sim.AdvanceTo(3.0)
+    levels = loggers["mpc_log"].FindLog(ctx).data()[LOG_FIELDS.index("fallback_level")]
+    assert np.all(levels == 0)
+    X = loggers["state"].FindLog(ctx).data()
+    pred = loggers["mpc_prediction"].FindLog(ctx).data()
+    N = mpc.N
+    # The logger publishes at j·t_s before that sample's update: entry j holds the prediction made
+    # at (j−1)·t_s, whose last block is the position at (j−1+N)·t_s.
+    j = np.arange(1, X.shape[1] - N + 1)
+    err = pred[3 * (N - 1):3 * N, j] - X[0:3, j - 1 + N]
+    assert np.abs(err).max() < 2e-3
+    assert np.abs(err).max() > 0.0  # a forecast, not a copy of the state

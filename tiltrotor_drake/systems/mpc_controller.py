@@ -69,12 +69,15 @@ class MpcController(LeafSystem):
         Per-sample log in the order of :data:`~tiltrotor_drake.control.mpc.LOG_FIELDS`
         (solve time [s], backend code, QP status, iterations, active constraints,
         fallback level, cost, soft-QP status), held between samples.
+    mpc_prediction : 3·N
+        Predicted positions x_r(k+i) + x̃(k+i) of the applied plan, i = 1…N, as
+        [x, y, z] per sample [m] (the reference positions on fallback levels 2–3).
 
     State
     -----
     Discrete, updated every t_s (offset 0): group 0 the held input u (4); group 1 the
     memory [ξ (4 integral states, m·s / rad·s), ũ(k−1) (4), plan moves (M·4), plan age,
-    plan valid]; group 2 the log.
+    plan valid]; group 2 the log; group 3 the predicted positions.
 
     Parameters
     ----------
@@ -123,9 +126,11 @@ class MpcController(LeafSystem):
         self._n_memory = 8 + self._M * N_INPUT + 2
         self._memory_index = self.DeclareDiscreteState(self._n_memory)
         self._log_index = self.DeclareDiscreteState(len(LOG_FIELDS))
+        self._prediction_index = self.DeclareDiscreteState(3 * self._N)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._ts, offset_sec=0.0, update=self._update)
         self._control_port = self.DeclareStateOutputPort("control", self._u_index)
         self._log_port = self.DeclareStateOutputPort("mpc_log", self._log_index)
+        self._prediction_port = self.DeclareStateOutputPort("mpc_prediction", self._prediction_index)
 
     # ---------------------------------------------------------------- ports
     def get_state_input_port(self):
@@ -143,6 +148,10 @@ class MpcController(LeafSystem):
     def get_log_output_port(self):
         """The ``mpc_log`` output (len(LOG_FIELDS))."""
         return self._log_port
+
+    def get_prediction_output_port(self):
+        """The ``mpc_prediction`` output (3·N predicted positions [m])."""
+        return self._prediction_port
 
     # ---------------------------------------------------------------- memory helpers
     def integral_state(self, context: Context) -> NDArray[np.float64]:
@@ -191,6 +200,10 @@ class MpcController(LeafSystem):
         discrete_state.get_mutable_vector(self._u_index).SetFromVector(step.u)
         discrete_state.get_mutable_vector(self._memory_index).SetFromVector(new_memory)
         discrete_state.get_mutable_vector(self._log_index).SetFromVector(step.log_vector())
+        positions = x_ref[:, 0:3] + step.predicted_states[:, 0:3]
+        if not np.all(np.isfinite(positions)):
+            positions = x_ref[:, 0:3]
+        discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(positions.reshape(-1))
 
 
 def MakeMpcClosedLoopDiagram(
@@ -215,7 +228,7 @@ def MakeMpcClosedLoopDiagram(
     Returns
     -------
     (diagram, plant, controller, loggers) where ``loggers`` maps ``"state"``, ``"reference"``,
-    ``"control"``, ``"mpc_log"`` to VectorLogSink systems.
+    ``"control"``, ``"mpc_log"``, ``"mpc_prediction"`` to VectorLogSink systems.
     """
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import LogVectorOutput
@@ -248,6 +261,7 @@ def MakeMpcClosedLoopDiagram(
         "reference": LogVectorOutput(reference.get_reference_output_port(), builder, period),
         "control": LogVectorOutput(controller.get_control_output_port(), builder, period),
         "mpc_log": LogVectorOutput(controller.get_log_output_port(), builder, period),
+        "mpc_prediction": LogVectorOutput(controller.get_prediction_output_port(), builder, period),
     }
     diagram = builder.Build()
     diagram.set_name("mpc_closed_loop")
