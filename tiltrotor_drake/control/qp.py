@@ -244,20 +244,22 @@ def check_solution(
     (max_violation, n_active, feasible) : the largest absolute violation (``inf`` for a
     non-finite z), the number of active rows and bounds, and whether every bound is met.
     """
-    if not np.isfinite(z).all():
-        return math.inf, 0, False
     lo, up = bounds if bounds is not None else stacked_bounds(data)
     r = data.C @ z
     if data.z_lower is not None:
         r = np.concatenate([z, r])
     if r.size == 0:
-        return 0.0, 0, True
-    v = np.maximum(lo - r, r - up)
+        finite = bool(np.isfinite(z).all())
+        return (0.0 if finite else math.inf), 0, finite
+    margin = np.minimum(r - lo, up - r)  # ≥ 0 when met; +inf for infinite bounds; NaN for a NaN z
+    worst = float(-margin.min())
     scale = np.abs(r)
     scale += 1.0
-    worst = float(v.max())
-    feasible = bool((v <= settings.feasibility_tol * scale).all())
-    n_active = int(np.count_nonzero(v >= -settings.active_tol * scale))
+    margin /= scale
+    feasible = bool(margin.min() >= -settings.feasibility_tol)  # False for NaN
+    if not math.isfinite(worst):
+        return math.inf, 0, False
+    n_active = int(np.count_nonzero(margin <= settings.active_tol))
     return max(worst, 0.0), n_active, feasible
 
 
@@ -279,6 +281,7 @@ def _finish(
     detail: str,
     settings: QpSolverSettings,
     bounds: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+    objective: float | None = None,
 ) -> QpResult:
     z = np.asarray(z, dtype=float).reshape(-1)
     if z.shape != (data.n_var,):
@@ -288,7 +291,10 @@ def _finish(
     if status is QpStatus.OPTIMAL and not feasible:
         status = QpStatus.CHECK_FAILED
         detail = f"{detail}; primal violation {violation:.3g} above tolerance"
-    objective = data.objective(z) if math.isfinite(violation) else math.nan
+    if not math.isfinite(violation):
+        objective = math.nan
+    elif objective is None:
+        objective = data.objective(z)
     return QpResult(z, status, backend, int(iterations), float(elapsed), objective, n_active, violation, detail)
 
 
@@ -338,7 +344,7 @@ class DaqpQpSolver:
         elapsed = time.perf_counter() - t0
         status, detail = _DAQP_STATUS.get(int(exitflag), (QpStatus.NUMERICAL_ERROR, f"exitflag {exitflag}"))
         return _finish(data, x, status, self.backend, int(info.get("iterations", 0)), elapsed,
-                       f"daqp: {detail}", self.settings, (lower, upper))
+                       f"daqp: {detail}", self.settings, (lower, upper), float(_fval))
 
 
 #: Clarabel status strings (Drake's ClarabelSolverDetails.status).
