@@ -7,6 +7,7 @@ lives in plain modules; the Drake systems that wire it into diagrams live in
 
 from tiltrotor_drake.equilibrium import Equilibrium, hover_equilibrium, reference_input, reference_state
 from tiltrotor_drake.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES, TiltrotorParams
+from tiltrotor_drake.systems.multibody import TiltrotorMultibodyPlant
 from tiltrotor_drake.systems.plant import TiltrotorPlant, TiltrotorPlant_
 
 __all__ = [
@@ -14,6 +15,7 @@ __all__ = [
     "INPUT_NAMES",
     "STATE_NAMES",
     "Equilibrium",
+    "TiltrotorMultibodyPlant",
     "TiltrotorParams",
     "TiltrotorPlant",
     "TiltrotorPlant_",

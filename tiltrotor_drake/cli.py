@@ -45,16 +45,23 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _delegate(module: str, func: str = "cli_main"):
-    def run(args: argparse.Namespace) -> int:
-        try:
-            target = getattr(importlib.import_module(module), func)
-        except (ImportError, AttributeError) as err:
-            print(f"tiltrotor: this command is not available in this installation ({err})", file=sys.stderr)
-            return 2
-        return int(target(args.rest) or 0)
+#: Subcommands whose own module parses the rest of the command line.
+DELEGATED: dict[str, tuple[str, str]] = {
+    "terminal-cost": ("tiltrotor_drake.terminal_cost", "solve / show the terminal-cost LMI (3.47)"),
+    "run": ("tiltrotor_drake.simulate", "run one scenario YAML"),
+    "reproduce": ("tiltrotor_drake.reproduce", "the Chapter 5 protocol on the embedded scenarios"),
+    "sweep": ("tiltrotor_drake.sweep", "Monte-Carlo sweep on Dask"),
+}
 
-    return run
+
+def _delegate(command: str, argv: list[str]) -> int:
+    module = DELEGATED[command][0]
+    try:
+        target = importlib.import_module(module).cli_main
+    except (ImportError, AttributeError) as err:
+        print(f"tiltrotor: this command is not available in this installation ({err})", file=sys.stderr)
+        return 2
+    return int(target(argv) or 0)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -73,19 +80,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--section", action="append", help="run only this section (repeatable)")
     p.set_defaults(func=_cmd_bench)
 
-    for name, module, helptext in (
-        ("terminal-cost", "tiltrotor_drake.terminal_cost", "solve / show the terminal-cost LMI (3.47)"),
-        ("run", "tiltrotor_drake.simulate", "run one scenario YAML"),
-        ("reproduce", "tiltrotor_drake.reproduce", "the Chapter 5 protocol on the embedded scenarios"),
-        ("sweep", "tiltrotor_drake.sweep", "Monte-Carlo sweep on Dask"),
-    ):
-        p = sub.add_parser(name, help=helptext, add_help=False)
-        p.add_argument("rest", nargs=argparse.REMAINDER)
-        p.set_defaults(func=_delegate(module))
+    for name, (_, helptext) in DELEGATED.items():
+        sub.add_parser(name, help=f"{helptext} (tiltrotor {name} --help)", add_help=False)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in DELEGATED:
+        return _delegate(argv[0], argv[1:])
     args = build_parser().parse_args(argv)
     return int(args.func(args) or 0)
 

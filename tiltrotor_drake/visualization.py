@@ -213,6 +213,56 @@ class LoadTrail(LeafSystem):
         return np.asarray(context.get_abstract_state(self._trail).get_value())
 
 
+class PredictionPolyline(LeafSystem):
+    """Draws the MPC's predicted positions over the horizon as a polyline, updated every sample.
+
+    Inputs
+    ------
+    prediction : 3·N
+        Predicted positions [x, y, z] per horizon sample [m] (the MPC's ``mpc_prediction``).
+
+    Outputs
+    -------
+    None.
+
+    State
+    -----
+    None.
+
+    Parameters
+    ----------
+    meshcat : Meshcat
+        The viewer.
+    horizon : int
+        N, the number of predicted samples.
+    period : float
+        Drawing period [s] (default 0.012 s, the controllers' t_s).
+    path : str
+        Meshcat path of the polyline; ``rgba`` its colour, ``line_width`` in pixels.
+    """
+
+    def __init__(self, meshcat: Meshcat, horizon: int, period: float = 0.012, path: str = "/tiltrotor_prediction",
+                 rgba=(0.1, 0.8, 0.2, 1.0), line_width: float = 4.0) -> None:
+        super().__init__()
+        if not (isinstance(horizon, int) and horizon >= 1):
+            raise ValueError(f"PredictionPolyline.horizon must be a positive integer, got {horizon!r}")
+        if not (math.isfinite(period) and period > 0.0):
+            raise ValueError(f"PredictionPolyline.period must be positive, got {period}")
+        self._meshcat = meshcat
+        self.path = path
+        self.rgba = _rgba(rgba)
+        self.line_width = float(line_width)
+        self.horizon = horizon
+        self._input = self.DeclareVectorInputPort(name="prediction", size=3 * horizon)
+        self.DeclarePeriodicPublishEvent(period_sec=period, offset_sec=0.0, publish=self._Draw)
+        self.DeclareForcedPublishEvent(self._Draw)
+
+    def _Draw(self, context: Context) -> None:
+        points = np.asarray(self._input.Eval(context)).reshape(self.horizon, 3)
+        if self.horizon >= 2 and np.all(np.isfinite(points)):
+            self._meshcat.SetLine(self.path, np.asfortranarray(points.T), self.line_width, self.rgba)
+
+
 # ----------------------------------------------------------------------------- reference
 def ReferencePathPoints(trajectory: Trajectory, duration: float, count: int = 400) -> NDArray[np.float64]:
     """(count, 3) positions [m] of ``trajectory`` on [0, ``duration``] s."""

@@ -103,3 +103,88 @@ class StepDisturbanceSource(LeafSystem):
 
     def _calc(self, context, output: BasicVector) -> None:
         output.SetFromVector(step_disturbance(self.steps, context.get_time()))
+
+
+@dataclass(frozen=True)
+class WindGust:
+    """A (1 − cos) gust on ``coordinate``: F(t) = ½·peak·(1 − cos(2π(t − start)/duration)) on [start, start + duration].
+
+    Attributes
+    ----------
+    coordinate : one of :data:`~tiltrotor_drake.params.COORDINATE_NAMES`.
+    start : onset [s]. duration : length [s] (> 0). peak : largest value [N or N·m].
+    """
+
+    coordinate: str
+    start: float
+    duration: float
+    peak: float
+
+    def __post_init__(self) -> None:
+        if self.coordinate not in COORDINATE_NAMES:
+            raise ValueError(f"WindGust.coordinate must be one of {COORDINATE_NAMES}, got {self.coordinate!r}")
+        for name in ("start", "peak"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"WindGust.{name} must be finite, got {getattr(self, name)}")
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"WindGust.duration must be positive, got {self.duration}")
+
+    @property
+    def index(self) -> int:
+        return COORDINATE_NAMES.index(self.coordinate)
+
+    def value(self, t: float) -> float:
+        """The gust's generalized force at time ``t`` [s]."""
+        s = (t - self.start) / self.duration
+        if s <= 0.0 or s >= 1.0:
+            return 0.0
+        return 0.5 * self.peak * (1.0 - math.cos(2.0 * math.pi * s))
+
+
+class ScenarioDisturbanceSource(LeafSystem):
+    """Accumulating steps (Table 4) plus (1 − cos) wind gusts on the generalized coordinates.
+
+    Inputs
+    ------
+    None.
+
+    Outputs
+    -------
+    disturbance : 10
+        F_ext in the coordinate order of (2.1) [N on x, y, z; N·m on the angles].
+
+    State
+    -----
+    None (a function of time).
+
+    Parameters
+    ----------
+    steps : sequence of :class:`DisturbanceStep`.
+    gusts : sequence of :class:`WindGust`.
+    """
+
+    def __init__(self, steps: Sequence[DisturbanceStep] = (), gusts: Sequence[WindGust] = ()) -> None:
+        super().__init__()
+        self.steps, self.gusts = tuple(steps), tuple(gusts)
+        for s in self.steps:
+            if not isinstance(s, DisturbanceStep):
+                raise ValueError(f"steps must be DisturbanceStep objects, got {type(s).__name__}")
+        for g in self.gusts:
+            if not isinstance(g, WindGust):
+                raise ValueError(f"gusts must be WindGust objects, got {type(g).__name__}")
+        self._output = self.DeclareVectorOutputPort(
+            name="disturbance", size=dynamics.NQ, calc=self._calc, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def get_disturbance_output_port(self):
+        return self._output
+
+    def disturbance(self, t: float) -> NDArray[np.float64]:
+        """F_ext(t) (10)."""
+        out = step_disturbance(self.steps, t)
+        for g in self.gusts:
+            out[g.index] += g.value(t)
+        return out
+
+    def _calc(self, context, output: BasicVector) -> None:
+        output.SetFromVector(self.disturbance(context.get_time()))

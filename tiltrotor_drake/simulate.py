@@ -1,0 +1,231 @@
+"""Run a scenario: build its closed-loop Diagram, simulate, and return Results (DataFrame + metrics).
+
+``run_scenario(scenario)`` never hangs on a diverging run: a monitor stops the
+simulation when the state leaves a generous envelope, turns non-finite, or the
+wall-clock limit passes, and the Results say why (``status`` and ``reason``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from tiltrotor_drake.metrics import InputBounds, compute_metrics
+from tiltrotor_drake.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
+from tiltrotor_drake.scenarios import Scenario, load_scenario
+
+#: The run stops as "diverged" when a position leaves ±DIVERGED_POSITION_M of the reference
+#: or an angle exceeds DIVERGED_ANGLE_RAD: far outside anything the controllers can recover.
+DIVERGED_POSITION_M = 25.0
+DIVERGED_ANGLE_RAD = 2.5
+
+
+@dataclass
+class Results:
+    """A finished (or stopped) run.
+
+    ``frame``: one row per logged sample, one column per named signal (see
+    :mod:`tiltrotor_drake.metrics`); ``metrics``: flat dict of indices; ``status``:
+    ``ok``, ``diverged``, ``timeout`` or ``failed``; ``reason``: why it stopped early.
+    """
+
+    scenario: Scenario
+    frame: pd.DataFrame
+    metrics: dict[str, float]
+    status: str = "ok"
+    reason: str = ""
+    wall_time: float = 0.0
+    simulated_time: float = 0.0
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.simulated_time / self.wall_time if self.wall_time > 0 else math.inf
+
+    def save(self, out_dir: str | pathlib.Path, figures: bool = True) -> dict[str, pathlib.Path]:
+        """Write ``timeseries.csv``, ``timeseries.parquet``, ``metrics.json``, ``scenario.yaml`` (and PNG figures)."""
+        out = pathlib.Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = {
+            "csv": out / "timeseries.csv",
+            "parquet": out / "timeseries.parquet",
+            "metrics": out / "metrics.json",
+            "scenario": out / "scenario.yaml",
+        }
+        self.frame.to_csv(paths["csv"], index=False)
+        self.frame.to_parquet(paths["parquet"], index=False)
+        summary = {"status": self.status, "reason": self.reason, "wall_time_s": self.wall_time,
+                   "simulated_time_s": self.simulated_time, "real_time_factor": self.real_time_factor,
+                   "metrics": self.metrics}
+        paths["metrics"].write_text(json.dumps(summary, indent=2, default=float))
+        paths["scenario"].write_text(self.scenario.to_yaml())
+        if figures and len(self.frame) > 1:
+            from tiltrotor_drake.plotting import save_run_figures
+
+            for i, p in enumerate(save_run_figures({self.scenario.name: self.frame}, out)):
+                paths[f"figure_{i}"] = p
+        return paths
+
+
+def input_bounds(scenario: Scenario) -> InputBounds:
+    a = scenario.actuators
+    return InputBounds(a.thrust_min, a.thrust_max, a.torque_max)
+
+
+def _frame_from_logs(handles: dict[str, Any], root_context) -> pd.DataFrame:
+    """Assemble the named columns from the diagram's loggers."""
+    columns: dict[str, np.ndarray] = {}
+    state_log = handles["state_logger"].FindLog(root_context)
+    times = state_log.sample_times()
+    columns["time"] = times
+    n = len(times)
+
+    def add(logger_key: str, names: list[str]) -> None:
+        logger = handles.get(logger_key)
+        if logger is None:
+            return
+        log = logger.FindLog(root_context)
+        data = log.data()
+        m = min(n, data.shape[1])
+        for i, name in enumerate(names):
+            col = np.full(n, np.nan)
+            col[:m] = data[i, :m]
+            columns[name] = col
+
+    add("state_logger", list(STATE_NAMES))
+    add("reference_logger", handles["reference_names"])
+    add("input_logger", list(INPUT_NAMES))
+    add("command_logger", [f"{u}_cmd" for u in INPUT_NAMES])
+    add("disturbance_logger", [f"F_{c}" for c in COORDINATE_NAMES])
+    if handles.get("controller_log_names"):
+        add("controller_logger", handles["controller_log_names"])
+    return pd.DataFrame(columns)
+
+
+def run_scenario(
+    scenario: Scenario,
+    meshcat=None,
+    progress: bool = False,
+    wall_time_limit: float | None = None,
+    record: bool = False,
+) -> Results:
+    """Build the closed-loop diagram of ``scenario``, simulate ``scenario.duration`` s and collect Results."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import EventStatus
+
+    from tiltrotor_drake.diagrams import MakeClosedLoopDiagram, SetInitialConditions
+
+    scenario.validate()
+    diagram, handles = MakeClosedLoopDiagram(scenario, meshcat=meshcat, return_handles=True)
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    SetInitialConditions(scenario, diagram, handles, root)
+    plant = handles["plant"]
+    reference = handles["reference_trajectory"]
+    stop = {"status": "ok", "reason": ""}
+    t_start = time.perf_counter()
+
+    def monitor(context):
+        t = context.get_time()
+        x = plant.get_state_output_port().Eval(plant.GetMyContextFromRoot(context))
+        if not np.all(np.isfinite(x)):
+            stop.update(status="diverged", reason=f"non-finite state at t = {t:.3f} s")
+            return EventStatus.ReachedTermination(diagram, stop["reason"])
+        ref = reference.evaluate(t).position
+        dev = float(np.abs(x[:3] - ref).max())
+        if dev > DIVERGED_POSITION_M:
+            stop.update(status="diverged", reason=f"position {dev:.1f} m from the reference at t = {t:.3f} s")
+            return EventStatus.ReachedTermination(diagram, stop["reason"])
+        ang = float(np.abs(x[[3, 4, 6, 7, 8, 9]]).max())
+        if ang > DIVERGED_ANGLE_RAD:
+            stop.update(status="diverged", reason=f"angle {ang:.2f} rad at t = {t:.3f} s")
+            return EventStatus.ReachedTermination(diagram, stop["reason"])
+        if wall_time_limit is not None and time.perf_counter() - t_start > wall_time_limit:
+            stop.update(status="timeout", reason=f"wall-clock limit {wall_time_limit:g} s reached at t = {t:.3f} s")
+            return EventStatus.ReachedTermination(diagram, stop["reason"])
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    visualizer = handles.get("visualizer")
+    if record and visualizer is not None:
+        visualizer.StartRecording(set_transforms_while_recording=False)
+    simulator.Initialize()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=scenario.duration, unit="sim-s", desc=scenario.name, file=sys.stderr,
+                   bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]")
+    try:
+        chunk = 1.0
+        t = 0.0
+        while t < scenario.duration - 1e-12 and stop["status"] == "ok":
+            t = min(scenario.duration, t + chunk)
+            status = simulator.AdvanceTo(t)
+            if bar is not None:
+                bar.update(root.get_time() - bar.n)
+            if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+                break
+    except Exception as err:  # the plant's NaN guard, a solver error…: the run failed, say why
+        stop.update(status="failed", reason=f"{type(err).__name__}: {str(err).splitlines()[0]}")
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t_start
+    if record and visualizer is not None:
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
+    frame = _frame_from_logs(handles, root)
+    metrics = compute_metrics(frame, input_bounds(scenario)) if len(frame) > 1 else {}
+    return Results(scenario, frame, metrics, stop["status"], stop["reason"], wall, root.get_time(),
+                   extras={"handles": handles, "diagram": diagram})
+
+
+def cli_main(argv: list[str] | None = None) -> int:
+    """``tiltrotor run SCENARIO.yaml [--out DIR] [--meshcat] [--record] [--set k=v]``."""
+    parser = argparse.ArgumentParser(prog="tiltrotor run", description="run one closed-loop scenario")
+    parser.add_argument("scenario", help="scenario YAML (see diagrams/)")
+    parser.add_argument("--out", default=None, help="output directory (default: nothing is written)")
+    parser.add_argument("--meshcat", action="store_true", help="show the run in Meshcat")
+    parser.add_argument("--record", action="store_true", help="save a self-contained Meshcat HTML animation in --out")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario field, e.g. --set controller.horizon=8")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario, args.overrides)
+    except ValueError as err:
+        print(f"tiltrotor run: {err}", file=sys.stderr)
+        return 2
+    if args.record and not args.out:
+        print("tiltrotor run: --record needs --out DIR", file=sys.stderr)
+        return 2
+    meshcat = None
+    if args.meshcat or args.record:
+        from tiltrotor_drake.visualization import StartMeshcatIfAvailable
+
+        meshcat = StartMeshcatIfAvailable()
+        if meshcat is None:
+            print("tiltrotor run: Meshcat is not available here (DRAKE_ALLOW_NETWORK?); running without it", file=sys.stderr)
+    results = run_scenario(scenario, meshcat=meshcat, progress=not args.no_progress, record=args.record and meshcat is not None)
+    print(f"{scenario.name}: {results.status}{' (' + results.reason + ')' if results.reason else ''}; "
+          f"{results.simulated_time:.1f} s simulated in {results.wall_time:.1f} s (RTF {results.real_time_factor:.1f})")
+    keys = [f"mse_{c}" for c in ("x", "y", "z", "gamma_1", "gamma_2")] + [f"tv_{u}" for u in INPUT_NAMES]
+    print("  " + "  ".join(f"{k}={results.metrics[k]:.4g}" for k in keys if k in results.metrics))
+    if args.out:
+        paths = results.save(args.out)
+        if args.record and meshcat is not None:
+            html = pathlib.Path(args.out) / "meshcat.html"
+            html.write_text(meshcat.StaticHtml())
+            paths["html"] = html
+        print(f"  wrote {len(paths)} files to {args.out}")
+    return 0 if results.status == "ok" else 1
