@@ -183,7 +183,10 @@ def test_resolve_reproduces_the_committed_design_and_caches_it(tmp_path):
     assert solve_s < 60.0
     assert fresh.from_cache is None and fresh.verification.ok
     assert fresh.kappa == pytest.approx(committed.kappa, rel=1e-3)
-    np.testing.assert_allclose(fresh.L, committed.L, rtol=0, atol=1e-2 * np.abs(committed.L).max())
+    # The optimum fixes x₀ᵀ L x₀ (the objective), not every entry of L: compare what is unique.
+    x0 = tc.build_problem(settings=settings).x0
+    assert x0 @ fresh.L @ x0 == pytest.approx(x0 @ committed.L @ x0, rel=1e-3)
+    assert x0 @ fresh.L @ x0 <= fresh.kappa * (1 + 1e-6)
     cached = list((tmp_path / "cache" / "terminal_cost").glob("*.npz"))
     assert len(cached) == 1
     hit = tc._load(cached[0], tc.build_problem(settings=settings), fresh.key)

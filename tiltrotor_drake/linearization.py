@@ -147,7 +147,7 @@ def _sample_with_acceleration(acceleration: ArrayLike, yaw: float) -> Trajectory
     return TrajectorySample(np.zeros(3), np.zeros(3), acc.copy(), float(yaw))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class AffineErrorModel:
     """A(a) = A₀ + Σⱼ aⱼ·Aⱼ and constant B, for references with constant angles (2.60).
 
@@ -258,7 +258,7 @@ def augment_incremental(A_z: ArrayLike, B_z: ArrayLike) -> tuple[NDArray[np.floa
     return A_bar, B_bar
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DiscreteErrorModel:
     """The sampled, augmented error model of Chapter 4 built on an :class:`AffineErrorModel`.
 
@@ -357,7 +357,7 @@ MAX_THRUST: float = 17.0
 MAX_SERVO_TORQUE: float = 2.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Weights:
     """Stage weights Σ_ρ (states) and Σ_λ (inputs) of the error model, SI units.
 

@@ -36,6 +36,7 @@ Every returned design is verified (:func:`verify_terminal_cost`).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import enum
 import hashlib
 import json
@@ -153,7 +154,7 @@ class TerminalCostSettings:
 
 
 # ----------------------------------------------------------------------------- problem data
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TerminalCostProblem:
     """The numeric data of (3.47): vertex models, weights and x₀ (all in the model's units)."""
 
@@ -204,7 +205,7 @@ class TerminalCostProblem:
         return Cz, Dz
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Scaling:
     """x = D x̂, u = E û, x₀ = s·x̂₀ (a preconditioner: the design is mapped back and verified)."""
 
@@ -638,20 +639,34 @@ class _StructuredKkt:
         self._m = num_vars
 
     def hessian(self, S_list: list[NDArray]) -> NDArray[np.float64]:
-        Hf = np.zeros((self._nfull, self._nfull))
+        """H over the decision variables for the block scalings S_k (see the class docstring).
+
+        The Kronecker products of all blocks are summed per (variable, variable, kind) with one
+        matrix product: Σ_k kron(P_k, Q_k) = reshuffle(Σ_k vec(P_k) vec(Q_k)ᵀ).
+        """
+        groups: dict[tuple[str, str, bool], tuple[list[NDArray], list[NDArray]]] = {}
         for terms, S in zip(self._blocks, S_list):
             SL = [S @ t.L for t in terms]
             SR = [S @ t.R for t in terms]
             for a, ta in enumerate(terms):
-                oa = self._offsets[ta.var]
-                na = ta.L.shape[1] * ta.R.shape[1]
                 for b, tb in enumerate(terms):
-                    ob = self._offsets[tb.var]
-                    nb = tb.L.shape[1] * tb.R.shape[1]
-                    blk = 2.0 * np.kron((tb.R.T @ SR[a]).T, ta.L.T @ SL[b])
-                    cross = 2.0 * np.kron((tb.L.T @ SR[a]).T, ta.L.T @ SR[b])
-                    blk += cross[:, self._perm[tb.var]]
-                    Hf[oa : oa + na, ob : ob + nb] += blk
+                    plain = groups.setdefault((ta.var, tb.var, False), ([], []))
+                    plain[0].append((tb.R.T @ SR[a]).T)  # c_a × c_b
+                    plain[1].append(ta.L.T @ SL[b])  # r_a × r_b
+                    cross = groups.setdefault((ta.var, tb.var, True), ([], []))
+                    cross[0].append((tb.L.T @ SR[a]).T)  # c_a × r_b
+                    cross[1].append(ta.L.T @ SR[b])  # r_a × c_b
+        Hf = np.zeros((self._nfull, self._nfull))
+        for (va, vb, is_cross), (Ps, Qs) in groups.items():
+            p0, q0 = Ps[0].shape, Qs[0].shape
+            P = np.stack(Ps).reshape(len(Ps), -1)
+            Q = np.stack(Qs).reshape(len(Qs), -1)
+            summed = (P.T @ Q).reshape(p0[0], p0[1], q0[0], q0[1]).transpose(0, 2, 1, 3)
+            blk = 2.0 * summed.reshape(p0[0] * q0[0], p0[1] * q0[1])
+            if is_cross:
+                blk = blk[:, self._perm[vb]]
+            oa, ob = self._offsets[va], self._offsets[vb]
+            Hf[oa : oa + blk.shape[0], ob : ob + blk.shape[1]] += blk
         T = self._T
         return np.asarray((T.T @ (T.T @ Hf).T).T)
 
@@ -702,7 +717,65 @@ class _StructuredKkt:
         return solve
 
 
+_OPENBLAS_THREAD_FUNCTIONS = (
+    ("scipy_openblas_set_num_threads64_", "scipy_openblas_get_num_threads64_"),
+    ("scipy_openblas_set_num_threads", "scipy_openblas_get_num_threads"),
+    ("openblas_set_num_threads", "openblas_get_num_threads"),
+)
+
+
+@contextlib.contextmanager
+def single_threaded_blas():
+    """Run the block with one BLAS thread (numpy's, scipy's and cvxopt's OpenBLAS).
+
+    The SDP's dense kernels are small (≤ 520²); on a 2-core machine that is also running
+    other work, OpenBLAS threads contend and a 400×400 Cholesky takes 14 ms instead of 1 ms
+    (the whole 24-state solve 17 s instead of 4 s). Uses threadpoolctl when installed,
+    otherwise OpenBLAS's own thread-count functions through ctypes.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        threadpool_limits = None
+    if threadpool_limits is not None:
+        with threadpool_limits(limits=1, user_api="blas"):
+            yield
+        return
+    import ctypes
+    import glob
+    import importlib.util
+
+    restore = []
+    for package in ("numpy", "scipy", "cvxopt"):
+        spec = importlib.util.find_spec(package)
+        if spec is None or not spec.submodule_search_locations:
+            continue
+        libs_dir = Path(list(spec.submodule_search_locations)[0]).parent / f"{package}.libs"
+        for path in glob.glob(str(libs_dir / "*openblas*.so*")):
+            try:
+                lib = ctypes.CDLL(path)
+            except OSError:
+                continue
+            for set_name, get_name in _OPENBLAS_THREAD_FUNCTIONS:
+                if hasattr(lib, set_name) and hasattr(lib, get_name):
+                    setter, getter = getattr(lib, set_name), getattr(lib, get_name)
+                    setter.argtypes, getter.restype = [ctypes.c_int], ctypes.c_int
+                    restore.append((setter, getter()))
+                    setter(1)
+                    break
+    try:
+        yield
+    finally:
+        for setter, count in restore:
+            setter(count)
+
+
 def _solve_cvxopt(tcp: TerminalCostProgram, structured: bool, verbose: bool) -> tuple[NDArray, str, dict]:
+    with single_threaded_blas():
+        return _solve_cvxopt_impl(tcp, structured, verbose)
+
+
+def _solve_cvxopt_impl(tcp: TerminalCostProgram, structured: bool, verbose: bool) -> tuple[NDArray, str, dict]:
     cvxopt, solvers = _import_cvxopt()
     F0s, Fs, c = _program_lmis(tcp.prog)
     m = c.size

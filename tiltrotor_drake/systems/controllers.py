@@ -16,7 +16,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from tiltrotor_drake import dynamics
 from tiltrotor_drake.control.lqr import LqrController
 from tiltrotor_drake.equilibrium import hover_equilibrium
-from tiltrotor_drake.linearization import INTEGRATED_STATES, NX_AUGMENTED
+from tiltrotor_drake.linearization import INTEGRATED_STATES
 from tiltrotor_drake.systems.reference import REFERENCE_SIZE, split_reference
 
 
@@ -66,7 +66,6 @@ class LqrControllerSystem(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self.sample_time, offset_sec=0.0, update=self._update)
         self._control = self.DeclareStateOutputPort("control", self._u_index)
         self._integral = self.DeclareStateOutputPort("integral", self._xi_index)
-        self._x_aug = np.zeros(NX_AUGMENTED)
 
     def get_state_input_port(self):
         return self._state
