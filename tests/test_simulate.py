@@ -1,0 +1,117 @@
+"""Closed-loop diagrams from scenarios: every YAML runs, Results round-trip, failures are explicit."""
+
+import json
+import pathlib
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from tiltrotor_drake.diagrams import InitialState, MakeClosedLoopDiagram
+from tiltrotor_drake.equilibrium import hover_equilibrium
+from tiltrotor_drake.metrics import compute_metrics
+from tiltrotor_drake.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
+from tiltrotor_drake.scenarios import chapter5_scenario, load_scenario, scenario_from_dict
+from tiltrotor_drake.simulate import cli_main, run_scenario
+
+DIAGRAMS = sorted((pathlib.Path(__file__).parent.parent / "diagrams").glob("*.yaml"))
+
+
+def test_diagram_has_named_systems_and_ports():
+    diagram, handles = MakeClosedLoopDiagram(chapter5_scenario("ni_ssmpc", duration=1.0), return_handles=True)
+    names = {s.get_name() for s in diagram.GetSystems()}
+    assert {"plant", "reference", "controller", "saturation", "disturbances"} <= names
+    assert handles["controller"].GetInputPort("state").size() == 20
+    assert handles["log_period"] == 0.012
+
+
+@pytest.mark.parametrize("path", DIAGRAMS, ids=lambda p: p.stem)
+def test_every_yaml_loads_and_runs_short(path):
+    scenario = load_scenario(path, ["duration=0.6"])
+    results = run_scenario(scenario)
+    assert results.status == "ok", results.reason
+    f = results.frame
+    assert {"time", *STATE_NAMES, *INPUT_NAMES, *(f"{c}_ref" for c in COORDINATE_NAMES)} <= set(f.columns)
+    assert f["time"].iloc[-1] == pytest.approx(0.6, abs=0.013)
+    assert np.all(np.isfinite(f[list(STATE_NAMES)].to_numpy()))
+
+
+def test_chapter5_yaml_equals_embedded_default():
+    for controller in ("lqr", "i_ssmpc", "ni_ssmpc"):
+        for case, k in (("nominal", 0.0), ("plus30", 0.3), ("minus30", -0.3)):
+            from_file = load_scenario(pathlib.Path(__file__).parent.parent / "diagrams" / f"ch5_{controller}_{case}.yaml")
+            embedded = chapter5_scenario(controller, k)
+            for field in ("duration", "controller", "trajectory", "initial", "disturbances", "uncertainty", "actuators"):
+                assert getattr(from_file, field) == getattr(embedded, field), (controller, case, field)
+
+
+def test_initial_state_chapter5_and_equilibrium():
+    eq = hover_equilibrium()
+    s = chapter5_scenario()
+    np.testing.assert_array_equal(InitialState(s, eq), np.r_[3.0, 0.0, 1.0, np.zeros(17)])
+    s2 = scenario_from_dict({"initial": {"position": [0, 0, 2], "at_equilibrium": True, "load_offset": [0.1, 0.0]}})
+    x0 = InitialState(s2, eq)
+    assert x0[4] == pytest.approx(eq.theta) and x0[8] == pytest.approx(eq.gamma_1 + 0.1)
+
+
+def test_results_round_trip_and_metrics_recomputed(tmp_path):
+    results = run_scenario(chapter5_scenario("i_ssmpc", duration=1.5))
+    paths = results.save(tmp_path, figures=True)
+    loaded = pd.read_parquet(paths["parquet"])
+    pd.testing.assert_frame_equal(loaded, results.frame)
+    saved = json.loads(paths["metrics"].read_text())["metrics"]
+    recomputed = compute_metrics(loaded)
+    for key, value in saved.items():
+        assert recomputed[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
+    assert (tmp_path / "positions.png").exists() and "solve_time_s" in loaded
+    csv = pd.read_csv(paths["csv"])
+    np.testing.assert_allclose(csv["x"].to_numpy(), results.frame["x"].to_numpy(), rtol=1e-12)
+
+
+def test_applied_inputs_respect_saturation_and_are_logged_at_ts():
+    results = run_scenario(chapter5_scenario("lqr", duration=2.0))
+    f = results.frame
+    assert f["f_r"].min() >= 0.0 and f["f_r"].max() <= 17.0
+    assert np.allclose(np.diff(f["time"].to_numpy()), 0.012)
+    # the commanded input is what the controller asked; the applied one is its saturation
+    np.testing.assert_allclose(f["f_r"], f["f_r_cmd"].clip(0.0, 17.0))
+
+
+def test_divergence_stops_with_reason():
+    """Thrust limits too low to hover: the vehicle falls and the run stops, saying why."""
+    scenario = scenario_from_dict({"duration": 30.0, "actuators": {"thrust_max": 3.0},
+                                   "trajectory": {"hover": {"position": [0, 0, 1]}},
+                                   "initial": {"position": [0, 0, 1], "at_equilibrium": True}})
+    results = run_scenario(scenario)
+    assert results.status in ("diverged", "failed")
+    assert results.reason and results.simulated_time < 30.0
+
+
+def test_wall_time_limit():
+    results = run_scenario(chapter5_scenario("lqr", duration=50.0), wall_time_limit=0.2)
+    assert results.status == "timeout" and "wall-clock" in results.reason
+
+
+def test_multibody_plant_in_the_loop_matches_euler_lagrange():
+    a = run_scenario(chapter5_scenario("lqr", duration=1.0))
+    s = chapter5_scenario("lqr", duration=1.0)
+    s.plant.model = "multibody"
+    b = run_scenario(s.validate())
+    assert b.status == "ok"
+    np.testing.assert_allclose(b.frame[list(STATE_NAMES)].to_numpy(), a.frame[list(STATE_NAMES)].to_numpy(), atol=1e-5)
+
+
+def test_cli_run_writes_outputs(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = cli_main([str(DIAGRAMS[0]), "--out", str(out), "--set", "duration=0.5", "--no-progress"])
+    assert code == 0
+    assert (out / "timeseries.csv").exists() and (out / "timeseries.parquet").exists() and (out / "metrics.json").exists()
+    assert "RTF" in capsys.readouterr().out
+
+
+def test_cli_run_bad_scenario_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("controller:\n  kind: pid\n")
+    assert cli_main([str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "controller.kind" in err

@@ -1,0 +1,408 @@
+"""Monte-Carlo robustness sweeps on Dask: thousands of cases, one machine or a cluster.
+
+A sweep specification (YAML, loaded strictly like scenarios) names a base scenario,
+the controllers to compare, the distributions of the uncertain quantities, the
+number of samples and the seed. Each sample draws one set of values (from
+``numpy.random.default_rng([seed, sample])``, so the same seed gives the same cases on
+any number of workers) and is run once per controller (paired comparison).
+
+Workers receive plain case dictionaries and build their own Diagram (pydrake objects
+do not pickle). Each finished case is written at once as one row to
+``DIR/cases/<case_id>.parquet`` (a Parquet dataset), so an interrupted sweep resumes
+and skips finished cases; a failed or diverged case is a row with its status and
+reason. ``DIR/results.parquet`` and ``DIR/summary.md`` are written at the end.
+"""
+
+import argparse
+import logging
+import math
+import pathlib
+import sys
+import time
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from tiltrotor_drake.scenarios import (
+    ControllerKind,
+    _parse_enum,
+    _schema_check,
+    apply_overrides,
+    chapter5_scenario,
+    scenario_from_dict,
+)
+
+
+@dataclass
+class Distribution:
+    """One uncertain quantity.
+
+    ``path`` is a dotted scenario path, with ``[i]`` for list items
+    (``uncertainty.mass_scale``, ``initial.load_offset``, ``disturbances.steps[2].value``).
+    ``kind``: ``uniform`` (``low``, ``high``) or ``normal`` (``mean``, ``std``); ``size`` > 1
+    draws a list (e.g. 2 load-angle offsets).
+    """
+
+    path: str = ""
+    kind: str = "uniform"
+    low: float = 0.0
+    high: float = 1.0
+    mean: float = 0.0
+    std: float = 1.0
+    size: int = 1
+
+
+@dataclass
+class SweepSpec:
+    """A Monte-Carlo sweep: base scenario (file or inline), controllers, distributions, samples, seed."""
+
+    name: str = "sweep"
+    base: str | None = None
+    base_scenario: dict[str, typing.Any] | None = None
+    controllers: list[str] = field(default_factory=lambda: ["lqr"])
+    samples: int = 10
+    seed: int = 0
+    duration: float | None = None
+    overrides: list[str] = field(default_factory=list)
+    distributions: list[Distribution] = field(default_factory=list)
+    wall_time_limit: float = 600.0
+
+    def validate(self) -> "SweepSpec":
+        if self.samples < 1:
+            raise ValueError(f"samples: must be >= 1, got {self.samples}")
+        if not self.controllers:
+            raise ValueError("controllers: give at least one")
+        for i, c in enumerate(self.controllers):
+            _parse_enum(ControllerKind, c, f"controllers[{i}]")
+        if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration: must be positive, got {self.duration}")
+        if not self.wall_time_limit > 0:
+            raise ValueError(f"wall_time_limit: must be positive, got {self.wall_time_limit}")
+        for i, d in enumerate(self.distributions):
+            where = f"distributions[{i}]"
+            if not d.path:
+                raise ValueError(f"{where}.path: required")
+            if d.kind not in ("uniform", "normal"):
+                raise ValueError(f"{where}.kind: must be 'uniform' or 'normal', got {d.kind!r}")
+            if d.kind == "uniform" and not d.low <= d.high:
+                raise ValueError(f"{where}.high: must be >= low ({d.low}), got {d.high}")
+            if d.kind == "normal" and not d.std >= 0:
+                raise ValueError(f"{where}.std: must be >= 0, got {d.std}")
+            if d.size < 1:
+                raise ValueError(f"{where}.size: must be >= 1, got {d.size}")
+        return self
+
+
+# ----------------------------------------------------------------------------- spec → cases
+def load_sweep_spec(path: str | pathlib.Path) -> tuple[SweepSpec, dict[str, Any]]:
+    """Load and validate a sweep YAML; return the spec and the base scenario dict. Fails before any case runs."""
+    path = pathlib.Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such sweep specification") from None
+    except yaml.YAMLError as err:
+        raise ValueError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
+    try:
+        spec = spec_from_dict(data, base_dir=path.parent)
+    except ValueError as err:
+        raise ValueError(f"{path.name}: {err}") from None
+    return spec
+
+
+def spec_from_dict(data: dict[str, Any], base_dir: pathlib.Path | None = None) -> tuple[SweepSpec, dict[str, Any]]:
+    """Validate a sweep dict strictly; build every case's scenario once to catch bad paths early."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    if not isinstance(data, dict):
+        raise ValueError("a sweep specification must be a mapping")
+    base_inline = data.get("base_scenario")
+    checked = {k: v for k, v in data.items() if k != "base_scenario"}
+    _schema_check(SweepSpec, checked, "")
+    spec = yaml_load_typed(schema=SweepSpec, data=yaml.safe_dump(checked) if checked else "{}")
+    spec.base_scenario = base_inline
+    spec.validate()
+    if spec.base and spec.base_scenario:
+        raise ValueError("base / base_scenario: give one, not both")
+    if spec.base:
+        base_path = pathlib.Path(spec.base)
+        if not base_path.is_absolute() and base_dir is not None and not base_path.exists():
+            base_path = base_dir / base_path
+        try:
+            base = yaml.safe_load(base_path.read_text()) or {}
+        except FileNotFoundError:
+            raise ValueError(f"base: no such scenario file {spec.base}") from None
+    elif spec.base_scenario is not None:
+        base = dict(spec.base_scenario)
+    else:
+        base = chapter5_scenario().to_dict()
+    base = apply_overrides(base, spec.overrides)
+    if spec.duration is not None:
+        base["duration"] = spec.duration
+    try:
+        scenario_from_dict(base)
+    except ValueError as err:
+        raise ValueError(f"base scenario: {err}") from None
+    # Check every distribution path against a sample case before anything runs.
+    probe = make_cases(spec, base, limit=1)
+    for case in probe:
+        try:
+            scenario_from_dict(case["scenario"])
+        except ValueError as err:
+            raise ValueError(f"distributions: {err}") from None
+    return spec, base
+
+
+def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
+    tokens: list[Any] = []
+    for part in path.split("."):
+        while "[" in part:
+            name, rest = part.split("[", 1)
+            if name:
+                tokens.append(name)
+            index, part = rest.split("]", 1)
+            tokens.append(int(index))
+        if part:
+            tokens.append(part)
+    node: Any = data
+    for i, tok in enumerate(tokens[:-1]):
+        nxt = tokens[i + 1]
+        if isinstance(tok, int):
+            if not isinstance(node, list) or tok >= len(node):
+                raise ValueError(f"{path}: index [{tok}] out of range")
+            node = node[tok]
+        else:
+            if node.get(tok) is None:
+                node[tok] = [] if isinstance(nxt, int) else {}
+            node = node[tok]
+    last = tokens[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            raise ValueError(f"{path}: index [{last}] out of range")
+        node[last] = value
+    else:
+        node[last] = value
+
+
+def sample_values(spec: SweepSpec, sample: int) -> dict[str, Any]:
+    """The values drawn for one sample (independent of workers and of other samples)."""
+    rng = np.random.default_rng([spec.seed, sample])
+    values: dict[str, Any] = {}
+    for d in spec.distributions:
+        if d.kind == "uniform":
+            draw = rng.uniform(d.low, d.high, d.size)
+        else:
+            draw = rng.normal(d.mean, d.std, d.size)
+        values[d.path] = float(draw[0]) if d.size == 1 else [float(v) for v in draw]
+    return values
+
+
+def make_cases(spec: SweepSpec, base: dict[str, Any], limit: int | None = None) -> list[dict[str, Any]]:
+    """Plain case dicts: ``case_id``, ``sample``, ``controller``, ``values`` and the full ``scenario`` dict."""
+    import copy
+
+    cases = []
+    for sample in range(spec.samples if limit is None else min(limit, spec.samples)):
+        values = sample_values(spec, sample)
+        for controller in spec.controllers:
+            scenario = copy.deepcopy(base)
+            scenario.setdefault("controller", {})["kind"] = controller
+            scenario["seed"] = int(spec.seed * 100003 + sample)
+            for path, value in values.items():
+                _set_path(scenario, path, value)
+            case_id = f"{sample:05d}_{controller}"
+            scenario["name"] = f"{spec.name}_{case_id}"
+            cases.append({"case_id": case_id, "sample": sample, "controller": controller, "values": values,
+                          "scenario": scenario, "wall_time_limit": spec.wall_time_limit})
+    return cases
+
+
+# ----------------------------------------------------------------------------- one case (runs on a worker)
+def run_case(case: dict[str, Any]) -> dict[str, Any]:
+    """Run one case from its plain dict; never raises: failures become a row with status and reason."""
+    from tiltrotor_drake.simulate import run_scenario
+
+    row: dict[str, Any] = {"case_id": case["case_id"], "sample": case["sample"], "controller": case["controller"]}
+    for path, value in case["values"].items():
+        if isinstance(value, list):
+            for i, v in enumerate(value):
+                row[f"in:{path}[{i}]"] = v
+        else:
+            row[f"in:{path}"] = value
+    t0 = time.perf_counter()
+    try:
+        scenario = scenario_from_dict(case["scenario"])
+        results = run_scenario(scenario, wall_time_limit=case.get("wall_time_limit"))
+        row.update({"status": results.status, "reason": results.reason})
+        row.update({f"m:{k}": v for k, v in results.metrics.items()})
+        row["simulated_s"] = results.simulated_time
+    except Exception as err:  # a broken case must not stop the sweep
+        row.update({"status": "failed", "reason": f"{type(err).__name__}: {err}"})
+    row["wall_time_s"] = time.perf_counter() - t0
+    return row
+
+
+# ----------------------------------------------------------------------------- execution
+def _cases_dir(out_dir: pathlib.Path) -> pathlib.Path:
+    return out_dir / "cases"
+
+
+def finished_case_ids(out_dir: pathlib.Path) -> set[str]:
+    """Case ids already written in ``out_dir`` (for resuming)."""
+    return {p.stem for p in _cases_dir(out_dir).glob("*.parquet")}
+
+
+def _write_row(out_dir: pathlib.Path, row: dict[str, Any]) -> None:
+    path = _cases_dir(out_dir) / f"{row['case_id']}.parquet"
+    tmp = path.with_suffix(".tmp")
+    pd.DataFrame([row]).to_parquet(tmp, index=False)
+    tmp.replace(path)  # atomic: a killed sweep never leaves a half-written row
+
+
+def collect_results(out_dir: pathlib.Path) -> pd.DataFrame:
+    """All finished rows, sorted by case id."""
+    files = sorted(_cases_dir(out_dir).glob("*.parquet"))
+    if not files:
+        return pd.DataFrame()
+    return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True).sort_values("case_id", ignore_index=True)
+
+
+def run_sweep(
+    spec: SweepSpec,
+    base: dict[str, Any],
+    out_dir: str | pathlib.Path,
+    workers: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+    max_cases: int | None = None,
+) -> pd.DataFrame:
+    """Run every case not yet in ``out_dir`` on Dask; return all rows (finished before and now).
+
+    ``scheduler`` connects to an existing Dask cluster; otherwise a ``LocalCluster`` of
+    ``workers`` single-threaded processes is started on localhost. ``max_cases`` stops
+    after that many new cases (used to test resuming).
+    """
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    out_dir = pathlib.Path(out_dir)
+    _cases_dir(out_dir).mkdir(parents=True, exist_ok=True)
+    cases = make_cases(spec, base)
+    for case in cases:  # the command that re-runs each case alone
+        path = _cases_dir(out_dir) / f"{case['case_id']}.yaml"
+        if not path.exists():
+            path.write_text(yaml.safe_dump(case["scenario"], sort_keys=False))
+    done = finished_case_ids(out_dir)
+    todo = [c for c in cases if c["case_id"] not in done]
+    if max_cases is not None:
+        todo = todo[:max_cases]
+    if todo:
+        cluster = None
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, host="127.0.0.1", silence_logs=logging.WARNING)
+            client = Client(cluster)
+        try:
+            bar = None
+            if progress:
+                from tqdm import tqdm
+
+                bar = tqdm(total=len(todo), desc=spec.name, unit="case", file=sys.stderr)
+            futures = {client.submit(run_case, case, pure=False): case for case in todo}
+            for future in as_completed(list(futures)):
+                try:
+                    row = future.result()
+                except Exception as err:  # a worker died: record it, go on
+                    case = futures[future]
+                    row = {"case_id": case["case_id"], "sample": case["sample"], "controller": case["controller"],
+                           "status": "failed", "reason": f"worker error: {type(err).__name__}: {err}"}
+                _write_row(out_dir, row)
+                if bar is not None:
+                    bar.update(1)
+            if bar is not None:
+                bar.close()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    frame = collect_results(out_dir)
+    if len(frame):
+        frame.to_parquet(out_dir / "results.parquet", index=False)
+        write_summary(frame, out_dir, spec)
+    return frame
+
+
+# ----------------------------------------------------------------------------- report
+def write_summary(frame: pd.DataFrame, out_dir: pathlib.Path, spec: SweepSpec, worst: int = 5) -> pathlib.Path:
+    """summary.md: success rate per controller, MSE distributions (box plots), worst cases and their commands."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    lines = [f"# Sweep `{spec.name}`", "", f"{len(frame)} cases, seed {spec.seed}.", ""]
+    lines += ["| controller | cases | ok | success rate | median position MSE [m²] | median load MSE [rad²] |", "|---|---|---|---|---|---|"]
+    frame = frame.copy()
+    if "m:mse_x" in frame:
+        frame["position_mse"] = frame[["m:mse_x", "m:mse_y", "m:mse_z"]].sum(axis=1)
+        frame["load_mse"] = frame[["m:mse_gamma_1", "m:mse_gamma_2"]].sum(axis=1)
+    for controller, group in frame.groupby("controller"):
+        ok = group[group["status"] == "ok"]
+        pos = f"{ok['position_mse'].median():.3g}" if "position_mse" in ok and len(ok) else "–"
+        load = f"{ok['load_mse'].median():.3g}" if "load_mse" in ok and len(ok) else "–"
+        lines.append(f"| {controller} | {len(group)} | {len(ok)} | {len(ok) / len(group):.0%} | {pos} | {load} |")
+    if "position_mse" in frame:
+        ok = frame[frame["status"] == "ok"]
+        if len(ok):
+            fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
+            for ax, col, label in ((axes[0], "position_mse", "position MSE [m²]"), (axes[1], "load_mse", "load MSE [rad²]")):
+                groups = [(c, g[col].dropna().to_numpy()) for c, g in ok.groupby("controller")]
+                ax.boxplot([g for _, g in groups], tick_labels=[c for c, _ in groups])
+                ax.set_yscale("log")
+                ax.set_ylabel(label)
+                ax.grid(True, alpha=0.3)
+            fig.tight_layout()
+            fig.savefig(out_dir / "mse_boxplots.png", dpi=110)
+            plt.close(fig)
+            lines += ["", "![MSE distributions](mse_boxplots.png)"]
+    failed = frame[frame["status"] != "ok"]
+    if len(failed):
+        lines += ["", "## Failed or diverged cases", "", "| case | status | reason | re-run |", "|---|---|---|---|"]
+        for _, r in failed.head(20).iterrows():
+            lines.append(f"| {r['case_id']} | {r['status']} | {str(r['reason'])[:120]} | `tiltrotor run {out_dir / 'cases' / (r['case_id'] + '.yaml')}` |")
+    if "position_mse" in frame:
+        ranked = frame[frame["status"] == "ok"].sort_values("position_mse", ascending=False).head(worst)
+        lines += ["", "## Worst cases (position MSE)", "", "| case | position MSE [m²] | load MSE [rad²] | re-run |", "|---|---|---|---|"]
+        for _, r in ranked.iterrows():
+            lines.append(f"| {r['case_id']} | {r['position_mse']:.3g} | {r['load_mse']:.3g} | `tiltrotor run {out_dir / 'cases' / (r['case_id'] + '.yaml')}` |")
+    path = out_dir / "summary.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def cli_main(argv: list[str] | None = None) -> int:
+    """``tiltrotor sweep SPEC.yaml --out DIR [--workers N] [--scheduler ADDRESS]``."""
+    parser = argparse.ArgumentParser(prog="tiltrotor sweep", description="Monte-Carlo sweep on Dask")
+    parser.add_argument("spec", help="sweep specification YAML")
+    parser.add_argument("--out", required=True, help="output directory (resumes if it has finished cases)")
+    parser.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    parser.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler (tcp://host:8786)")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    try:
+        spec, base = load_sweep_spec(args.spec)
+    except ValueError as err:
+        print(f"tiltrotor sweep: {err}", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    frame = run_sweep(spec, base, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
+    wall = time.perf_counter() - t0
+    ok = int((frame["status"] == "ok").sum()) if len(frame) else 0
+    print(f"{len(frame)} cases ({ok} ok) in {wall:.1f} s; results in {pathlib.Path(args.out) / 'results.parquet'}")
+    return 0
+
