@@ -561,3 +561,19 @@ def test_time_varying_prediction_with_the_future_reference_in_closed_loop(design
     err = pred[3 * (N - 1):3 * N, j] - X[0:3, j - 1 + N]
     assert np.abs(err).max() < 2e-3
     assert np.abs(err).max() > 0.0  # a forecast, not a copy of the state
+
+
+def test_incremental_input_rows_bound_every_move_of_the_control_horizon(designs):
+    """I-SSMPC with M = 3: (4.19) T_m rows keep ũ(k−1) + Σ_{l≤j} Δũ(k+l) inside the moving input box."""
+    mpc = make_mpc(designs[INC], _settings(INC, control_horizon=3))
+    x_r, u_r, acc = _hover_reference()
+    x_error = np.zeros(24)
+    x_error[4] = 0.2  # 0.2 rad of pitch error: the servo torques want to saturate
+    u_prev = np.array([0.5, -0.5, 1.9, -1.9])
+    step = mpc.solve(x_error, u_prev, u_r, x_r, acc)
+    assert step.level is FallbackLevel.HARD_QP
+    planned = u_prev + np.cumsum(step.plan.moves, axis=0)  # ũ(k), ũ(k+1), ũ(k+2)
+    lo, hi = np.array(INPUT_LOWER) - u_r, np.array(INPUT_UPPER) - u_r
+    assert np.all(planned >= lo - 1e-7) and np.all(planned <= hi + 1e-7)
+    assert step.hard.n_active > 0
+    np.testing.assert_allclose(step.u_error, planned[0], atol=1e-12)
