@@ -95,6 +95,13 @@ class InitialState(enum.Enum):
     ONES = "ones"  #: x₀ = [1, …, 1]
 
 
+class TerminalObjective(enum.Enum):
+    """What (3.47) minimizes besides satisfying the vertex LMIs."""
+
+    INITIAL_STATE = "initial_state"  #: κ ≥ x₀ᵀ L x₀ (the dissertation's objective)
+    WEIGHTED_TRACE = "weighted_trace"  #: tr(diag(x₀)² L): the mean of x₀ᵀ L x₀ over independent errors of scale x₀ᵢ
+
+
 @dataclass(frozen=True)
 class TerminalCostSettings:
     """Everything that defines a terminal-cost design besides the plant parameters and weights.
@@ -113,6 +120,10 @@ class TerminalCostSettings:
         ε > 0: each vertex LMI is imposed as ≼ −ε·I (dimensionless, in the units of M).
     x0 : InitialState or sequence of n floats
         x₀ of the objective (state units of the model).
+    objective : TerminalObjective
+        ``INITIAL_STATE`` (3.47), or ``WEIGHTED_TRACE``, which determines every direction
+        of L (the x₀ objective fixes only x₀ᵀ L x₀; other directions of L are whatever
+        the interior-point path leaves) at the price of n(n+1)/2 more variables.
     yaw : float
         Constant reference yaw of the linearization [rad].
     backend : SdpBackend
@@ -125,6 +136,7 @@ class TerminalCostSettings:
     discretization: Discretization = Discretization.FORWARD_EULER
     margin: float = 1e-5
     x0: InitialState | tuple[float, ...] = InitialState.BRYSON
+    objective: TerminalObjective = TerminalObjective.INITIAL_STATE
     yaw: float = 0.0
     backend: SdpBackend = SdpBackend.CVXOPT
 
@@ -139,6 +151,8 @@ class TerminalCostSettings:
             raise ValueError(f"TerminalCostSettings.discretization must be a Discretization, got {self.discretization!r}")
         if not (math.isfinite(self.margin) and self.margin > 0):
             raise ValueError(f"TerminalCostSettings.margin must be positive, got {self.margin}")
+        if not isinstance(self.objective, TerminalObjective):
+            raise ValueError(f"TerminalCostSettings.objective must be a TerminalObjective, got {self.objective!r}")
         if not isinstance(self.backend, SdpBackend):
             raise ValueError(f"TerminalCostSettings.backend must be an SdpBackend, got {self.backend!r}")
         if not math.isfinite(self.yaw):
@@ -165,6 +179,7 @@ class TerminalCostProblem:
     x0: NDArray[np.float64]
     margin: float
     vertices: NDArray[np.float64] | None = None
+    objective: TerminalObjective = TerminalObjective.INITIAL_STATE
 
     def __post_init__(self) -> None:
         n, p = np.shape(self.B)
@@ -246,6 +261,7 @@ def _apply_scaling(problem: TerminalCostProblem, sc: _Scaling) -> TerminalCostPr
         Di @ problem.x0 / sc.s,
         problem.margin,
         problem.vertices,
+        problem.objective,
     )
 
 
@@ -283,7 +299,9 @@ def build_problem(
     Q = weights.state_weight(settings.kind)
     R = weights.input_weight()
     x0 = initial_state_vector(settings.x0, Q, R)
-    return TerminalCostProblem(tuple(A_list), B, Q, R, x0, settings.margin, box_vertices(settings.acceleration_box))
+    return TerminalCostProblem(
+        tuple(A_list), B, Q, R, x0, settings.margin, box_vertices(settings.acceleration_box), settings.objective
+    )
 
 
 # ----------------------------------------------------------------------------- structured LMIs
@@ -354,6 +372,16 @@ def _objective_lmi(x0: NDArray) -> _StructuredLmi:
     return _StructuredLmi(h, [_Term("kappa", -0.5 * e0, e0), _Term("M", -0.5 * E, E)])
 
 
+def _trace_lmi(n: int) -> _StructuredLmi:
+    """[X I; I M] ⪰ 0, i.e. X ⪰ M⁻¹ = L."""
+    E1 = np.zeros((2 * n, n))
+    E1[:n] = np.eye(n)
+    E2 = np.zeros((2 * n, n))
+    E2[n:] = np.eye(n)
+    h = E1 @ E2.T + E2 @ E1.T
+    return _StructuredLmi(h, [_Term("X", -0.5 * E1, E1), _Term("M", -0.5 * E2, E2)])
+
+
 def _drake_matrices(lmi: _StructuredLmi, variables: dict[str, _MatrixVariable], num_vars: int) -> list[NDArray]:
     """F₀ = h and F_p = −∂G/∂x_p for Drake's LMI F₀ + Σ x_p F_p ⪰ 0 (over all ``num_vars`` variables)."""
     N = lmi.h.shape[0]
@@ -378,7 +406,7 @@ class TerminalCostProgram:
         a linear cost κ and one LinearMatrixInequalityConstraint per vertex plus one for
         the objective.
     M, Y, kappa : the decision-variable arrays (of the balanced program, see
-        :func:`formulate_terminal_cost_program`).
+        :func:`formulate_terminal_cost_program`); ``kappa`` is None for the trace objective.
     problem : the numeric data (original coordinates).
     """
 
@@ -410,27 +438,36 @@ def formulate_terminal_cost_program(problem: TerminalCostProblem, balance: bool 
     prog = MathematicalProgram()
     M = prog.NewSymmetricContinuousVariables(n, "M")
     Y = prog.NewContinuousVariables(p, n, "Y")
-    kappa = prog.NewContinuousVariables(1, "kappa")
+    trace = problem.objective is TerminalObjective.WEIGHTED_TRACE
+    if trace:
+        X = prog.NewSymmetricContinuousVariables(n, "X")
+    else:
+        kappa = prog.NewContinuousVariables(1, "kappa")
     all_vars = prog.decision_variables()
 
     def indices(mat: NDArray[Any]) -> NDArray[np.int64]:
         flat = prog.FindDecisionVariableIndices(mat.reshape(-1))
         return np.asarray(flat, dtype=np.int64).reshape(mat.shape)
 
-    variables = {
-        "M": _MatrixVariable("M", indices(M)),
-        "Y": _MatrixVariable("Y", indices(Y)),
-        "kappa": _MatrixVariable("kappa", indices(kappa.reshape(1, 1))),
-    }
+    variables = {"M": _MatrixVariable("M", indices(M)), "Y": _MatrixVariable("Y", indices(Y))}
+    if trace:
+        variables["X"] = _MatrixVariable("X", indices(X))
+        objective_lmi = _trace_lmi(n)
+    else:
+        variables["kappa"] = _MatrixVariable("kappa", indices(kappa.reshape(1, 1)))
+        objective_lmi = _objective_lmi(problem.x0)
     Cz, Dz = problem.output_matrices()
-    structured = [_objective_lmi(problem.x0)] + [
-        _vertex_lmi(A, problem.B, Cz, Dz, problem.margin) for A in problem.A_vertices
-    ]
+    structured = [objective_lmi] + [_vertex_lmi(A, problem.B, Cz, Dz, problem.margin) for A in problem.A_vertices]
     m = prog.num_vars()
     for lmi in structured:
         prog.AddLinearMatrixInequalityConstraint(_drake_matrices(lmi, variables, m), all_vars)
-    prog.AddLinearCost(kappa[0])
-    return TerminalCostProgram(prog, M, Y, kappa[0], original, structured, variables, scaling, problem)
+    if trace:
+        prog.AddLinearCost(problem.x0**2, 0.0, np.diag(X))
+        objective = None
+    else:
+        prog.AddLinearCost(kappa[0])
+        objective = kappa[0]
+    return TerminalCostProgram(prog, M, Y, objective, original, structured, variables, scaling, problem)
 
 
 # ----------------------------------------------------------------------------- results
@@ -518,7 +555,7 @@ class TerminalCostResult:
     L : (n, n) terminal weight M⁻¹ (cost units per state unit²).
     K : (p, n) stabilizing gain Y M⁻¹ (u = K x, input units per state unit).
     M, Y : the SDP solution.
-    kappa : optimal objective (≥ x₀ᵀ L x₀).
+    kappa : optimal objective (κ ≥ x₀ᵀ L x₀, or tr(diag(x₀)² X) ≥ tr(diag(x₀)² L) for the trace objective).
     solver : backend name; status : solver status string.
     residuals : solver residuals (primal/dual infeasibility, gap) and the minimum eigenvalue
         of every LMI binding of the program evaluated at the solution.
@@ -586,11 +623,14 @@ def _program_lmis(prog: MathematicalProgram) -> tuple[list[NDArray], list[NDArra
         Fs.append(stack)
     if prog.positive_semidefinite_constraints() or prog.linear_equality_constraints() or prog.linear_constraints():
         raise ValueError("the cvxopt backend supports programs with LMI constraints and linear costs only")
-    c = np.zeros(m)
+    return F0s, Fs, _cost_vector(prog)
+
+
+def _cost_vector(prog: MathematicalProgram) -> NDArray[np.float64]:
+    c = np.zeros(prog.num_vars())
     for b in prog.linear_costs():
-        idx = prog.FindDecisionVariableIndices(b.variables())
-        c[idx] += b.evaluator().a()
-    return F0s, Fs, c
+        c[prog.FindDecisionVariableIndices(b.variables())] += b.evaluator().a()
+    return c
 
 
 def _lmi_min_eigenvalues(F0s: list[NDArray], Fs: list[NDArray], x: NDArray) -> list[float]:
@@ -638,24 +678,27 @@ class _StructuredKkt:
             self._perm[name] = q
         self._m = num_vars
 
-    def hessian(self, S_list: list[NDArray]) -> NDArray[np.float64]:
-        """H over the decision variables for the block scalings S_k (see the class docstring).
+    def hessian(self, rti_list: list[NDArray]) -> NDArray[np.float64]:
+        """H over the decision variables for the block scalings rti_k (see the class docstring).
+
+        Products LᵀSL' are formed as (rtiᵀL)ᵀ(rtiᵀL') (Gram form, S = rti·rtiᵀ never formed),
+        which keeps the accuracy of the dense solver near the optimum where S is ill-conditioned.
 
         The Kronecker products of all blocks are summed per (variable, variable, kind) with one
         matrix product: Σ_k kron(P_k, Q_k) = reshuffle(Σ_k vec(P_k) vec(Q_k)ᵀ).
         """
         groups: dict[tuple[str, str, bool], tuple[list[NDArray], list[NDArray]]] = {}
-        for terms, S in zip(self._blocks, S_list):
-            SL = [S @ t.L for t in terms]
-            SR = [S @ t.R for t in terms]
+        for terms, rti in zip(self._blocks, rti_list):
+            Lh = [rti.T @ t.L for t in terms]
+            Rh = [rti.T @ t.R for t in terms]
             for a, ta in enumerate(terms):
                 for b, tb in enumerate(terms):
                     plain = groups.setdefault((ta.var, tb.var, False), ([], []))
-                    plain[0].append((tb.R.T @ SR[a]).T)  # c_a × c_b
-                    plain[1].append(ta.L.T @ SL[b])  # r_a × r_b
+                    plain[0].append(Rh[a].T @ Rh[b])  # c_a × c_b: (R_bᵀ S R_a)ᵀ
+                    plain[1].append(Lh[a].T @ Lh[b])  # r_a × r_b: L_aᵀ S L_b
                     cross = groups.setdefault((ta.var, tb.var, True), ([], []))
-                    cross[0].append((tb.L.T @ SR[a]).T)  # c_a × r_b
-                    cross[1].append(ta.L.T @ SR[b])  # r_a × c_b
+                    cross[0].append(Rh[a].T @ Lh[b])  # c_a × r_b: (L_bᵀ S R_a)ᵀ
+                    cross[1].append(Lh[a].T @ Rh[b])  # r_a × c_b: L_aᵀ S R_b
         Hf = np.zeros((self._nfull, self._nfull))
         for (va, vb, is_cross), (Ps, Qs) in groups.items():
             p0, q0 = Ps[0].shape, Qs[0].shape
@@ -675,8 +718,7 @@ class _StructuredKkt:
         from cvxopt import matrix, misc
 
         rti = [np.array(r) for r in W["rti"]]
-        S_list = [r @ r.T for r in rti]
-        H = self.hessian(S_list)
+        H = self.hessian(rti)
         H = 0.5 * (H + H.T)
         try:
             chol = scipy.linalg.cho_factor(H, lower=True, check_finite=False)
@@ -703,7 +745,7 @@ class _StructuredKkt:
         def solve(x, y, z):
             bx = np.array(x).ravel()
             bz = blocks(np.array(z).ravel())
-            scaled = np.concatenate([(S @ Z @ S).ravel(order="F") for S, Z in zip(S_list, bz)])
+            scaled = np.concatenate([(r @ ((r.T @ Z @ r) @ r.T)).ravel(order="F") for r, Z in zip(rti, bz)])
             gt = matrix(0.0, (self._m, 1))
             misc.sgemv(G, matrix(scaled), gt, dims, trans="T")
             ux = solve_h(bx + np.array(gt).ravel())
@@ -792,7 +834,7 @@ def _solve_cvxopt_impl(tcp: TerminalCostProgram, structured: bool, verbose: bool
     G = cvxopt.spmatrix(np.concatenate(vals).tolist(), np.concatenate(rows).tolist(), np.concatenate(cols).tolist(), size=(offset, m))
     h = cvxopt.matrix(np.concatenate([F0.ravel(order="F") for F0 in F0s]))
     dims = {"l": 0, "q": [], "s": [F0.shape[0] for F0 in F0s]}
-    options = {"show_progress": verbose, "maxiters": 50, "refinement": 3 if structured else 1, "abstol": 1e-7, "reltol": 1e-6, "feastol": 1e-7}
+    options = {"show_progress": verbose, "maxiters": 60, "refinement": 3 if structured else 1, **CVXOPT_TOLERANCES}
     kkt = _StructuredKkt(tcp.structured, tcp.variables, m, G, dims) if structured else "chol"
     sol = solvers.conelp(cvxopt.matrix(c), G, h, dims, kktsolver=kkt, options=options)
     x = np.array(sol["x"]).ravel() if sol["x"] is not None else np.full(m, np.nan)
@@ -858,7 +900,7 @@ def solve_program(tcp: TerminalCostProgram, backend: SdpBackend = SdpBackend.CVX
         )
     M = x[tcp.variables["M"].index]
     Y = x[tcp.variables["Y"].index]
-    kappa = float(x[tcp.variables["kappa"].index[0, 0]])
+    kappa = float(_cost_vector(tcp.prog) @ x)
     if tcp.scaling is not None:
         sc = tcp.scaling
         M = sc.D @ M @ sc.D
@@ -871,6 +913,11 @@ def solve_program(tcp: TerminalCostProgram, backend: SdpBackend = SdpBackend.CVX
     return TerminalCostResult(L, K, M, Y, kappa, backend.value, status, residuals, elapsed, ver)
 
 
+#: cvxopt stopping tolerances. The normal equations of this SDP lose accuracy once the relative
+#: gap is ~1e-4 (the iterates then wander), so ask for what double precision delivers here:
+#: feasibility 1e-6 and an objective within 0.1 % of the optimum. The decrease and stability
+#: of the design are verified independently afterwards.
+CVXOPT_TOLERANCES = {"abstol": 1e-7, "reltol": 1e-3, "feastol": 1e-6}
 #: Residuals accepted when cvxopt stops with status 'unknown' at its accuracy limit.
 NEAR_OPTIMAL_TOLERANCES = {"primal_infeasibility": 1e-5, "dual_infeasibility": 1e-3, "relative_gap": 1e-3}
 
@@ -902,6 +949,8 @@ def design_key(params: TiltrotorParams, weights: Weights, settings: TerminalCost
         "x0": settings.x0.value if isinstance(settings.x0, InitialState) else [repr(v) for v in settings.x0],
         "yaw": repr(float(settings.yaw)),
     }
+    if settings.objective is not TerminalObjective.INITIAL_STATE:  # keeps the keys of the shipped designs
+        payload["objective"] = settings.objective.value
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
@@ -1100,6 +1149,7 @@ __all__ = [
     "CACHE_ENV",
     "PACKAGE_DATA_DIR",
     "InitialState",
+    "TerminalObjective",
     "SdpBackend",
     "TerminalCostError",
     "TerminalCostProblem",
