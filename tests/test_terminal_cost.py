@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 
@@ -17,6 +18,7 @@ from tiltrotor_drake.terminal_cost import (
     TerminalCostError,
     TerminalCostProblem,
     TerminalCostSettings,
+    TerminalObjective,
     design_key,
     formulate_terminal_cost_program,
     solve_program,
@@ -111,15 +113,19 @@ def _small_problem(seed=1, n=5, p=2, vertices=3):
     return TerminalCostProblem(As, B, np.diag(rng.uniform(0.5, 2, n)), 0.3 * np.eye(p), np.ones(n), 1e-6)
 
 
-def test_structured_backend_agrees_with_independent_solvers():
-    problem = _small_problem()
+@pytest.mark.parametrize("objective", list(TerminalObjective))
+def test_structured_backend_agrees_with_independent_solvers(objective):
+    problem = dataclasses.replace(_small_problem(), objective=objective)
     prog = formulate_terminal_cost_program(problem)
     fast = solve_program(prog, SdpBackend.CVXOPT)
     dense = solve_program(prog, SdpBackend.CVXOPT_DENSE)
     clarabel = solve_program(prog, SdpBackend.DRAKE_CLARABEL)
     assert fast.kappa == pytest.approx(dense.kappa, rel=1e-5)
     assert fast.kappa == pytest.approx(clarabel.kappa, rel=1e-4)
-    assert fast.kappa >= problem.x0 @ fast.L @ problem.x0 * (1 - 1e-6)
+    bound = problem.x0 @ fast.L @ problem.x0 if objective is TerminalObjective.INITIAL_STATE else np.sum(
+        problem.x0**2 * np.diag(fast.L)
+    )
+    assert fast.kappa >= bound * (1 - 1e-6)
     np.testing.assert_allclose(fast.L, dense.L, rtol=1e-3, atol=1e-3 * np.abs(dense.L).max())
     # Without balancing the program is the literal (3.47); the optimum is the same up to the margin.
     literal = solve_program(formulate_terminal_cost_program(problem, balance=False), SdpBackend.CVXOPT)
@@ -169,6 +175,7 @@ def test_cache_key_depends_on_everything_that_defines_a_design():
         design_key(p, w, TerminalCostSettings(sample_time=0.01)),
         design_key(p, w, TerminalCostSettings(x0=InitialState.ONES)),
         design_key(p, w, TerminalCostSettings(margin=1e-4)),
+        design_key(p, w, TerminalCostSettings(objective=TerminalObjective.WEIGHTED_TRACE)),
     ]
     assert len(set(variants + [base])) == len(variants) + 1
 
@@ -193,6 +200,16 @@ def test_resolve_reproduces_the_committed_design_and_caches_it(tmp_path):
     assert hit is not None and np.array_equal(hit.L, fresh.L)
 
 
+@pytest.mark.slow
+def test_weighted_trace_design_of_the_tiltrotor():
+    settings = TerminalCostSettings(objective=TerminalObjective.WEIGHTED_TRACE)
+    a = solve_terminal_cost(settings=settings, use_cache=False, write_cache=False)
+    assert a.status == "optimal" and a.verification.ok and a.solve_time_s < 60
+    x0 = tc.build_problem(settings=settings).x0
+    assert a.kappa >= np.sum(x0**2 * np.diag(a.L)) * (1 - 1e-6)
+    # (that the trace objective fixes all of L is checked against cvxopt-dense and Clarabel on a small problem)
+
+
 def test_settings_and_problem_validation():
     with pytest.raises(ValueError, match="lower bound 0.5 > upper bound -0.5 on zdd"):
         TerminalCostSettings(acceleration_box=((-0.5, 0.5), (-0.5, 0.5), (0.5, -0.5)))
@@ -200,6 +217,8 @@ def test_settings_and_problem_validation():
         TerminalCostSettings(margin=0.0)
     with pytest.raises(ValueError, match="x0 must be an InitialState or 24"):
         TerminalCostSettings(x0=(1.0, 2.0))
+    with pytest.raises(ValueError, match="objective must be a TerminalObjective"):
+        TerminalCostSettings(objective="trace")
     with pytest.raises(ValueError, match="kind must be a ModelKind"):
         TerminalCostSettings(kind="incremental")
     with pytest.raises(ValueError, match="Q must be 2×2"):

@@ -15,15 +15,19 @@ infinite-horizon cost; the first LMI makes κ ≥ x₀ᵀ L x₀ (the objective 
 ε > 0 makes the decrease strictly negative (the top-left block also gives M ⪰ εI, so the
 separate M ≻ 0 of (3.47) is implied).
 
+The program is written in balanced coordinates (x = D x̂ with D from the Riccati solution
+at one vertex, u = Σ_λ^(−1/2) û): without that the interior-point iterates stall (eig(L)
+spans six decades). The objective can also be the weighted trace tr(diag(x₀)² L)
+(:class:`TerminalObjective`), which, unlike x₀ᵀ L x₀, determines every direction of L.
+
 The program is formulated in Drake's ``MathematicalProgram``
 (:func:`formulate_terminal_cost_program`). Backends (:class:`SdpBackend`) read the program's
 ``LinearMatrixInequalityConstraint`` bindings:
 
 * ``CVXOPT`` (default): cvxopt's ``conelp`` on the bindings' matrices with a KKT solver
   that forms the Schur complement from the Kronecker structure of the LMI (the matrix
-  variables enter as sym(L·X·Rᵀ)), so one interior-point iteration costs milliseconds
-  instead of seconds.
-* ``CVXOPT_DENSE``: cvxopt's own dense KKT solver on the same data (≈ 1–2 min here).
+  variables enter as sym(L·X·Rᵀ)): ≈ 3–5 s for either default design on 2 cores.
+* ``CVXOPT_DENSE``: cvxopt's own dense KKT solver on the same data (≈ 20–40 s).
 * ``DRAKE_CLARABEL``, ``DRAKE_SCS``, ``DRAKE_CSDP``: Drake's ``Solve`` (impractically slow or
   inaccurate at this size; kept for comparison on small problems).
 
