@@ -287,11 +287,11 @@ def _plain_closed_loop(mpc, x0, trajectory, steps, params):
 
 @pytest.fixture(scope="module")
 def recorded_run(designs):
-    """200 samples of NI-SSMPC with servo torques limited to ±0.5 N·m, from 0.5 m off the circle."""
+    """200 samples of NI-SSMPC with servo torques limited to ±0.3 N·m, from 0.3 m off the circle."""
     params = TiltrotorParams()
-    settings = _settings(NONINC, input_lower=(0.0, 0.0, -0.5, -0.5), input_upper=(17.0, 17.0, 0.5, 0.5))
+    settings = _settings(NONINC, input_lower=(0.0, 0.0, -0.3, -0.3), input_upper=(17.0, 17.0, 0.3, 0.3))
     mpc = make_mpc(designs[NONINC], settings)
-    x0 = hover_equilibrium(params).state((3.5, 0.0, 1.0))
+    x0 = hover_equilibrium(params).state((3.3, 0.0, 1.0))
     return mpc, _plain_closed_loop(mpc, x0, Circle(), 200, params)
 
 
@@ -303,14 +303,19 @@ def test_backends_agree_on_200_recorded_closed_loop_qps(recorded_run):
     n_with_active = 0
     tight = QpSolverSettings(clarabel_tol=1e-10)
     solvers = {b: make_qp_solver(b, mpc.nz, qps[0].n_rows, qps[0].has_bounds, tight) for b in QpBackend}
+    n_feasible = 0
     for qp in qps:
         results = {b: s.solve(qp) for b, s in solvers.items()}
+        if not results[QpBackend.DAQP].success:  # an infeasible sample: nobody may claim success
+            assert not any(r.success for r in results.values()), {b: r.detail for b, r in results.items()}
+            continue
+        n_feasible += 1
         for b, r in results.items():
             assert r.success, (b, r.detail)
         n_with_active += results[QpBackend.DAQP].n_active > 0
         for b in (QpBackend.CLARABEL, QpBackend.OSQP):
             np.testing.assert_allclose(results[b].z, results[QpBackend.DAQP].z, atol=1e-6)
-    assert n_with_active >= 50
+    assert n_feasible >= 150 and n_with_active >= 50
 
 
 def _simulate_prediction(design, x0_hat, moves, acc, N):
@@ -409,6 +414,7 @@ def test_log_vector_layout(designs):
     assert log["fallback_level"] == 0 and log["qp_status"] == int(QpStatus.OPTIMAL)
     assert log["qp_backend"] == QpBackend.DAQP.code and log["soft_qp_status"] == -1
     assert 0 < log["solve_time_s"] < 1.0 and log["cost"] == pytest.approx(0.0, abs=1e-12)
+    assert log["predicted_violation"] == 0.0
 
 
 # ----------------------------------------------------------------------------- Drake controller
@@ -492,8 +498,12 @@ def test_tracks_the_circle_with_table_4_disturbances(kind, designs):
     mse = np.mean((X[:3] - R[:3]) ** 2, axis=1)
     assert np.all(mse < 0.005), mse
     assert np.all(U >= np.array(INPUT_LOWER)[:, None] - 1e-9) and np.all(U <= np.array(INPUT_UPPER)[:, None] + 1e-9)
-    levels = logs["mpc_log"].data()[LOG_FIELDS.index("fallback_level")]
+    log = logs["mpc_log"].data()[:, 1:]  # entry 0 is published before the first update
+    levels = log[LOG_FIELDS.index("fallback_level")]
     assert np.mean(levels == 0) > 0.99
+    # Whenever the hard QP was feasible, the applied plan keeps the predicted states in the moving box.
+    violation = log[LOG_FIELDS.index("predicted_violation")]
+    assert np.all(violation[levels == 0] <= 1e-5)
 
 
 def test_bench_reports_medians_and_p95():

@@ -39,7 +39,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
-from tiltrotor_drake.control.qp import QpBackend, QpData, QpResult, QpSolverSettings, make_qp_solver
+from tiltrotor_drake.control.qp import (
+    QpBackend,
+    QpData,
+    QpResult,
+    QpSolverSettings,
+    check_solution,
+    make_qp_solver,
+)
 
 _log = logging.getLogger(__name__)
 
@@ -354,7 +361,7 @@ class Plan:
 #: Names of the entries of :meth:`MpcStep.log_vector` (the controller's ``mpc_log`` output).
 LOG_FIELDS: tuple[str, ...] = (
     "solve_time_s", "qp_backend", "qp_status", "qp_iterations", "qp_active_constraints",
-    "fallback_level", "cost", "soft_qp_status",
+    "fallback_level", "cost", "soft_qp_status", "predicted_violation",
 )
 
 
@@ -374,6 +381,9 @@ class MpcStep:
     cost : J of the applied solution including its constant term, slacks excluded
         (NaN on levels 2–3).
     solve_time_s : wall time of the whole sample (build + every solve) [s].
+    predicted_violation : largest violation of the hard constraints (input box and the
+        moving state box over the horizon) by the applied plan, in the rows' units
+        (≈ 0 on level 0, the relaxation actually used on level 1, NaN on levels 2–3).
     """
 
     u: NDArray[np.float64]
@@ -385,6 +395,7 @@ class MpcStep:
     predicted_states: NDArray[np.float64]
     cost: float
     solve_time_s: float
+    predicted_violation: float = math.nan
 
     @property
     def applied(self) -> QpResult | None:
@@ -405,6 +416,7 @@ class MpcStep:
         return np.array([
             self.solve_time_s, r.backend.code, int(r.status), r.iterations, r.n_active,
             int(self.level), self.cost, int(self.soft.status) if self.soft is not None else -1,
+            self.predicted_violation,
         ], dtype=float)
 
 
@@ -698,11 +710,15 @@ class _SsMpc:
         u_err = self._u_error_from_move(moves[0], u_error_prev)
         predicted = (P @ z + f).reshape(self.N, self.n)
         # J of (3.15)/(4.32) with its constant, slacks excluded.
-        cost = (hard.objective if level is FallbackLevel.HARD_QP else data.objective(z)) + c
+        if level is FallbackLevel.HARD_QP:
+            cost, violation = hard.objective + c, hard.max_violation
+        else:
+            cost = data.objective(z) + c
+            violation = check_solution(data, z, self.settings.qp)[0]
         if level is not FallbackLevel.HARD_QP:
             _log.info("%s: applied %s", type(self).__name__, level.name)
         return MpcStep(u_ref0 + u_err, u_err, level, Plan(moves.copy(), 0), hard, soft, predicted, cost,
-                       time.perf_counter() - t0)
+                       time.perf_counter() - t0, violation)
 
 
 class NonIncrementalMpc(_SsMpc):

@@ -65,10 +65,10 @@ class MpcController(LeafSystem):
     -------
     control : 4
         u = (f_r, f_l, τ_r, τ_l) [N, N, N·m, N·m], held between samples.
-    mpc_log : 8
+    mpc_log : 9
         Per-sample log in the order of :data:`~tiltrotor_drake.control.mpc.LOG_FIELDS`
         (solve time [s], backend code, QP status, iterations, active constraints,
-        fallback level, cost, soft-QP status), held between samples.
+        fallback level, cost, soft-QP status, predicted violation), held between samples.
     mpc_prediction : 3·N
         Predicted positions x_r(k+i) + x̃(k+i) of the applied plan, i = 1…N, as
         [x, y, z] per sample [m] (the reference positions on fallback levels 2–3).
