@@ -116,13 +116,13 @@ def test_controller_ports_sampling_and_integral_state():
     np.testing.assert_allclose(u1, eq.u - K @ np.r_[error, SAMPLE_TIME * error[[0, 1, 2, 5]]], atol=1e-12)
 
 
-def _closed_loop(disturbed: bool, duration: float = 100.0):
+def _closed_loop(disturbed: bool, duration: float = 100.0, controller: LqrController | None = None):
     builder = DiagramBuilder()
     plant = builder.AddSystem(TiltrotorPlant())
     plant.set_name("plant")
     reference = builder.AddSystem(ReferenceSource(Circle()))
     reference.set_name("reference")
-    controller = builder.AddSystem(LqrControllerSystem())
+    controller = builder.AddSystem(LqrControllerSystem(controller))
     controller.set_name("lqr")
     saturation = builder.AddSystem(Saturation([0.0, 0.0, -2.0, -2.0], [17.0, 17.0, 2.0, 2.0]))
     builder.Connect(controller.GetOutputPort("control"), saturation.get_input_port())
@@ -161,3 +161,12 @@ def test_lqr_tracks_the_circle_of_chapter_5(disturbed, bound, capsys):
     assert np.all(np.abs(X[10:]).max(axis=1) < 3.0)  # Section 4.3.4 rate limits
     # the integral action removes the steady error of the constant disturbances by the end
     assert np.abs(err[:3, -1]).max() < 0.01
+
+
+@pytest.mark.slow
+def test_scheduled_lqr_tracks_the_circle():
+    scheduled = LqrController(settings=LqrSettings(schedule=GainSchedule.REFERENCE_ACCELERATION, schedule_resolution=0.02))
+    X, R, _ = _closed_loop(False, duration=30.0, controller=scheduled)
+    mse = ((X[:3] - R[:3]) ** 2).mean(axis=1)
+    assert np.all(mse < 1e-3)
+    assert len(scheduled._memo) > 1  # the gain was really re-computed along the circle
