@@ -67,8 +67,13 @@ def designs() -> dict[ControllerKind, MpcDesign]:
 
 
 def _settings(kind: ControllerKind, **changes) -> MpcSettings:
+    """The dissertation's settings on the DAQP path (the default backend is Clarabel), with ``changes``."""
     base = IncrementalMpcSettings() if kind is INC else NonIncrementalMpcSettings()
-    return base.replace(**changes) if changes else base
+    return base.replace(**{"backend": QpBackend.DAQP, **changes})
+
+
+def _mpc(design: MpcDesign, **changes):
+    return make_mpc(design, _settings(design.kind, **changes))
 
 
 def _hover_reference():
@@ -97,7 +102,7 @@ def test_settings_defaults_follow_the_dissertation():
     np.testing.assert_allclose(hi[10:20], 3.0)
     np.testing.assert_allclose(hi[20:], 0.5)
     np.testing.assert_allclose(lo[3:], -hi[3:])
-    assert inc.backend is QpBackend.DAQP and inc.max_plan_shifts == 4
+    assert inc.backend is QpBackend.CLARABEL and inc.max_plan_shifts == 4
 
 
 @pytest.mark.parametrize(
@@ -171,7 +176,7 @@ def _block_diag(blocks):
 def test_first_move_equals_closed_form(kind, designs, model, weights, rng):
     """Constraints inactive: the QP's moves equal (4.14) (I-SSMPC) / (4.34) (NI-SSMPC) to 1e-8."""
     design = designs[kind]
-    mpc = make_mpc(design)
+    mpc = _mpc(design)
     N, M = mpc.N, mpc.M
     acc = np.array([0.2, -0.1, 0.3])
     mk = ModelKind.INCREMENTAL if kind is INC else ModelKind.NONINCREMENTAL
@@ -213,7 +218,7 @@ def test_riccati_terminal_weight_and_M_equal_N_give_the_lqr_gain(N, model, weigh
     Q, R = weights.state_weight(), weights.input_weight()
     K, S = discrete_lqr(A, B, Q, R)
     design = MpcDesign.from_matrices(NONINC, A, B, Q, R, S, K)
-    mpc = NonIncrementalMpc(design, NonIncrementalMpcSettings(prediction_horizon=N, control_horizon=N,
+    mpc = NonIncrementalMpc(design, NonIncrementalMpcSettings(prediction_horizon=N, control_horizon=N, backend="daqp",
                                                               state_constraints=False, input_constraints=False))
     np.testing.assert_allclose(mpc.unconstrained_gain(), -K, rtol=1e-6, atol=1e-6 * np.abs(K).max())
     x_r, u_r, acc = _hover_reference()
@@ -233,16 +238,16 @@ def _spectral_radius(mpc, model) -> float:
 @pytest.mark.parametrize("kind", list(ControllerKind))
 def test_terminal_cost_is_what_makes_the_short_horizon_stable(kind, designs, model):
     """Hover model, unconstrained, N = 5 (M = 1 / 2): stable with the LMI's L, unstable with L = Σ_ρ."""
-    with_lmi = _spectral_radius(make_mpc(designs[kind]), model)
+    with_lmi = _spectral_radius(_mpc(designs[kind]), model)
     stage_only = designs[kind].replace(terminal_weight=designs[kind].state_weight)
-    without = _spectral_radius(make_mpc(stage_only), model)
+    without = _spectral_radius(_mpc(stage_only), model)
     assert with_lmi < 1.0 < without
 
 
 def test_time_varying_prediction_uses_the_future_accelerations(designs, model):
     """TV prediction with a constant acceleration sequence equals the frozen one; a varying one differs."""
     design = designs[NONINC]
-    frozen = make_mpc(design)
+    frozen = _mpc(design)
     tv = make_mpc(design, _settings(NONINC, prediction=PredictionModel.TIME_VARYING))
     x_r, u_r, _ = _hover_reference()
     x_error = 0.01 * np.ones(24)
@@ -376,14 +381,14 @@ class _FailingSolver:
 @pytest.mark.parametrize("kind", list(ControllerKind))
 def test_fallback_chain_shifted_plan_then_lqr(kind, designs, caplog):
     design = designs[kind]
-    good = make_mpc(design)
+    good = _mpc(design)
     x_r, u_r, acc = _hover_reference()
     x_error = np.zeros(24)
     x_error[0] = 0.05
     u_prev = np.zeros(4)
     first = _solve(good, x_error, u_prev, u_r, x_r, acc)
     assert first.level is FallbackLevel.HARD_QP and first.plan.age == 0
-    broken = make_mpc(design)
+    broken = _mpc(design)
     broken._hard = broken._soft = _FailingSolver()
     with caplog.at_level(logging.INFO, logger="tiltrotor_drake.control.mpc"):
         shifted = _solve(broken, x_error, first.u_error, u_r, x_r, acc, first.plan)
@@ -407,7 +412,7 @@ def test_fallback_chain_shifted_plan_then_lqr(kind, designs, caplog):
 
 
 def test_log_vector_layout(designs):
-    mpc = make_mpc(designs[NONINC])
+    mpc = _mpc(designs[NONINC])
     x_r, u_r, acc = _hover_reference()
     step = mpc.solve(np.zeros(24), u_r, x_r, acc)
     log = dict(zip(LOG_FIELDS, step.log_vector()))
@@ -430,7 +435,7 @@ def _run_diagram(mpc, trajectory, x0, duration, disturbances=None, log_period=No
 
 
 def test_controller_ports_and_names(designs):
-    dut = MpcController(make_mpc(designs[INC]), hover_equilibrium().u)
+    dut = MpcController(_mpc(designs[INC]), hover_equilibrium().u)
     assert dut.get_name() == "i_ssmpc"
     assert dut.get_input_port(0).get_name() == "state" and dut.get_input_port(0).size() == 20
     assert dut.get_input_port(1).get_name() == "reference" and dut.get_input_port(1).size() == 27
@@ -438,7 +443,7 @@ def test_controller_ports_and_names(designs):
     assert dut.GetOutputPort("mpc_log").size() == len(LOG_FIELDS)
     assert dut.GetOutputPort("mpc_prediction").size() == 3 * 5
     with pytest.raises(ValueError, match="initial_input"):
-        MpcController(make_mpc(designs[INC]), np.zeros(3))
+        MpcController(_mpc(designs[INC]), np.zeros(3))
 
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
@@ -447,7 +452,7 @@ def test_zero_order_hold_and_discrete_memory(kind, designs):
     params = TiltrotorParams()
     x0 = np.zeros(20)
     x0[0], x0[2] = 3.0, 1.0
-    logs, controller, cctx = _run_diagram(make_mpc(designs[kind]), Circle(), x0, 0.25, log_period=0.001)
+    logs, controller, cctx = _run_diagram(_mpc(designs[kind]), Circle(), x0, 0.25, log_period=0.001)
     u, t = logs["control"].data(), logs["control"].sample_times()
     changes = t[1:][np.any(np.abs(np.diff(u, axis=1)) > 0, axis=0)]
     assert changes.size >= 10
@@ -472,7 +477,7 @@ def test_start_outside_the_state_box_falls_back_and_recovers(kind, designs, capl
     x0 = np.zeros(20)
     x0[0], x0[2] = 4.1, 1.0
     with caplog.at_level(logging.INFO, logger="tiltrotor_drake.control.mpc"):
-        logs, *_ = _run_diagram(make_mpc(designs[kind]), Hover((3.9, 0.0, 1.0)), x0, 3.0)
+        logs, *_ = _run_diagram(_mpc(designs[kind]), Hover((3.9, 0.0, 1.0)), x0, 3.0)
     # The logger publishes at t = 0 before the first update: drop that entry.
     levels = logs["mpc_log"].data()[LOG_FIELDS.index("fallback_level")][1:]
     assert levels[0] == FallbackLevel.SOFT_QP  # from the first sample
@@ -487,12 +492,15 @@ def test_start_outside_the_state_box_falls_back_and_recovers(kind, designs, capl
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kind", list(ControllerKind))
-def test_tracks_the_circle_with_table_4_disturbances(kind, designs):
+@pytest.mark.parametrize(
+    "kind, backend",
+    [(INC, QpBackend.DAQP), (NONINC, QpBackend.DAQP), (NONINC, QpBackend.CLARABEL)],
+)
+def test_tracks_the_circle_with_table_4_disturbances(kind, backend, designs):
     """Chapter 5: 100 s circle, Table 4 steps, TiltrotorPlant: MSE of x, y, z < 0.005 m² and inputs in bounds."""
     x0 = np.zeros(20)
     x0[0], x0[2] = 3.0, 1.0  # q(0) = [3, 0, 1, 0, …], angles at zero (Chapter 5)
-    logs, *_ = _run_diagram(make_mpc(designs[kind]), Circle(), x0, 100.0, TABLE_4)
+    logs, *_ = _run_diagram(_mpc(designs[kind], backend=backend), Circle(), x0, 100.0, TABLE_4)
     X, R, U = logs["state"].data(), logs["reference"].data(), logs["control"].data()
     assert X.shape[1] >= 8334
     mse = np.mean((X[:3] - R[:3]) ** 2, axis=1)
@@ -519,7 +527,7 @@ def test_integral_limit_modes(designs):
     """Anti-windup clamps ξ and leaves the integral rows out of the QP; QP_ROWS bounds the predicted ξ."""
     design = designs[NONINC]
     x_r, u_r, acc = _hover_reference()
-    clamp = make_mpc(design)
+    clamp = _mpc(design)
     rows = make_mpc(design, _settings(NONINC, integral_limit=IntegralLimit.QP_ROWS))
     x_error = np.zeros(24)
     x_error[0], x_error[20] = 0.3, 0.499  # ξ_x close to its bound 0.5 and growing
@@ -538,7 +546,7 @@ def test_integral_limit_modes(designs):
 def test_logged_cost_is_the_objective_of_the_applied_moves(kind, designs, rng):
     """cost = Σ x̂ᵀΣ_ρx̂ + x̂_NᵀLx̂_N + Σ vᵀΣ_λv, recomputed from a simulation of the model."""
     design = designs[kind]
-    mpc = make_mpc(design)
+    mpc = _mpc(design)
     x_r, u_r, acc = _hover_reference()
     x_error = 0.02 * rng.standard_normal(24)
     u_prev = 0.05 * rng.standard_normal(4)

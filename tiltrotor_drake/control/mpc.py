@@ -142,7 +142,8 @@ class MpcSettings:
     integral_limit : IntegralLimit
         How the integral-state bounds are enforced (default: anti-windup clamp).
     backend : QpBackend
-        QP solver (a string is parsed once, here).
+        QP solver (a string is parsed once, here): Clarabel by default (accurate),
+        DAQP for the fast path, OSQP.
     soft_penalty : float
         ℓ₁ weight per unit of normalized slack in the soft QP (an exact penalty: it must
         exceed the multipliers of the state constraints).
@@ -165,7 +166,7 @@ class MpcSettings:
     state_constraints: bool = True
     prediction: PredictionModel = PredictionModel.FROZEN
     integral_limit: IntegralLimit = IntegralLimit.ANTI_WINDUP
-    backend: QpBackend = QpBackend.DAQP
+    backend: QpBackend = QpBackend.CLARABEL
     soft_penalty: float = 1e3
     soft_quadratic: float = 1.0
     max_plan_shifts: int | None = None
