@@ -33,7 +33,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field, fields
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -47,6 +47,11 @@ from tiltrotor_drake.control.qp import (
     check_solution,
     make_qp_solver,
 )
+
+if TYPE_CHECKING:
+    from tiltrotor_drake.linearization import DiscreteErrorModel, Weights
+    from tiltrotor_drake.params import TiltrotorParams
+    from tiltrotor_drake.terminal_cost import TerminalCostSettings
 
 _log = logging.getLogger(__name__)
 
@@ -816,7 +821,7 @@ class TerminalWeight(enum.Enum):
     STAGE = "stage"  #: L = Σ_ρ (no terminal cost beyond the stage weight)
 
 
-def affine_basis(model, kind: ControllerKind) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def affine_basis(model: DiscreteErrorModel, kind: ControllerKind) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(A_basis (4, n, n), B) of a :class:`~tiltrotor_drake.linearization.DiscreteErrorModel`.
 
     A_basis[0] = A_z(0), A_basis[1+j] = A_z(e_j) − A_z(0). Exact for forward Euler (A_z is
@@ -832,11 +837,11 @@ def affine_basis(model, kind: ControllerKind) -> tuple[NDArray[np.float64], NDAr
 
 def build_design(
     kind: ControllerKind,
-    params=None,
-    weights=None,
+    params: TiltrotorParams | None = None,
+    weights: Weights | None = None,
     terminal: TerminalWeight = TerminalWeight.LMI,
-    model=None,
-    terminal_settings=None,
+    model: DiscreteErrorModel | None = None,
+    terminal_settings: TerminalCostSettings | None = None,
 ) -> MpcDesign:
     """The dissertation's design of one MPC from the plant parameters.
 

@@ -7,9 +7,12 @@ discrete state, and holds the input between samples.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, Diagram, DiscreteValues, LeafSystem
+from pydrake.systems.primitives import VectorLogSink
 
 from tiltrotor_drake.control.mpc import (
     LOG_FIELDS,
@@ -21,6 +24,9 @@ from tiltrotor_drake.control.mpc import (
     NonIncrementalMpc,
     Plan,
 )
+from tiltrotor_drake.equilibrium import Equilibrium
+from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.systems.disturbances import DisturbanceStep
 from tiltrotor_drake.systems.reference import (
     REFERENCE_ACCELERATION,
     REFERENCE_INPUT,
@@ -100,7 +106,7 @@ class MpcController(LeafSystem):
         mpc: IncrementalMpc | NonIncrementalMpc,
         initial_input: NDArray[np.float64] | None = None,
         trajectory: Trajectory | None = None,
-        equilibrium=None,
+        equilibrium: Equilibrium | None = None,
     ) -> None:
         super().__init__()
         if not isinstance(mpc, IncrementalMpc | NonIncrementalMpc):
@@ -209,11 +215,11 @@ class MpcController(LeafSystem):
 def MakeMpcClosedLoopDiagram(
     mpc: IncrementalMpc | NonIncrementalMpc,
     trajectory: Trajectory,
-    params=None,
-    disturbance_steps=None,
+    params: TiltrotorParams | None = None,
+    disturbance_steps: Sequence[DisturbanceStep] | None = None,
     log_period: float | None = None,
     use_future_reference: bool = False,
-):
+) -> tuple[Diagram, LeafSystem, MpcController, dict[str, VectorLogSink]]:
     """TiltrotorPlant + ReferenceSource (+ StepDisturbanceSource) + :class:`MpcController`, with loggers.
 
     Parameters
@@ -234,7 +240,6 @@ def MakeMpcClosedLoopDiagram(
     from pydrake.systems.primitives import LogVectorOutput
 
     from tiltrotor_drake.equilibrium import hover_equilibrium
-    from tiltrotor_drake.params import TiltrotorParams
     from tiltrotor_drake.systems.disturbances import StepDisturbanceSource
     from tiltrotor_drake.systems.plant import TiltrotorPlant
     from tiltrotor_drake.systems.reference import ReferenceSource
