@@ -115,3 +115,17 @@ def test_cli_run_bad_scenario_is_one_line(tmp_path, capsys):
     assert cli_main([str(bad)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "controller.kind" in err
+
+
+def test_cli_record_writes_meshcat_html_or_skips_viewer(tmp_path, capsys):
+    """With Meshcat: a self-contained HTML animation of the run; without (DRAKE_ALLOW_NETWORK=none): the run still completes."""
+    from tiltrotor_drake.visualization import StartMeshcatIfAvailable
+
+    out = tmp_path / "rec"
+    code = cli_main([str(DIAGRAMS[0].parent / "hover_gust.yaml"), "--out", str(out), "--record", "--set", "duration=1.0", "--no-progress"])
+    assert code == 0 and (out / "timeseries.parquet").exists()
+    if StartMeshcatIfAvailable() is None:
+        assert not (out / "meshcat.html").exists()
+        pytest.skip("Meshcat unavailable here: the viewer part is skipped, the run was checked")
+    html = (out / "meshcat.html").read_text()
+    assert len(html) > 10_000 and "animation" in html.lower()

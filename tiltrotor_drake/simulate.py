@@ -116,9 +116,15 @@ def run_scenario(
     meshcat=None,
     progress: bool = False,
     wall_time_limit: float | None = None,
-    record: bool = False,
+    record: str | pathlib.Path | None = None,
 ) -> Results:
-    """Build the closed-loop diagram of ``scenario``, simulate ``scenario.duration`` s and collect Results."""
+    """Build the closed-loop diagram of ``scenario``, simulate ``scenario.duration`` s and collect Results.
+
+    ``meshcat``: show the run live (the vehicle, reference path, load trail and the MPC's
+    predicted horizon); ``record``: with ``meshcat``, also save a self-contained HTML
+    animation at this path (``Results.extras["recording"]``). ``wall_time_limit`` [s]
+    stops the run with status ``timeout``.
+    """
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import EventStatus
 
@@ -155,9 +161,9 @@ def run_scenario(
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
-    visualizer = handles.get("visualizer")
-    if record and visualizer is not None:
-        visualizer.StartRecording(set_transforms_while_recording=False)
+    scene = handles.get("scene")
+    if record is not None and scene is not None:
+        scene.StartRecording()
     simulator.Initialize()
     bar = None
     if progress:
@@ -181,13 +187,12 @@ def run_scenario(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t_start
-    if record and visualizer is not None:
-        visualizer.StopRecording()
-        visualizer.PublishRecording()
+    extras: dict[str, Any] = {"handles": handles, "diagram": diagram, "simulator": simulator}
+    if record is not None and scene is not None:
+        extras["recording"] = scene.SaveRecording(record, root)
     frame = _frame_from_logs(handles, root)
     metrics = compute_metrics(frame, input_bounds(scenario)) if len(frame) > 1 else {}
-    return Results(scenario, frame, metrics, stop["status"], stop["reason"], wall, root.get_time(),
-                   extras={"handles": handles, "diagram": diagram})
+    return Results(scenario, frame, metrics, stop["status"], stop["reason"], wall, root.get_time(), extras=extras)
 
 
 def cli_main(argv: list[str] | None = None) -> int:
@@ -216,16 +221,15 @@ def cli_main(argv: list[str] | None = None) -> int:
         meshcat = StartMeshcatIfAvailable()
         if meshcat is None:
             print("tiltrotor run: Meshcat is not available here (DRAKE_ALLOW_NETWORK?); running without it", file=sys.stderr)
-    results = run_scenario(scenario, meshcat=meshcat, progress=not args.no_progress, record=args.record and meshcat is not None)
+    record = pathlib.Path(args.out) / "meshcat.html" if args.record and meshcat is not None else None
+    results = run_scenario(scenario, meshcat=meshcat, progress=not args.no_progress, record=record)
     print(f"{scenario.name}: {results.status}{' (' + results.reason + ')' if results.reason else ''}; "
           f"{results.simulated_time:.1f} s simulated in {results.wall_time:.1f} s (RTF {results.real_time_factor:.1f})")
     keys = [f"mse_{c}" for c in ("x", "y", "z", "gamma_1", "gamma_2")] + [f"tv_{u}" for u in INPUT_NAMES]
     print("  " + "  ".join(f"{k}={results.metrics[k]:.4g}" for k in keys if k in results.metrics))
     if args.out:
         paths = results.save(args.out)
-        if args.record and meshcat is not None:
-            html = pathlib.Path(args.out) / "meshcat.html"
-            html.write_text(meshcat.StaticHtml())
-            paths["html"] = html
+        if "recording" in results.extras:
+            paths["html"] = results.extras["recording"]
         print(f"  wrote {len(paths)} files to {args.out}")
     return 0 if results.status == "ok" else 1
