@@ -146,6 +146,13 @@ class MpcSettings:
         Frozen A_z(k) or the time-varying A_z(k+j).
     integral_limit : IntegralLimit
         How the integral-state bounds are enforced (default: anti-windup clamp).
+    constraint_horizon : int
+        Extra samples T after k+N on which the state box is also imposed, predicted with
+        the design's terminal policy v = K_t·x̂ (the policy L is designed for). 0 (the
+        dissertation) bounds x̂(k+1…k+N) only. With N = 5 (60 ms) the box on the attitude
+        is then not recursively feasible: from large errors the MPC drives θ onto its
+        bound and holds it there until the rotor tilts drift away; T = 10 (120 ms more)
+        removes this (measured: recovers from 1.5 m, outside the box).
     backend : QpBackend
         QP solver (a string is parsed once, here): Clarabel by default (accurate),
         DAQP for the fast path, OSQP.
@@ -171,6 +178,7 @@ class MpcSettings:
     state_constraints: bool = True
     prediction: PredictionModel = PredictionModel.FROZEN
     integral_limit: IntegralLimit = IntegralLimit.ANTI_WINDUP
+    constraint_horizon: int = 0
     backend: QpBackend = QpBackend.CLARABEL
     soft_penalty: float = 1e3
     soft_quadratic: float = 1.0
@@ -209,6 +217,9 @@ class MpcSettings:
                                  f"got {self.integral_limit!r}") from None
         if not isinstance(self.integral_limit, IntegralLimit):
             raise ValueError(f"integral_limit must be an IntegralLimit, got {self.integral_limit!r}")
+        if isinstance(self.constraint_horizon, bool) or not isinstance(self.constraint_horizon, int) \
+                or self.constraint_horizon < 0:
+            raise ValueError(f"constraint_horizon must be a non-negative integer, got {self.constraint_horizon!r}")
         object.__setattr__(self, "backend", QpBackend.parse(self.backend))
         _positive("soft_penalty", self.soft_penalty)
         _positive("soft_quadratic", self.soft_quadratic)
@@ -290,6 +301,9 @@ class MpcDesign:
         L, the last block of W_y (4.12).
     lqr_gain : (4, 24)
         K of the LQR fallback, ũ = −K·x̃ (24-state error).
+    terminal_gain : (4, n) or None
+        K_t of the terminal policy v = K_t·x̂ that L is designed for (the LMI's K = Y·M⁻¹);
+        needed only with ``MpcSettings.constraint_horizon`` > 0.
     """
 
     kind: ControllerKind
@@ -299,6 +313,7 @@ class MpcDesign:
     input_weight: NDArray[np.float64]
     terminal_weight: NDArray[np.float64]
     lqr_gain: NDArray[np.float64]
+    terminal_gain: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.kind, ControllerKind):
@@ -313,6 +328,9 @@ class MpcDesign:
         object.__setattr__(self, "terminal_weight",
                            _symmetric_psd("MpcDesign.terminal_weight", self.terminal_weight, n, False))
         object.__setattr__(self, "lqr_gain", _array("MpcDesign.lqr_gain", self.lqr_gain, (N_INPUT, N_ERROR)))
+        if self.terminal_gain is not None:
+            object.__setattr__(self, "terminal_gain",
+                               _array("MpcDesign.terminal_gain", self.terminal_gain, (N_INPUT, n)))
 
     @property
     def num_states(self) -> int:
@@ -342,12 +360,13 @@ class MpcDesign:
         input_weight: ArrayLike,
         terminal_weight: ArrayLike,
         lqr_gain: ArrayLike,
+        terminal_gain: ArrayLike | None = None,
     ) -> MpcDesign:
         """A design whose A_z does not depend on the reference acceleration."""
         A = np.asarray(A, dtype=float)
         basis = np.zeros((4,) + A.shape)
         basis[0] = A
-        return cls(kind, basis, B, state_weight, input_weight, terminal_weight, lqr_gain)
+        return cls(kind, basis, B, state_weight, input_weight, terminal_weight, lqr_gain, terminal_gain)
 
 
 @dataclass(frozen=True)
@@ -469,20 +488,23 @@ class _SsMpc:
         nc = N_PHYSICAL if self._clamp_integral else N_ERROR
         self._nx_c = nc if settings.state_constraints else 0
         self._x_lo, self._x_hi = lo, hi
-        self._int_lo = np.broadcast_to(lo[N_PHYSICAL:], (N, N_ERROR - N_PHYSICAL))
-        self._int_hi = np.broadcast_to(hi[N_PHYSICAL:], (N, N_ERROR - N_PHYSICAL))
         self._input_rows = self._num_input_rows()
         self._has_bounds = settings.input_constraints and self._input_rows == 0
-        self._hard = make_qp_solver(settings.backend, self.nz, self._input_rows + N * self._nx_c,
+        # Constraint horizon: T more samples under the terminal policy (closed loop A + B·K_t).
+        self._T = settings.constraint_horizon if self._nx_c else 0
+        if self._T and design.terminal_gain is None:
+            raise ValueError("constraint_horizon > 0 needs MpcDesign.terminal_gain (the terminal policy K_t)")
+        n_state_samples = N + self._T
+        self._hard = make_qp_solver(settings.backend, self.nz, self._input_rows + n_state_samples * self._nx_c,
                                     self._has_bounds, settings.qp)
         # Soft QP: [z; s], one slack per constrained component, scaled by the half-width of its box.
         self._soft = None
         if self._nx_c:
             width = np.where(np.isfinite(hi - lo), 0.5 * (hi - lo), 1.0)[:nc]
             width = np.where(width > 0, width, 1.0)
-            self._E = np.tile(np.diag(width), (N, 1))  # (N·nc, nc), constant
+            self._E = np.tile(np.diag(width), (n_state_samples, 1))  # ((N+T)·nc, nc), constant
             self._soft = make_qp_solver(settings.backend, self.nz + self._nx_c,
-                                        self._input_rows + 2 * N * self._nx_c, True, settings.qp)
+                                        self._input_rows + 2 * n_state_samples * self._nx_c, True, settings.qp)
 
     # ------------------------------------------------------------------ per-controller hooks
     def _num_input_rows(self) -> int:
@@ -555,21 +577,38 @@ class _SsMpc:
             c += float(vt @ Wv)
         return H, g, c
 
-    def _state_rows(self, P: NDArray[np.float64], f: NDArray[np.float64], x_ref: NDArray[np.float64]):
-        """Rows and bounds of (4.20): x_min − x_r(k+i) − (Q·x̂)_i ≤ (P·z)_i ≤ x_max − x_r(k+i) − (Q·x̂)_i."""
-        N, n, nz, nc = self.N, self.n, self.nz, self._nx_c
-        if n == nc:
+    def _state_rows(self, P: NDArray[np.float64], f: NDArray[np.float64], x_ref: NDArray[np.float64],
+                    A: NDArray[np.float64] | None = None):
+        """Rows and bounds of (4.20): x_min − x_r(k+i) − (Q·x̂)_i ≤ (P·z)_i ≤ x_max − x_r(k+i) − (Q·x̂)_i.
+
+        Only the first nc states are bounded (not ũ(k−1), nor ξ with the anti-windup clamp).
+        With a constraint horizon T, rows for x̂(k+N+j) = Φʲ·x̂(k+N), Φ = A + B·K_t, j = 1…T
+        follow (reference held at x_r(k+N); ``A`` is the frozen A or the last of the sequence).
+        """
+        N, n, nz, nc, T = self.N, self.n, self.nz, self._nx_c, self._T
+        if T == 0 and n == nc:
             C, free = P, f.reshape(N, n)
-        else:  # only the first nc states are bounded (not ũ(k−1), nor ξ with the anti-windup clamp)
-            C = np.ascontiguousarray(P.reshape(N, n, nz)[:, :nc, :]).reshape(N * nc, nz)
-            free = f.reshape(N, n)[:, :nc]
-        lo = np.empty((N, nc))
-        hi = np.empty((N, nc))
-        np.subtract(self._x_lo[:N_PHYSICAL], x_ref, out=lo[:, :N_PHYSICAL])
-        np.subtract(self._x_hi[:N_PHYSICAL], x_ref, out=hi[:, :N_PHYSICAL])
+        else:
+            X = np.empty((N + T, n, nz + 1))  # [P | f] per predicted sample
+            X[:N, :, :nz] = P.reshape(N, n, nz)
+            X[:N, :, nz] = f.reshape(N, n)
+            if T:
+                Phi = (A if A.ndim == 2 else A[-1]) + self.design.B @ self.design.terminal_gain
+                for j in range(N, N + T):
+                    np.matmul(Phi, X[j - 1], out=X[j])
+            C = np.ascontiguousarray(X[:, :nc, :nz]).reshape((N + T) * nc, nz)
+            free = X[:, :nc, nz]
+        lo = np.empty((N + T, nc))
+        hi = np.empty((N + T, nc))
+        np.subtract(self._x_lo[:N_PHYSICAL], x_ref, out=lo[:N, :N_PHYSICAL])
+        np.subtract(self._x_hi[:N_PHYSICAL], x_ref, out=hi[:N, :N_PHYSICAL])
+        if T:
+            x_last = x_ref if x_ref.ndim == 1 else x_ref[-1]
+            lo[N:, :N_PHYSICAL] = self._x_lo[:N_PHYSICAL] - x_last
+            hi[N:, :N_PHYSICAL] = self._x_hi[:N_PHYSICAL] - x_last
         if nc > N_PHYSICAL:
-            lo[:, N_PHYSICAL:] = self._int_lo
-            hi[:, N_PHYSICAL:] = self._int_hi
+            lo[:, N_PHYSICAL:] = self._x_lo[N_PHYSICAL:nc]
+            hi[:, N_PHYSICAL:] = self._x_hi[N_PHYSICAL:nc]
         lo -= free
         hi -= free
         return C, lo.reshape(-1), hi.reshape(-1)
@@ -621,7 +660,7 @@ class _SsMpc:
             z_lo = z_hi = None
             Ci, ci_lo, ci_hi = np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
         if self._nx_c:
-            C, c_lo, c_hi = self._state_rows(P, f, _stack(x_ref, self.N, N_PHYSICAL, "x_ref"))
+            C, c_lo, c_hi = self._state_rows(P, f, _stack(x_ref, self.N, N_PHYSICAL, "x_ref"), A)
             if Ci.shape[0]:
                 C, c_lo, c_hi = np.vstack([Ci, C]), np.concatenate([ci_lo, c_lo]), np.concatenate([ci_hi, c_hi])
         else:
@@ -858,7 +897,8 @@ def build_design(
         to match ``kind``).
 
     The LQR fallback gain is the discrete LQR of the 24-state hover model with the same
-    Σ_ρ, Σ_λ (the LQR baseline of Section 4.3).
+    Σ_ρ, Σ_λ (the LQR baseline of Section 4.3). The terminal policy K_t is the LMI's K
+    (``LMI``) or the LQR gain of the controller's own model (``RICCATI``, ``STAGE``).
     """
     from tiltrotor_drake.control.lqr import discrete_lqr
     from tiltrotor_drake.linearization import DiscreteErrorModel, ModelKind, default_weights
@@ -876,10 +916,12 @@ def build_design(
     Q, R = weights.state_weight(mk), weights.input_weight()
     A24, B24 = model.model(np.zeros(3), ModelKind.NONINCREMENTAL)
     K_lqr, _ = discrete_lqr(A24, B24, weights.state_weight(ModelKind.NONINCREMENTAL), R)
+    K_model, S_model = discrete_lqr(basis[0], B, Q, R)
+    K_t = -K_model  # terminal policy v = K_t·x̂ (the model's LQR unless the LMI supplies its own)
     if terminal is TerminalWeight.STAGE:
         L = Q
     elif terminal is TerminalWeight.RICCATI:
-        _, L = discrete_lqr(basis[0], B, Q, R)
+        L = S_model
     else:
         import dataclasses
 
@@ -887,8 +929,9 @@ def build_design(
 
         ts = terminal_settings if terminal_settings is not None else TerminalCostSettings()
         ts = dataclasses.replace(ts, kind=mk, sample_time=model.sample_time, discretization=model.method)
-        L = solve_terminal_cost(params, weights, ts).L
-    return MpcDesign(kind, basis, B, Q, R, L, K_lqr)
+        result = solve_terminal_cost(params, weights, ts)
+        L, K_t = result.L, result.K  # u = K·x (terminal_cost's convention)
+    return MpcDesign(kind, basis, B, Q, R, L, K_lqr, K_t)
 
 
 def make_mpc(design: MpcDesign, settings: MpcSettings | None = None) -> IncrementalMpc | NonIncrementalMpc:
