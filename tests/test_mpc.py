@@ -103,6 +103,7 @@ def test_settings_defaults_follow_the_dissertation():
     np.testing.assert_allclose(hi[20:], 0.5)
     np.testing.assert_allclose(lo[3:], -hi[3:])
     assert inc.backend is QpBackend.CLARABEL and inc.max_plan_shifts == 4
+    assert inc.constraint_horizon == 0 and inc.integral_limit is IntegralLimit.ANTI_WINDUP
 
 
 @pytest.mark.parametrize(
@@ -118,6 +119,7 @@ def test_settings_defaults_follow_the_dissertation():
         ({"integral_limit": "never"}, "integral_limit"),
         ({"soft_penalty": 0.0}, "soft_penalty"),
         ({"max_plan_shifts": -1}, "max_plan_shifts"),
+        ({"constraint_horizon": -2}, "constraint_horizon"),
         ({"state_constraints": "yes"}, "state_constraints"),
     ],
 )
@@ -595,3 +597,38 @@ def test_incremental_input_rows_bound_every_move_of_the_control_horizon(designs)
     assert np.all(planned >= lo - 1e-7) and np.all(planned <= hi + 1e-7)
     assert step.hard.n_active > 0
     np.testing.assert_allclose(step.u_error, planned[0], atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", list(ControllerKind))
+def test_large_initial_error_outside_the_box_recovers(kind, designs):
+    """x(0) = 4.5 m (outside the box, 1.5 m from the circle), with the state box also imposed on 5 samples
+    after the horizon: soft QPs first, then level 0, on the circle (with the box on x̂(k+1…k+5) only, the
+    vehicle flips; see ``MpcSettings.constraint_horizon``)."""
+    x0 = np.zeros(20)
+    x0[0], x0[2] = 4.5, 1.0
+    logs, *_ = _run_diagram(_mpc(designs[kind], constraint_horizon=5), Circle(), x0, 8.0)
+    levels = logs["mpc_log"].data()[LOG_FIELDS.index("fallback_level")][1:]
+    assert levels[0] == FallbackLevel.SOFT_QP
+    assert np.all(levels[-100:] == 0)
+    X, R = logs["state"].data(), logs["reference"].data()
+    assert np.all(np.isfinite(X))
+    assert np.abs(X[:3, -1] - R[:3, -1]).max() < 0.05
+
+
+def test_constraint_horizon_rows_follow_the_terminal_policy(designs, model):
+    """Rows N+1…N+T are x̂(k+N+j) = (A + B·K_t)ʲ·x̂(k+N), checked by stepping the closed loop."""
+    design = designs[NONINC]
+    mpc = _mpc(design, constraint_horizon=3, input_constraints=False)
+    x_r, u_r, acc = _hover_reference()
+    x_error = 0.01 * np.arange(24) / 24
+    data, P, f, _ = mpc.qp_data(x_error, u_r, x_r, acc)
+    assert data.n_rows == (5 + 3) * 20
+    z = np.array([0.1, -0.2, 0.05, 0.02, 0.0, 0.1, -0.03, 0.01])
+    x = (P @ z + f)[-24:]
+    A = model.model(acc)[0]
+    for j in range(3):
+        x = A @ x + design.B @ (design.terminal_gain @ x)
+        rows = slice((5 + j) * 20, (6 + j) * 20)
+        # C·z − (bound offset) reproduces the predicted state: upper − C·z = x_max − x_r − x̂.
+        np.testing.assert_allclose(data.C[rows] @ z + (np.array(STATE_UPPER[:20]) - x_r) - data.c_upper[rows],
+                                   x[:20], atol=1e-10)

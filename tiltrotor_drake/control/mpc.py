@@ -148,11 +148,14 @@ class MpcSettings:
         How the integral-state bounds are enforced (default: anti-windup clamp).
     constraint_horizon : int
         Extra samples T after k+N on which the state box is also imposed, predicted with
-        the design's terminal policy v = K_t·x̂ (the policy L is designed for). 0 (the
-        dissertation) bounds x̂(k+1…k+N) only. With N = 5 (60 ms) the box on the attitude
-        is then not recursively feasible: from large errors the MPC drives θ onto its
-        bound and holds it there until the rotor tilts drift away; T = 10 (120 ms more)
-        removes this (measured: recovers from 1.5 m, outside the box).
+        the design's terminal policy v = K_t·x̂ (the policy L is designed for). Default 0,
+        the dissertation: x̂(k+1…k+N) only. With N = 5 (60 ms) that box on the attitude
+        is not recursively feasible: from ≥ 0.8 m of error the MPC drives θ onto its
+        bound, holds it there while the rotor tilts drift, and flips (measured, both
+        controllers); T = 4…10 recovers from 1.5 m, outside the box. The price: the tail
+        ignores the input bounds, so aggressive transients make the hard QP infeasible
+        more often, and the tail rows carry larger multipliers (raise ``soft_penalty``
+        for an exact soft QP).
     backend : QpBackend
         QP solver (a string is parsed once, here): Clarabel by default (accurate),
         DAQP for the fast path, OSQP.
