@@ -591,6 +591,9 @@ class _SsMpc:
         N, n, nz, nc, T = self.N, self.n, self.nz, self._nx_c, self._T
         if T == 0 and n == nc:
             C, free = P, f.reshape(N, n)
+        elif T == 0:
+            C = np.ascontiguousarray(P.reshape(N, n, nz)[:, :nc, :]).reshape(N * nc, nz)
+            free = f.reshape(N, n)[:, :nc]
         else:
             X = np.empty((N + T, n, nz + 1))  # [P | f] per predicted sample
             X[:N, :, :nz] = P.reshape(N, n, nz)
