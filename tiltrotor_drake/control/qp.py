@@ -432,7 +432,7 @@ class DrakeQpSolver:
             sid = self._solver.solver_id()
             self._options.SetOption(sid, "eps_abs", s.osqp_tol)
             self._options.SetOption(sid, "eps_rel", s.osqp_tol)
-            self._options.SetOption(sid, "max_iter", s.iteration_limit * 4)
+            self._options.SetOption(sid, "max_iter", s.iteration_limit)
             self._options.SetOption(sid, "polishing", 0)
             self._options.SetOption(sid, "verbose", 0)
         if not self._solver.available() or not self._solver.enabled():
