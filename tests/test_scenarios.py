@@ -55,6 +55,10 @@ def test_uncertainty_scales_only_the_plant():
         ({"plant": {"model": "urdf"}}, r"^plant\.model"),
         ({"initial": {"state": [0.0, 1.0]}}, r"^initial\.state"),
         ({"visualization": {"meshcat": "yes"}}, r"^visualization\.meshcat: expected true/false"),
+        ({"controller": {"integral_limit": "clip"}}, r"^controller\.integral_limit"),
+        ({"controller": {"integral_bound": 0.0}}, r"^controller\.integral_bound"),
+        ({"controller": {"terminal_cost": "big"}}, r"^controller\.terminal_cost"),
+        ({"controller": {"constraint_horizon": -1}}, r"^controller\.constraint_horizon"),
     ],
 )
 def test_bad_scenarios_give_one_line_errors(data, message):

@@ -129,3 +129,17 @@ def test_cli_record_writes_meshcat_html_or_skips_viewer(tmp_path, capsys):
         pytest.skip("Meshcat unavailable here: the viewer part is skipped, the run was checked")
     html = (out / "meshcat.html").read_text()
     assert len(html) > 10_000 and "animation" in html.lower()
+
+
+def test_integral_limit_setting_reaches_the_controller():
+    """The anti-windup clamp holds ξ within ±integral_bound; with ``none`` it does not."""
+    base = {"duration": 3.0, "controller": {"kind": "ni_ssmpc", "qp_solver": "daqp", "integral_bound": 0.01},
+            "trajectory": {"hover": {"position": [0, 0, 1]}},
+            "initial": {"position": [0, 0, 1], "at_equilibrium": True},
+            "disturbances": {"steps": [{"dof": "x", "value": 1.0, "time": 0.0}]}}
+    clamped = run_scenario(scenario_from_dict(base))
+    free = run_scenario(scenario_from_dict(base, ["controller.integral_limit=none"]))
+    ctrl_c, ctrl_f = clamped.extras["handles"]["controller"], free.extras["handles"]["controller"]
+    xi_c = ctrl_c.integral_state(ctrl_c.GetMyContextFromRoot(clamped.extras["simulator"].get_context()))
+    xi_f = ctrl_f.integral_state(ctrl_f.GetMyContextFromRoot(free.extras["simulator"].get_context()))
+    assert abs(xi_c[0]) <= 0.01 + 1e-12 and abs(xi_f[0]) > 0.01

@@ -68,7 +68,8 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, equilibrium: Equi
         from tiltrotor_drake.systems.mpc_controller import MpcController
 
         mpc_kind = mpc.ControllerKind.INCREMENTAL if kind is ControllerKind.I_SSMPC else mpc.ControllerKind.NONINCREMENTAL
-        terminal = {"lmi": mpc.TerminalWeight.LMI, "none": mpc.TerminalWeight.STAGE}[c.terminal_cost]
+        terminal = {"lmi": mpc.TerminalWeight.LMI, "riccati": mpc.TerminalWeight.RICCATI,
+                    "none": mpc.TerminalWeight.STAGE}[c.terminal_cost]
         model = DiscreteErrorModel.build(params, c.sample_time)
         design = mpc.build_design(mpc_kind, params, terminal=terminal, model=model)
         settings_cls = mpc.IncrementalMpcSettings if kind is ControllerKind.I_SSMPC else mpc.NonIncrementalMpcSettings
@@ -79,11 +80,22 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, equilibrium: Equi
             state_constraints=c.state_constraints,
             prediction=mpc.PredictionModel.TIME_VARYING if c.time_varying_prediction else mpc.PredictionModel.FROZEN,
             backend=scenario.qp_solver().value,
+            constraint_horizon=c.constraint_horizon,
+            **_integral_settings(mpc, c),
         )
         system = MpcController(mpc.make_mpc(design, settings), initial_input=equilibrium.u,
                                trajectory=trajectory, equilibrium=equilibrium)
     system.set_name("controller")
     return system
+
+
+def _integral_settings(mpc, c) -> dict[str, Any]:
+    """MpcSettings fields for the integral-state bound of ``c`` (a ControllerConfig)."""
+    lower, upper = np.array(mpc.STATE_LOWER, dtype=float), np.array(mpc.STATE_UPPER, dtype=float)
+    bound = np.inf if c.integral_limit == "none" else c.integral_bound
+    lower[20:], upper[20:] = -bound, bound
+    limit = mpc.IntegralLimit.QP_ROWS if c.integral_limit == "qp_rows" else mpc.IntegralLimit.ANTI_WINDUP
+    return {"state_lower": tuple(lower), "state_upper": tuple(upper), "integral_limit": limit}
 
 
 def MakeDisturbanceSource(scenario: Scenario) -> ScenarioDisturbanceSource | None:

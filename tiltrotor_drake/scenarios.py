@@ -212,9 +212,14 @@ class ControllerConfig:
     horizon N and control_horizon M (default 1 for I-SSMPC, 2 for NI-SSMPC).
     qp_solver: ``clarabel`` (default), ``osqp`` or ``daqp``. state_constraints: apply the
     Section 4.3.4 state box. time_varying_prediction: build A_z(k+j) from the future
-    reference accelerations instead of freezing A_z(k). terminal_cost: ``lmi`` (3.47) or
-    ``none`` (L = Σ_ρ). lqr_scheduled: re-schedule the LQR gain with the reference
-    acceleration.
+    reference accelerations instead of freezing A_z(k). terminal_cost: ``lmi`` (3.47),
+    ``riccati`` (the LQR cost-to-go of the hover model) or ``none`` (L = Σ_ρ).
+    integral_limit: how the ±``integral_bound`` bound on the integral states (Section
+    4.3.4) is enforced: ``anti_windup`` (clamp the integrator, default), ``qp_rows``
+    (bound ξ(k+i) in the QP, literally (4.20)) or ``none`` (no bound).
+    constraint_horizon: extra samples after N on which the state box is imposed
+    through the terminal gain (0 = the dissertation). lqr_scheduled: re-schedule the
+    LQR gain with the reference acceleration.
     """
 
     kind: str = "lqr"
@@ -225,6 +230,9 @@ class ControllerConfig:
     state_constraints: bool = True
     time_varying_prediction: bool = False
     terminal_cost: str = "lmi"
+    integral_limit: str = "anti_windup"
+    integral_bound: float = 0.5
+    constraint_horizon: int = 0
     lqr_scheduled: bool = False
 
 
@@ -298,6 +306,130 @@ class VisualizationConfig:
     trail_length: int = 400
 
 
+# ----------------------------------------------------------------------------- sensors, estimation, link
+class LinkDirection(enum.Enum):
+    """Which directions of the onboard link are lossy."""
+
+    BOTH = "both"
+    CONTROL = "control"
+    SENSORS = "sensors"
+
+
+class LinkLossModel(enum.Enum):
+    """Packet loss model of the link (see :mod:`tiltrotor_drake.channel`)."""
+
+    BERNOULLI = "bernoulli"
+    GILBERT_ELLIOTT = "gilbert_elliott"
+
+
+@dataclass
+class ImuConfig:
+    """IMU (Section 6.3.1.1): rate_hz [Hz] (.inf: continuous), attitude_std [rad], gyro_std [rad/s],
+    gyro_bias_std [rad/s] (constant bias drawn per seed)."""
+
+    rate_hz: float = 250.0
+    attitude_std: float = 0.005
+    gyro_std: float = 0.005
+    gyro_bias_std: float = 0.01
+
+
+@dataclass
+class SonarConfig:
+    """Altitude sonar: rate_hz [Hz], noise_std [m], resolution [m] (0: none)."""
+
+    rate_hz: float = 20.0
+    noise_std: float = 0.01
+    resolution: float = 0.0
+
+
+@dataclass
+class PositionSensorConfig:
+    """Motion-capture position: rate_hz [Hz], noise_std [m] per axis."""
+
+    rate_hz: float = 100.0
+    noise_std: float = 0.002
+
+
+@dataclass
+class EncoderConfig:
+    """Servo encoders (Section 6.3.1.3): rate_hz [Hz] (every 12 ms), resolution [rad],
+    velocity_std [rad/s] of the servo's velocity reading, lowpass_hz [Hz] of its filter (.inf: none)."""
+
+    rate_hz: float = 1.0 / 0.012
+    resolution: float = 0.0016
+    velocity_std: float = 0.05
+    lowpass_hz: float = 5.0
+
+
+@dataclass
+class CameraConfig:
+    """Load camera (Section 6.4.3.2): rate_hz [Hz] (frame rate), focal_px [px], noise_px [px],
+    quantize (whole-pixel centroids)."""
+
+    rate_hz: float = 10.0
+    focal_px: float = 300.0
+    noise_px: float = 0.3
+    quantize: bool = True
+
+
+@dataclass
+class SensorsConfig:
+    """Sensors in the loop (off by default: the controllers see the true state).
+
+    With ``enabled`` the controller's ``state`` input is the estimator's output, fed by
+    the five sensors, each with its own rate and a noise stream seeded from ``seed``.
+    """
+
+    enabled: bool = False
+    imu: ImuConfig = field(default_factory=ImuConfig)
+    sonar: SonarConfig = field(default_factory=SonarConfig)
+    position: PositionSensorConfig = field(default_factory=PositionSensorConfig)
+    encoders: EncoderConfig = field(default_factory=EncoderConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+
+
+@dataclass
+class EstimationConfig:
+    """The onboard estimator (used when ``sensors.enabled``).
+
+    rate_hz [Hz]: update rate (the controller's sample time must be a whole number of
+    its periods). in_loop: the controller uses the estimate (false: it is only logged,
+    the controller sees the true state). acceleration_psd [m²/s³]: white-acceleration
+    PSD of the translational model. load_acceleration_psd [rad²/s³] and
+    load_disturbance_walk [rad/s²/√s]: process noise of the load-angle Kalman filter.
+    gyro_bias_walk [rad/s/√s]: random walk assumed for the gyro bias.
+    """
+
+    rate_hz: float = 250.0
+    in_loop: bool = True
+    acceleration_psd: float = 1.0
+    load_acceleration_psd: float = 0.05
+    load_disturbance_walk: float = 0.5
+    gyro_bias_walk: float = 1e-4
+
+
+@dataclass
+class LinkConfig:
+    """The onboard link (MultiWii, Section 6.3; off by default).
+
+    directions: ``both``, ``control`` (controller → plant) or ``sensors`` (estimate →
+    controller). period [s] (default: the controller's sample time). loss_probability
+    in [0, 1); loss_model ``bernoulli`` or ``gilbert_elliott`` with burst_length
+    [packets]; latency and jitter [s] (delay = latency + jitter·U(0, 1)); timeout [s]
+    (3 ms): a packet not received within it is a timeout and the last value is held.
+    """
+
+    enabled: bool = False
+    directions: str = "both"
+    period: float | None = None
+    loss_probability: float = 0.0
+    loss_model: str = "bernoulli"
+    burst_length: float = 1.0
+    latency: float = 0.0
+    jitter: float = 0.0
+    timeout: float = 0.003
+
+
 @dataclass
 class Scenario:
     """One closed-loop run: plant, controller, trajectory, disturbances, duration [s], seed."""
@@ -315,6 +447,9 @@ class Scenario:
     disturbances: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     logging: LoggingConfig = field(default_factory=LoggingConfig)
     visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
+    sensors: SensorsConfig = field(default_factory=SensorsConfig)
+    estimation: EstimationConfig = field(default_factory=EstimationConfig)
+    link: LinkConfig = field(default_factory=LinkConfig)
 
     # ------------------------------------------------------------------ derived, validated
     def plant_model(self) -> PlantModel:
@@ -330,6 +465,58 @@ class Scenario:
         if self.controller.control_horizon is not None:
             return self.controller.control_horizon
         return 1 if self.controller_kind() is ControllerKind.I_SSMPC else 2
+
+    def link_direction(self) -> LinkDirection:
+        return _parse_enum(LinkDirection, self.link.directions, "link.directions")  # type: ignore[return-value]
+
+    def link_loss_model(self) -> LinkLossModel:
+        return _parse_enum(LinkLossModel, self.link.loss_model, "link.loss_model")  # type: ignore[return-value]
+
+    def link_period(self) -> float:
+        """Packet period [s] of the link (default: the controller's sample time)."""
+        return self.link.period if self.link.period is not None else self.controller.sample_time
+
+    def estimator_period(self) -> float:
+        """Update period [s] of the estimator."""
+        return 1.0 / self.estimation.rate_hz
+
+    def _validate_sensors(self) -> None:
+        for group in ("imu", "sonar", "position", "encoders", "camera"):
+            config = getattr(self.sensors, group)
+            for f in dataclasses.fields(config):
+                v = getattr(config, f.name)
+                if isinstance(v, bool):
+                    continue
+                where = f"sensors.{group}.{f.name}"
+                if f.name in ("rate_hz", "lowpass_hz"):
+                    _check(not math.isnan(v) and v > 0, where, f"must be positive (.inf: continuous), got {v}")
+                elif f.name == "focal_px":
+                    _check(math.isfinite(v) and v > 0, where, f"must be positive, got {v}")
+                else:
+                    _check(math.isfinite(v) and v >= 0, where, f"must be a finite number >= 0, got {v}")
+        e = self.estimation
+        _check(math.isfinite(e.rate_hz) and e.rate_hz > 0, "estimation.rate_hz", f"must be positive and finite, got {e.rate_hz}")
+        ratio = self.controller.sample_time * e.rate_hz
+        _check(abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1, "estimation.rate_hz",
+               f"the controller's sample time ({self.controller.sample_time} s) must be a whole number of estimator periods, got {ratio:.4g}")
+        for name in ("acceleration_psd", "load_acceleration_psd", "load_disturbance_walk", "gyro_bias_walk"):
+            v = getattr(e, name)
+            _check(math.isfinite(v) and v >= 0, f"estimation.{name}", f"must be a finite number >= 0, got {v}")
+
+    def _validate_link(self) -> None:
+        k = self.link
+        self.link_direction()
+        self.link_loss_model()
+        period = self.link_period()
+        _check(math.isfinite(period) and period > 0, "link.period", f"must be positive, got {period}")
+        ratio = self.controller.sample_time / period
+        _check(abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1, "link.period",
+               f"the controller's sample time ({self.controller.sample_time} s) must be a whole number of link periods, got {ratio:.4g}")
+        _check(0.0 <= k.loss_probability < 1.0, "link.loss_probability", f"must be in [0, 1), got {k.loss_probability}")
+        _check(k.burst_length >= 1.0, "link.burst_length", f"must be >= 1 packet, got {k.burst_length}")
+        _check(math.isfinite(k.latency) and k.latency >= 0, "link.latency", f"must be >= 0, got {k.latency}")
+        _check(math.isfinite(k.jitter) and k.jitter >= 0, "link.jitter", f"must be >= 0, got {k.jitter}")
+        _check(0.0 <= k.timeout < period, "link.timeout", f"must be in [0, link period = {period} s), got {k.timeout}")
 
     def nominal_params(self) -> TiltrotorParams:
         """The controller's model parameters (Table 1)."""
@@ -353,7 +540,13 @@ class Scenario:
         _check(c.horizon >= 1, "controller.horizon", f"must be >= 1, got {c.horizon}")
         M = self.control_horizon()
         _check(1 <= M <= c.horizon, "controller.control_horizon", f"must be in [1, horizon={c.horizon}], got {M}")
-        _check(c.terminal_cost in ("lmi", "none"), "controller.terminal_cost", f"must be 'lmi' or 'none', got {c.terminal_cost!r}")
+        _check(c.terminal_cost in ("lmi", "riccati", "none"), "controller.terminal_cost",
+               f"must be 'lmi', 'riccati' or 'none', got {c.terminal_cost!r}")
+        _check(c.integral_limit in ("anti_windup", "qp_rows", "none"), "controller.integral_limit",
+               f"must be 'anti_windup', 'qp_rows' or 'none', got {c.integral_limit!r}")
+        _check(math.isfinite(c.integral_bound) and c.integral_bound > 0, "controller.integral_bound",
+               f"must be positive, got {c.integral_bound}")
+        _check(c.constraint_horizon >= 0, "controller.constraint_horizon", f"must be >= 0, got {c.constraint_horizon}")
         for name in ("mass_scale", "inertia_scale", "load_mass_scale", "cable_length_scale"):
             v = getattr(self.uncertainty, name)
             _check(math.isfinite(v) and v > 0, f"uncertainty.{name}", f"must be positive, got {v}")
@@ -376,6 +569,10 @@ class Scenario:
         if self.logging.period is not None:
             _check(self.logging.period > 0, "logging.period", f"must be positive, got {self.logging.period}")
         self.plant_params()
+        if self.sensors.enabled:
+            self._validate_sensors()
+        if self.link.enabled:
+            self._validate_link()
         return self
 
     def to_dict(self) -> dict[str, Any]:
