@@ -143,3 +143,20 @@ def test_integral_limit_setting_reaches_the_controller():
     xi_c = ctrl_c.integral_state(ctrl_c.GetMyContextFromRoot(clamped.extras["simulator"].get_context()))
     xi_f = ctrl_f.integral_state(ctrl_f.GetMyContextFromRoot(free.extras["simulator"].get_context()))
     assert abs(xi_c[0]) <= 0.01 + 1e-12 and abs(xi_f[0]) > 0.01
+
+
+def test_unconstrained_ni_ssmpc_with_riccati_terminal_and_m_equal_n_flies_like_the_lqr():
+    """End to end through the whole diagram: NI-SSMPC with L = P (Riccati of the hover model),
+    M = N and no constraints is the infinite-horizon LQR (Section 5.5), so on a hover
+    reference (a = 0, where both use the same model) the two closed loops coincide."""
+    base = {"duration": 6.0, "trajectory": {"hover": {"position": [0, 0, 1.5]}},
+            "initial": {"position": [0.3, -0.2, 1.2], "load_offset": [0.1, 0.0]},
+            "disturbances": {"steps": [{"dof": "x", "value": 1.0, "time": 1.0}, {"dof": "gamma_1", "value": 0.05, "time": 2.0}]}}
+    lqr = run_scenario(scenario_from_dict(base))
+    mpc = run_scenario(scenario_from_dict(base, [
+        "controller.kind=ni_ssmpc", "controller.qp_solver=daqp", "controller.terminal_cost=riccati",
+        "controller.control_horizon=5", "controller.state_constraints=false", "controller.integral_limit=none",
+    ]))
+    cols = list(STATE_NAMES) + list(INPUT_NAMES)
+    np.testing.assert_allclose(mpc.frame[cols].to_numpy(), lqr.frame[cols].to_numpy(), atol=1e-6)
+    assert lqr.metrics["tv_f_r"] > 0.5  # the run did something
