@@ -50,6 +50,17 @@ TABLE_6: dict[str, dict[str, float]] = {
 }
 
 
+#: Extra nominal runs that explain the claims that do not reproduce (``--diagnostics``):
+#: label → (controller, overrides).
+DIAGNOSTICS: dict[str, tuple[str, list[str]]] = {
+    "i_ssmpc_no_integral_bound": ("i_ssmpc", ["controller.integral_limit=none"]),
+    "ni_ssmpc_no_integral_bound": ("ni_ssmpc", ["controller.integral_limit=none"]),
+    "ni_ssmpc_riccati_M5": ("ni_ssmpc", ["controller.terminal_cost=riccati", "controller.control_horizon=5"]),
+    "ni_ssmpc_riccati_M5_unconstrained": ("ni_ssmpc", ["controller.terminal_cost=riccati", "controller.control_horizon=5",
+                                                       "controller.state_constraints=false", "controller.integral_limit=none"]),
+}
+
+
 def _run_one(job: dict[str, Any]) -> dict[str, Any]:
     """Worker: run one scenario from plain values, save its time series, return metrics (never raises)."""
     from tiltrotor_drake.scenarios import chapter5_scenario
@@ -79,10 +90,17 @@ def _with_overrides(scenario, overrides: list[str]):
 
 
 def run_protocol(out_dir: pathlib.Path, jobs: int = 1, duration: float = 100.0, overrides: list[str] | None = None,
-                 progress: bool = True, controllers=CONTROLLERS, cases=tuple(CASES)) -> list[dict[str, Any]]:
-    """Run the nine (or the selected) Chapter 5 runs, ``jobs`` at a time, in separate processes."""
+                 progress: bool = True, controllers=CONTROLLERS, cases=tuple(CASES),
+                 diagnostics: bool = False) -> list[dict[str, Any]]:
+    """Run the nine (or the selected) Chapter 5 runs, ``jobs`` at a time, in separate processes.
+
+    With ``diagnostics`` the nominal runs of :data:`DIAGNOSTICS` are added (``case`` = their label).
+    """
     todo = [{"controller": c, "case": k, "uncertainty": CASES[k], "duration": duration, "out": str(out_dir),
              "overrides": list(overrides or [])} for k in cases for c in controllers]
+    if diagnostics:
+        todo += [{"controller": c, "case": label, "uncertainty": 0.0, "duration": duration, "out": str(out_dir),
+                  "overrides": list(overrides or []) + extra} for label, (c, extra) in DIAGNOSTICS.items()]
     results = []
     bar = None
     if progress:
@@ -110,6 +128,8 @@ def tables(results: list[dict[str, Any]]) -> tuple[pd.DataFrame, pd.DataFrame]:
     """mse (rows: the 10 coordinates) and tv (rows: the 4 inputs); columns ``<controller>_<case>``."""
     mse, tv = {}, {}
     for r in results:
+        if r["case"] not in CASES:
+            continue
         col = f"{r['controller']}_{r['case']}"
         m = r["metrics"]
         mse[col] = [m.get(f"mse_{c}", np.nan) for c in COORDINATE_NAMES]
@@ -120,6 +140,7 @@ def tables(results: list[dict[str, Any]]) -> tuple[pd.DataFrame, pd.DataFrame]:
 def check_claims(results: list[dict[str, Any]], mse: pd.DataFrame, tv: pd.DataFrame) -> list[dict[str, Any]]:
     """The qualitative claims of Sections 5.5 and 7, each with pass/fail and the numbers."""
     claims: list[dict[str, Any]] = []
+    results = [r for r in results if r["case"] in CASES]
     by = {(r["controller"], r["case"]): r for r in results}
 
     def col(c, k="nominal"):
@@ -196,6 +217,20 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
     lines += ["", "## Uncertainty cases (±30 % on masses and inertias of the simulated plant)", "",
               "MSE:", "", mse.to_markdown(floatfmt=".3g") if hasattr(mse, "to_markdown") else mse.to_string(), "",
               "TV:", "", tv.to_markdown(floatfmt=".4g") if hasattr(tv, "to_markdown") else tv.to_string()]
+    diag = [r for r in results if r["case"] in DIAGNOSTICS]
+    if diag:
+        lqr = next((r for r in results if r["controller"] == "lqr" and r["case"] == "nominal"), None)
+        rows = ([lqr] if lqr else []) + diag
+        lines += ["", "## Diagnostics (nominal case): what changes the MPC results", "",
+                  "| run | MSE x | MSE y | MSE z | TV f_r | TV f_l | TV τ_r | TV τ_l |", "|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            m = r["metrics"]
+            label = "LQR (reference)" if r is lqr else r["case"]
+            lines.append(f"| {label} | " + " | ".join(f"{m.get(k, float('nan')):.3g}" for k in
+                         ("mse_x", "mse_y", "mse_z", "tv_f_r", "tv_f_l", "tv_tau_r", "tv_tau_l")) + " |")
+        lines += ["", "`*_no_integral_bound`: the ±0.5 bound on the integral states (Section 4.3.4) removed; "
+                  "`ni_ssmpc_riccati_M5`: terminal weight = LQR cost-to-go and M = N = 5; `..._unconstrained`: "
+                  "also without state constraints, which must reproduce the LQR run (Section 5.5)."]
     lines += ["", "## Qualitative claims of Sections 5.5 and 7", "", "| claim | result | numbers |", "|---|---|---|"]
     for c in claims:
         lines.append(f"| {c['claim']} | {'PASS' if c['pass'] else 'FAIL'} | {c['numbers']} |")
@@ -234,6 +269,8 @@ def cli_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="runs in parallel (default 2)")
     parser.add_argument("--qp-solver", default=None, help="MPC QP backend: clarabel (default), osqp, daqp")
     parser.add_argument("--duration", type=float, default=100.0, help="simulated seconds per run (default 100)")
+    parser.add_argument("--diagnostics", action="store_true",
+                        help="also run the nominal MPC variants that explain the claims (integral bound, terminal weight)")
     parser.add_argument("--no-figures", action="store_true")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
@@ -256,7 +293,8 @@ def cli_main(argv: list[str] | None = None) -> int:
     out_dir = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix="tiltrotor_reproduce_"))
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    results = run_protocol(out_dir, jobs=args.jobs, duration=args.duration, overrides=overrides, progress=not args.no_progress)
+    results = run_protocol(out_dir, jobs=args.jobs, duration=args.duration, overrides=overrides,
+                           progress=not args.no_progress, diagnostics=args.diagnostics)
     wall = time.perf_counter() - t0
     mse, tv = tables(results)
     mse.to_csv(out_dir / "mse.csv")
