@@ -81,6 +81,7 @@ SECTIONS: tuple[tuple[str, str], ...] = (
     ("terminal_cost", "tiltrotor_drake.terminal_cost:bench"),
     ("lqr", "tiltrotor_drake.control.lqr:bench"),
     ("mpc", "tiltrotor_drake.control.mpc:bench"),
+    ("sweep", "tiltrotor_drake.sweep:bench"),
 )
 
 

@@ -187,7 +187,7 @@ def check_claims(results: list[dict[str, Any]], mse: pd.DataFrame, tv: pd.DataFr
 def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, jobs: int) -> pathlib.Path:
     """report.md: runs, our Tables 5 and 6 beside the dissertation's with ratios, claims, figures."""
     lines = ["# Chapter 5 reproduction", "",
-             f"Nine closed-loop runs of {results[0]['duration'] if results else 0:g} s on `TiltrotorPlant` "
+             f"{len(results)} closed-loop runs of {results[0]['duration'] if results else 0:g} s on `TiltrotorPlant` "
              f"(wall time {wall:.1f} s with {jobs} job(s)).", "",
              "| run | status | wall [s] | real-time factor | median solve [ms] | fallback steps |", "|---|---|---|---|---|---|"]
     for r in results:

@@ -247,6 +247,19 @@ def run_case(case: dict[str, Any]) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------- execution
+def _warm_worker() -> bool:
+    """Import the toolkit and load its compiled kernels on a worker before cases arrive."""
+    import numpy as np
+
+    from tiltrotor_drake import _generated_model_float
+    from tiltrotor_drake.params import TiltrotorParams
+    from tiltrotor_drake.simulate import run_scenario  # noqa: F401  (imports pydrake.systems)
+
+    p = TiltrotorParams()
+    _generated_model_float.state_derivative(np.zeros(20), np.zeros(4), np.zeros(10), p.as_vector(), np.asarray(p.friction))
+    return True
+
+
 def _cases_dir(out_dir: pathlib.Path) -> pathlib.Path:
     return out_dir / "cases"
 
@@ -299,6 +312,8 @@ def run_sweep(
     todo = [c for c in cases if c["case_id"] not in done]
     if max_cases is not None:
         todo = todo[:max_cases]
+    timing: dict[str, float] = {}
+    t_start = time.perf_counter()
     if todo:
         cluster = None
         if scheduler:
@@ -307,7 +322,10 @@ def run_sweep(
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=None, host="127.0.0.1", silence_logs=logging.WARNING)
             client = Client(cluster)
+        t_ready = time.perf_counter()
         try:
+            client.run(_warm_worker)
+            t_warm = time.perf_counter()
             bar = None
             if progress:
                 from tqdm import tqdm
@@ -326,6 +344,7 @@ def run_sweep(
                     bar.update(1)
             if bar is not None:
                 bar.close()
+            timing = {"startup_s": t_warm - t_start, "warm_up_s": t_warm - t_ready, "compute_s": time.perf_counter() - t_warm}
         finally:
             client.close()
             if cluster is not None:
@@ -334,6 +353,7 @@ def run_sweep(
     if len(frame):
         frame.to_parquet(out_dir / "results.parquet", index=False)
         write_summary(frame, out_dir, spec)
+    frame.attrs["timing"] = timing  # cluster start-up, worker warm-up, computing the new cases [s]
     return frame
 
 
@@ -406,3 +426,35 @@ def cli_main(argv: list[str] | None = None) -> int:
     print(f"{len(frame)} cases ({ok} ok) in {wall:.1f} s; results in {pathlib.Path(args.out) / 'results.parquet'}")
     return 0
 
+
+
+def bench(quick: bool = False, cases: int = 20, duration: float = 20.0, controller: str = "ni_ssmpc") -> dict[str, float]:
+    """Sweep throughput [cases/min] on 1 and 2 LocalCluster workers and the parallel efficiency.
+
+    ``cases`` Chapter 5 cases of ``duration`` s (DAQP backend, uncertain mass scale);
+    ``quick``: 6 cases of 5 s. Throughput counts the computing phase, after the cluster
+    has started and each worker has imported the toolkit (reported separately as
+    ``startup_s``: it is paid once per sweep, not per case).
+    """
+    import tempfile
+
+    if quick:
+        cases, duration = 6, 5.0
+    spec, base = spec_from_dict({
+        "name": "bench", "controllers": [controller], "samples": cases, "seed": 3, "duration": duration,
+        "overrides": ["controller.qp_solver=daqp"],
+        "distributions": [{"path": "uncertainty.mass_scale", "low": 0.8, "high": 1.2}],
+    })
+    out: dict[str, float] = {"sweep_cases": float(cases), "sweep_case_duration_s": duration}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            frame = run_sweep(spec, base, tmp, workers=workers, progress=False)
+            wall = time.perf_counter() - t0
+        timing = frame.attrs.get("timing", {})
+        out[f"sweep_{workers}_workers_wall_s"] = wall
+        out[f"sweep_{workers}_workers_startup_s"] = timing.get("startup_s", float("nan"))
+        out[f"sweep_{workers}_workers_cases_per_min"] = 60.0 * len(frame) / timing.get("compute_s", wall)
+        out[f"sweep_{workers}_workers_ok"] = float((frame["status"] == "ok").sum())
+    out["sweep_parallel_efficiency"] = out["sweep_2_workers_cases_per_min"] / (2.0 * out["sweep_1_workers_cases_per_min"])
+    return out
