@@ -66,45 +66,6 @@ def step_disturbance(steps: Sequence[DisturbanceStep], t: float) -> NDArray[np.f
     return out
 
 
-class StepDisturbanceSource(LeafSystem):
-    """Piecewise-constant generalized forces made of accumulating steps.
-
-    Inputs
-    ------
-    None.
-
-    Outputs
-    -------
-    disturbance : 10
-        F_ext in the coordinate order of (2.1) [N on x, y, z; N·m on the angles].
-
-    State
-    -----
-    None (a function of time; the error-controlled integrator resolves the steps).
-
-    Parameters
-    ----------
-    steps : sequence of :class:`DisturbanceStep` (default :data:`TABLE_4`).
-    """
-
-    def __init__(self, steps: Sequence[DisturbanceStep] = TABLE_4) -> None:
-        super().__init__()
-        steps = tuple(steps)
-        for s in steps:
-            if not isinstance(s, DisturbanceStep):
-                raise ValueError(f"steps must be DisturbanceStep objects, got {type(s).__name__}")
-        self.steps = steps
-        self._output = self.DeclareVectorOutputPort(
-            name="disturbance", size=dynamics.NQ, calc=self._calc, prerequisites_of_calc={self.time_ticket()}
-        )
-
-    def get_disturbance_output_port(self):
-        return self._output
-
-    def _calc(self, context, output: BasicVector) -> None:
-        output.SetFromVector(step_disturbance(self.steps, context.get_time()))
-
-
 @dataclass(frozen=True)
 class WindGust:
     """A (1 − cos) gust on ``coordinate``: F(t) = ½·peak·(1 − cos(2π(t − start)/duration)) on [start, start + duration].
@@ -141,7 +102,7 @@ class WindGust:
         return 0.5 * self.peak * (1.0 - math.cos(2.0 * math.pi * s))
 
 
-class ScenarioDisturbanceSource(LeafSystem):
+class DisturbanceSource(LeafSystem):
     """Accumulating steps (Table 4) plus (1 − cos) wind gusts on the generalized coordinates.
 
     Inputs
@@ -188,3 +149,32 @@ class ScenarioDisturbanceSource(LeafSystem):
 
     def _calc(self, context, output: BasicVector) -> None:
         output.SetFromVector(self.disturbance(context.get_time()))
+
+
+class StepDisturbanceSource(DisturbanceSource):
+    """Piecewise-constant generalized forces made of accumulating steps (a :class:`DisturbanceSource` without gusts).
+
+    Inputs
+    ------
+    None.
+
+    Outputs
+    -------
+    disturbance : 10
+        F_ext in the coordinate order of (2.1) [N on x, y, z; N·m on the angles].
+
+    State
+    -----
+    None (a function of time; the error-controlled integrator resolves the steps).
+
+    Parameters
+    ----------
+    steps : sequence of :class:`DisturbanceStep` (default :data:`TABLE_4`).
+    """
+
+    def __init__(self, steps: Sequence[DisturbanceStep] = TABLE_4) -> None:
+        super().__init__(steps, ())
+
+
+#: The source the scenarios build (steps and gusts); kept as a name for readability in diagrams.
+ScenarioDisturbanceSource = DisturbanceSource
