@@ -126,20 +126,30 @@ def MakeClosedLoopDiagram(scenario: Scenario, meshcat=None, return_handles: bool
     plant = builder.AddSystem(MakePlant(scenario))
     reference = builder.AddNamedSystem("reference", ReferenceSource(trajectory, nominal, equilibrium))
     controller = builder.AddSystem(MakeController(scenario, trajectory, equilibrium))
-    builder.Connect(plant.GetOutputPort("state"), controller.GetInputPort("state"))
     builder.Connect(reference.GetOutputPort("reference"), controller.GetInputPort("reference"))
     command = controller.GetOutputPort("control")
+    # Sensors → estimator → (link) → controller, and controller → (link) → saturation (sensor_loop.py).
+    measured, delivered, loop_handles = plant.GetOutputPort("state"), command, {}
+    if scenario.sensors.enabled or scenario.link.enabled:
+        from tiltrotor_drake.sensor_loop import AddSensorLoop
+
+        loop = AddSensorLoop(builder, scenario, measured, command, InitialState(scenario, equilibrium), equilibrium,
+                             scenario.logging.period or scenario.controller.sample_time, loop_handles)
+        measured, delivered = loop.state, loop.command
+    builder.Connect(measured, controller.GetInputPort("state"))
     a = scenario.actuators
     saturation = None
     if a.enabled:
         lower = np.array([a.thrust_min, a.thrust_min, -a.torque_max, -a.torque_max])
         upper = np.array([a.thrust_max, a.thrust_max, a.torque_max, a.torque_max])
         saturation = builder.AddNamedSystem("saturation", Saturation(lower, upper))
-        builder.Connect(command, saturation.get_input_port())
+        builder.Connect(delivered, saturation.get_input_port())
         applied = saturation.get_output_port()
     else:
-        applied = command
+        applied = delivered
     builder.Connect(applied, plant.GetInputPort("control"))
+    if loop_handles.get("estimator") is not None:  # the onboard estimator knows the applied input
+        builder.Connect(applied, loop.estimator_control)
     disturbances = MakeDisturbanceSource(scenario)
     if disturbances is not None:
         builder.AddSystem(disturbances)
@@ -151,6 +161,7 @@ def MakeClosedLoopDiagram(scenario: Scenario, meshcat=None, return_handles: bool
         "disturbances": disturbances, "reference_trajectory": trajectory, "equilibrium": equilibrium,
         "reference_names": REFERENCE_COLUMNS, "log_period": period,
     }
+    handles.update(loop_handles)
     handles["state_logger"] = LogVectorOutput(plant.GetOutputPort("state"), builder, period)
     handles["reference_logger"] = LogVectorOutput(reference.GetOutputPort("reference"), builder, period)
     handles["input_logger"] = LogVectorOutput(applied, builder, period)

@@ -347,7 +347,7 @@ class PositionSensorConfig:
     """Motion-capture position: rate_hz [Hz], noise_std [m] per axis."""
 
     rate_hz: float = 100.0
-    noise_std: float = 0.002
+    noise_std: float = 0.0005
 
 
 @dataclass
@@ -367,8 +367,8 @@ class CameraConfig:
     quantize (whole-pixel centroids)."""
 
     rate_hz: float = 10.0
-    focal_px: float = 300.0
-    noise_px: float = 0.3
+    focal_px: float = 600.0
+    noise_px: float = 0.2
     quantize: bool = True
 
 
@@ -394,17 +394,24 @@ class EstimationConfig:
 
     rate_hz [Hz]: update rate (the controller's sample time must be a whole number of
     its periods). in_loop: the controller uses the estimate (false: it is only logged,
-    the controller sees the true state). acceleration_psd [m²/s³]: white-acceleration
-    PSD of the translational model. load_acceleration_psd [rad²/s³] and
-    load_disturbance_walk [rad/s²/√s]: process noise of the load-angle Kalman filter.
-    gyro_bias_walk [rad/s/√s]: random walk assumed for the gyro bias.
+    the controller sees the true state). Process noise of the linearized vehicle model:
+    white-acceleration PSDs acceleration_psd [m²/s³] (x, y, z),
+    angular_acceleration_psd [rad²/s³] (φ, θ, ψ), servo_acceleration_psd (α_r, α_l),
+    load_acceleration_psd (γ₁, γ₂); random walks of the generalized-force disturbances
+    disturbance_walk [N/√s] (x, y, z), angular_disturbance_walk [N·m/√s] (φ … α_l),
+    load_disturbance_walk [N·m/√s] (γ₁, γ₂). gyro_bias_walk [rad/s/√s]: random walk assumed for
+    the gyro bias by the attitude filter.
     """
 
     rate_hz: float = 250.0
     in_loop: bool = True
-    acceleration_psd: float = 1.0
-    load_acceleration_psd: float = 0.05
-    load_disturbance_walk: float = 0.5
+    acceleration_psd: float = 0.05
+    angular_acceleration_psd: float = 0.05
+    servo_acceleration_psd: float = 0.5
+    load_acceleration_psd: float = 0.005
+    disturbance_walk: float = 0.5
+    angular_disturbance_walk: float = 0.05
+    load_disturbance_walk: float = 0.005
     gyro_bias_walk: float = 1e-4
 
 
@@ -499,7 +506,8 @@ class Scenario:
         ratio = self.controller.sample_time * e.rate_hz
         _check(abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1, "estimation.rate_hz",
                f"the controller's sample time ({self.controller.sample_time} s) must be a whole number of estimator periods, got {ratio:.4g}")
-        for name in ("acceleration_psd", "load_acceleration_psd", "load_disturbance_walk", "gyro_bias_walk"):
+        for name in ("acceleration_psd", "angular_acceleration_psd", "servo_acceleration_psd", "load_acceleration_psd",
+                     "disturbance_walk", "angular_disturbance_walk", "load_disturbance_walk", "gyro_bias_walk"):
             v = getattr(e, name)
             _check(math.isfinite(v) and v >= 0, f"estimation.{name}", f"must be a finite number >= 0, got {v}")
 

@@ -108,6 +108,8 @@ def _frame_from_logs(handles: dict[str, Any], root_context) -> pd.DataFrame:
     add("disturbance_logger", [f"F_{c}" for c in COORDINATE_NAMES])
     if handles.get("controller_log_names"):
         add("controller_logger", handles["controller_log_names"])
+    for logger_key, names in handles.get("extra_loggers", []):  # sensors, estimate, link counters
+        add(logger_key, names)
     return pd.DataFrame(columns)
 
 
