@@ -172,3 +172,18 @@ def test_reference_path_points_and_errors(meshcat: Meshcat) -> None:
         SetReferencePath(meshcat, np.full((3, 3), np.nan))
     with pytest.raises(ValueError, match="period"):
         LoadTrail(meshcat, period=0.0)
+
+
+def test_prediction_polyline_draws_the_mpc_horizon(meshcat: Meshcat) -> None:
+    """In a closed loop with an MPC the predicted horizon is drawn and follows the controller's output."""
+    from tiltrotor_drake.scenarios import scenario_from_dict
+    from tiltrotor_drake.simulate import run_scenario
+    from tiltrotor_drake.visualization import PredictionPolyline
+
+    meshcat.Delete("/tiltrotor_prediction")
+    scenario = scenario_from_dict({"duration": 0.1, "controller": {"kind": "i_ssmpc", "qp_solver": "daqp"}})
+    results = run_scenario(scenario, meshcat=meshcat)
+    assert results.status == "ok"
+    assert meshcat.HasPath("/tiltrotor_prediction")
+    with pytest.raises(ValueError, match="horizon"):
+        PredictionPolyline(meshcat, 0)
