@@ -1,28 +1,28 @@
-"""State estimation math (no Drake wiring): Kalman steps, attitude filter, load-angle filter.
+"""State estimation math (no Drake wiring): Kalman steps, the attitude filter, the vehicle/load filter.
 
-The onboard estimate of the 20-state vector (2.53) is assembled from four filters,
-each a linear Kalman filter on a small model, tuned from the sensors' noise model:
+The onboard estimate of the 20-state vector (2.53) is built in two stages, as on the
+vehicle (Section 6.3: the sensor board filters the IMU, the state goes on from there):
 
-* **attitude** (Section 6.3.1.1): a complementary / Mahony-type filter written as a
-  Kalman filter on x = [η (3), b (3)], η = (φ, θ, ψ) [rad], b the gyro bias [rad/s].
-  The gyro propagates η̇ = W_η⁻¹(ω_m − b) (2.30); the attitude measurement (the IMU's
-  accelerometer/magnetometer solution) corrects it. In steady state the gain is the
-  classic complementary cross-over: high frequencies from the gyro, low frequencies
-  from the attitude; the bias state is Mahony's integral term.
-* **translation**: x = [p (3), v (3)] [m, m/s] with a white-acceleration model,
-  corrected by motion capture (p) and the sonar (z).
-* **load angles**: x = [δγ (2), γ̇ (2), d (2)] [rad, rad/s, rad/s²] on the pendulum
-  rows of the hover linearization of (2.55): γ̈ = A_γ·δx + B_γ·δu + d, driven by the
-  vehicle's estimated motion δx and the commanded input δu, with d a random-walk
-  disturbance (cable forces, Table 4 steps, model error). A slow camera corrects δγ.
-* **servo angles**: the encoders' angles and their 5 Hz low-passed velocity are used
-  as they are (Section 6.3.1.3).
+* **attitude filter** (Section 6.3.1.1): a complementary / Mahony-type filter written
+  as a Kalman filter on [η (3), b (3)], η = (φ, θ, ψ) [rad], b the gyro bias [rad/s].
+  The gyro propagates η̇ = W_η⁻¹(ω_m − b) (2.30); the IMU's attitude solution corrects
+  it. In steady state the gain is the complementary cross-over (high frequencies from
+  the gyro, low from the attitude, :func:`attitude_predict`); the bias state is
+  Mahony's integral term.
+* **vehicle and load filter**: a Kalman filter on the hover linearization of (2.55),
+  z = [δx (20), d (10)] with d a random-walk generalized-force disturbance
+  (:class:`LinearVehicleModel`). It fuses the attitude filter's output, motion capture,
+  sonar, the servo encoders and the camera. The γ̈ rows of the model are the linearized
+  pendulum driven by the vehicle's attitude, rotor tilt, thrust and the disturbance
+  forces: between camera frames the load angles are predicted from the vehicle's
+  estimated motion and the applied input, which is what makes a 10 Hz camera usable.
 
-A measurement with zero variance is treated as exact: the measured components are
-set to the measurement and their covariance rows are zeroed. With noise-free sensors
-sampled continuously (each sensor then also provides its derivative channel, the
-limit of its finite difference) every filter returns the true state exactly, which
-is what makes the sensor loop reduce to the full-state loop.
+Samples are dated (sample k of a sensor at k / rate) and brought to the update instant
+with the estimated rate before they are fused. A measurement with zero variance is
+treated as exact: the measured components are set to it and their covariance rows are
+zeroed. With noise-free sensors sampled continuously (each then also provides its
+derivative channel, the limit of its finite difference) the estimate is the true state
+exactly, which is what makes the sensor loop reduce to the full-state loop.
 """
 
 from __future__ import annotations
