@@ -248,8 +248,15 @@ def run_case(case: dict[str, Any]) -> dict[str, Any]:
 
 # ----------------------------------------------------------------------------- execution
 def _warm_worker() -> bool:
-    """Import the toolkit and load its compiled kernels on a worker before cases arrive."""
+    """Import the toolkit, load its compiled kernels and pin BLAS to one thread on a worker.
+
+    Workers are single-threaded processes: a multi-threaded BLAS in each of them would
+    oversubscribe the cores (measured: 77 % parallel efficiency on 2 cores without the pin).
+    """
     import numpy as np
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1)
 
     from tiltrotor_drake import _generated_model_float
     from tiltrotor_drake.params import TiltrotorParams
