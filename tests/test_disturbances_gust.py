@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from tiltrotor_drake.systems.disturbances import DisturbanceStep, ScenarioDisturbanceSource, WindGust
+from tiltrotor_drake.systems.disturbances import DisturbanceSource, DisturbanceStep, WindGust
 
 
 def test_gust_shape_closed_form():
@@ -17,7 +17,7 @@ def test_gust_shape_closed_form():
 
 
 def test_source_sums_steps_and_gusts():
-    src = ScenarioDisturbanceSource([DisturbanceStep("y", 1.0, 0.5)], [WindGust("y", 2.0, 4.0, 1.5), WindGust("psi", 0.0, 1.0, 0.2)])
+    src = DisturbanceSource([DisturbanceStep("y", 1.0, 0.5)], [WindGust("y", 2.0, 4.0, 1.5), WindGust("psi", 0.0, 1.0, 0.2)])
     ctx = src.CreateDefaultContext()
     ctx.SetTime(4.0)
     out = src.get_output_port().Eval(ctx)

@@ -23,7 +23,7 @@ from pydrake.systems.primitives import LogVectorOutput, Saturation
 from tiltrotor_drake.equilibrium import Equilibrium, hover_equilibrium
 from tiltrotor_drake.params import INPUT_NAMES, STATE_NAMES
 from tiltrotor_drake.scenarios import ControllerKind, PlantModel, Scenario
-from tiltrotor_drake.systems.disturbances import DisturbanceStep, ScenarioDisturbanceSource, WindGust
+from tiltrotor_drake.systems.disturbances import DisturbanceSource, DisturbanceStep, WindGust
 from tiltrotor_drake.systems.reference import ReferenceSource
 from tiltrotor_drake.trajectories import Trajectory
 
@@ -98,14 +98,14 @@ def _integral_settings(mpc, c) -> dict[str, Any]:
     return {"state_lower": tuple(lower), "state_upper": tuple(upper), "integral_limit": limit}
 
 
-def MakeDisturbanceSource(scenario: Scenario) -> ScenarioDisturbanceSource | None:
+def MakeDisturbanceSource(scenario: Scenario) -> DisturbanceSource | None:
     """Steps and gusts of ``scenario`` as one source, or None when there are none."""
     d = scenario.disturbances
     if not d.steps and not d.gusts:
         return None
     steps = [DisturbanceStep(s.dof, s.time, s.value) for s in d.steps]
     gusts = [WindGust(g.dof, g.start, g.duration, g.value) for g in d.gusts]
-    source = ScenarioDisturbanceSource(steps, gusts)
+    source = DisturbanceSource(steps, gusts)
     source.set_name("disturbances")
     return source
 

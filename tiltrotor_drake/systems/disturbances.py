@@ -174,7 +174,3 @@ class StepDisturbanceSource(DisturbanceSource):
 
     def __init__(self, steps: Sequence[DisturbanceStep] = TABLE_4) -> None:
         super().__init__(steps, ())
-
-
-#: The source the scenarios build (steps and gusts); kept as a name for readability in diagrams.
-ScenarioDisturbanceSource = DisturbanceSource
