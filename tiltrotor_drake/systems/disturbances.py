@@ -152,25 +152,7 @@ class DisturbanceSource(LeafSystem):
 
 
 class StepDisturbanceSource(DisturbanceSource):
-    """Piecewise-constant generalized forces made of accumulating steps (a :class:`DisturbanceSource` without gusts).
-
-    Inputs
-    ------
-    None.
-
-    Outputs
-    -------
-    disturbance : 10
-        F_ext in the coordinate order of (2.1) [N on x, y, z; N·m on the angles].
-
-    State
-    -----
-    None (a function of time; the error-controlled integrator resolves the steps).
-
-    Parameters
-    ----------
-    steps : sequence of :class:`DisturbanceStep` (default :data:`TABLE_4`).
-    """
+    """A :class:`DisturbanceSource` of accumulating steps only (default: :data:`TABLE_4`); same ports."""
 
     def __init__(self, steps: Sequence[DisturbanceStep] = TABLE_4) -> None:
         super().__init__(steps, ())
