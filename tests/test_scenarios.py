@@ -2,9 +2,9 @@
 
 import pytest
 
+from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.scenarios import (
     ControllerKind,
-    QpSolverName,
     Scenario,
     chapter5_scenario,
     load_scenario,
@@ -16,7 +16,7 @@ from tiltrotor_drake.trajectories import Circle, Hover
 
 def test_defaults_are_chapter_5():
     s = scenario_from_dict({})
-    assert s.controller_kind() is ControllerKind.LQR and s.qp_solver() is QpSolverName.CLARABEL
+    assert s.controller_kind() is ControllerKind.LQR and s.qp_solver() is QpBackend.CLARABEL
     assert s.controller.sample_time == 0.012 and s.controller.horizon == 5
     assert isinstance(s.trajectory.build(), Circle)
     assert s.initial.position == [3.0, 0.0, 1.0]

@@ -79,7 +79,7 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, equilibrium: Equi
             sample_time=c.sample_time,
             state_constraints=c.state_constraints,
             prediction=mpc.PredictionModel.TIME_VARYING if c.time_varying_prediction else mpc.PredictionModel.FROZEN,
-            backend=scenario.qp_solver().value,
+            backend=scenario.qp_solver(),
             constraint_horizon=c.constraint_horizon,
             **_integral_settings(mpc, c),
         )

@@ -282,10 +282,11 @@ def cli_main(argv: list[str] | None = None) -> int:
         return 2
     overrides = []
     if args.qp_solver:
-        from tiltrotor_drake.scenarios import QpSolverName, _parse_enum
+        from tiltrotor_drake.control.qp import QpBackend
+        from tiltrotor_drake.scenarios import _parse_enum
 
         try:
-            _parse_enum(QpSolverName, args.qp_solver, "--qp-solver")
+            _parse_enum(QpBackend, args.qp_solver, "--qp-solver")
         except ValueError as err:
             print(f"tiltrotor reproduce: {err}", file=sys.stderr)
             return 2

@@ -23,6 +23,7 @@ from typing import Any
 import yaml
 
 from tiltrotor_drake import trajectories as traj
+from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.params import COORDINATE_NAMES, TiltrotorParams
 
 
@@ -40,14 +41,6 @@ class ControllerKind(enum.Enum):
     LQR = "lqr"
     I_SSMPC = "i_ssmpc"
     NI_SSMPC = "ni_ssmpc"
-
-
-class QpSolverName(enum.Enum):
-    """QP backend of the MPCs."""
-
-    CLARABEL = "clarabel"
-    OSQP = "osqp"
-    DAQP = "daqp"
 
 
 def _parse_enum(enum_type: type[enum.Enum], value: str, where: str) -> enum.Enum:
@@ -465,8 +458,8 @@ class Scenario:
     def controller_kind(self) -> ControllerKind:
         return _parse_enum(ControllerKind, self.controller.kind, "controller.kind")  # type: ignore[return-value]
 
-    def qp_solver(self) -> QpSolverName:
-        return _parse_enum(QpSolverName, self.controller.qp_solver, "controller.qp_solver")  # type: ignore[return-value]
+    def qp_solver(self) -> QpBackend:
+        return _parse_enum(QpBackend, self.controller.qp_solver, "controller.qp_solver")  # type: ignore[return-value]
 
     def control_horizon(self) -> int:
         if self.controller.control_horizon is not None:
