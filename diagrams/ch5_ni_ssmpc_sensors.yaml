@@ -1,5 +1,5 @@
 # Chapter 5 (circle, Table 4 steps) with NI-SSMPC closing the loop on the onboard estimate instead of the
-# true state: the sensors of Chapter 6 and the estimator of tiltrotor_drake.estimation (issue 8).
+# true state: the sensors of Chapter 6 and the estimator of tiltrotor_drake.sensing.estimation (issue 8).
 # Run: tiltrotor run diagrams/ch5_ni_ssmpc_sensors.yaml --out out/ch5_ni_ssmpc_sensors
 name: ch5_ni_ssmpc_sensors
 description: 'Chapter 5, NI-SSMPC on estimated states: IMU, sonar, motion capture,

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model.params import TiltrotorParams
 
 # Meshcat must stay optional; tests that need it start it themselves.
 os.environ.setdefault("MPLBACKEND", "Agg")

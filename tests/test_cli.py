@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from tiltrotor_drake.cli import main
-from tiltrotor_drake.equilibrium import TABLE_2
+from tiltrotor_drake.model.equilibrium import TABLE_2
 
 
 def test_equilibrium_json_keys_and_values(capsys):

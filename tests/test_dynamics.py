@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, InitializeAutoDiff
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.params import TiltrotorParams
 
 
 def random_state(rng, angle=0.5, rate=3.0):
@@ -128,8 +128,7 @@ def test_energy_conserved_without_friction_and_inputs(rng):
 
 
 def test_autodiff_path_equals_float_path(params, rng):
-    from tiltrotor_drake import _generated_model_float
-
+    from tiltrotor_drake.model import _generated_model_float
     q, qd = random_state(rng)
     x = np.concatenate([q, qd])
     u = rng.uniform(0, 15, 4)
@@ -143,8 +142,7 @@ def test_autodiff_path_equals_float_path(params, rng):
 @pytest.mark.slow
 def test_generated_code_is_up_to_date():
     """The committed generated files equal a fresh derivation from dynamics.py."""
-    from tiltrotor_drake import codegen
-
+    from tiltrotor_drake.model import codegen
     generic, fast = codegen.generate_sources()
     assert codegen.GENERATED_PATH.read_text() == generic
     assert codegen.GENERATED_FLOAT_PATH.read_text() == fast

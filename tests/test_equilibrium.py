@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.equilibrium import TABLE_2, hover_equilibrium, reference_input, reference_state
-from tiltrotor_drake.params import TiltrotorParams
-from tiltrotor_drake.trajectories import Circle, Hover
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.equilibrium import TABLE_2, hover_equilibrium, reference_input, reference_state
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.trajectories import Circle, Hover
 
 
 def test_table_2_reproduced(params):

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from tiltrotor_drake.estimation import (
+from tiltrotor_drake.sensing.estimation import (
     AttitudeFilterSettings,
     attitude_initial,
     attitude_predict,
@@ -87,8 +87,8 @@ def test_attitude_filter_gain_is_a_complementary_crossover():
 def test_load_angle_estimate_beats_holding_the_10hz_camera_by_3x():
     """Chapter 5 circle (20 s, Table 4 steps up to 20 s), default sensors, 10 Hz camera: RMS error of the
     estimated load angles against holding the last camera sample (controller on the true state)."""
-    from tiltrotor_drake.scenarios import chapter5_scenario, scenario_from_dict
-    from tiltrotor_drake.simulate import run_scenario
+    from tiltrotor_drake.experiments.scenarios import chapter5_scenario, scenario_from_dict
+    from tiltrotor_drake.experiments.simulate import run_scenario
 
     data = chapter5_scenario("lqr", duration=20.0).to_dict()
     data["sensors"] = {"enabled": True, "camera": {"rate_hz": 10.0}}

@@ -15,8 +15,7 @@ import scipy.linalg
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import Linearize
 
-from tiltrotor_drake.equilibrium import TABLE_2, hover_equilibrium, reference_input, reference_state
-from tiltrotor_drake.linearization import (
+from tiltrotor_drake.control.linearization import (
     NX_AUGMENTED,
     NX_INCREMENTAL,
     SAMPLE_TIME,
@@ -34,9 +33,10 @@ from tiltrotor_drake.linearization import (
     output_matrix,
     validate_acceleration_box,
 )
-from tiltrotor_drake.params import STATE_NAMES, TiltrotorParams
+from tiltrotor_drake.model.equilibrium import TABLE_2, hover_equilibrium, reference_input, reference_state
+from tiltrotor_drake.model.params import STATE_NAMES, TiltrotorParams
+from tiltrotor_drake.model.trajectories import Helix, TrajectorySample
 from tiltrotor_drake.systems.plant import TiltrotorPlant
-from tiltrotor_drake.trajectories import Helix, TrajectorySample
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Sine
 
-from tiltrotor_drake.channel import LinkSettings, LossModel, packet_fate
-from tiltrotor_drake.scenarios import chapter5_scenario, scenario_from_dict
+from tiltrotor_drake.experiments.scenarios import chapter5_scenario, scenario_from_dict
+from tiltrotor_drake.sensing.link import LinkSettings, LossModel, packet_fate
 from tiltrotor_drake.systems.link import Capture, LinkSystem
 
 PERIOD = 0.012

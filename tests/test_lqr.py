@@ -8,15 +8,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Saturation
 
+from tiltrotor_drake.control.linearization import SAMPLE_TIME, Weights, default_weights
 from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrSettings, discrete_lqr
-from tiltrotor_drake.equilibrium import hover_equilibrium
-from tiltrotor_drake.linearization import SAMPLE_TIME, Weights, default_weights
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.trajectories import Circle
 from tiltrotor_drake.systems.controllers import LqrControllerSystem
 from tiltrotor_drake.systems.disturbances import TABLE_4, StepDisturbanceSource
 from tiltrotor_drake.systems.plant import TiltrotorPlant
 from tiltrotor_drake.systems.reference import REFERENCE_SIZE, ReferenceSource
-from tiltrotor_drake.trajectories import Circle
 
 
 @pytest.fixture(scope="module")

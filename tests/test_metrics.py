@@ -4,8 +4,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tiltrotor_drake.metrics import compute_metrics, input_violations, mse, state_violations, total_variation
-from tiltrotor_drake.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
+from tiltrotor_drake.experiments.metrics import (
+    compute_metrics,
+    input_violations,
+    mse,
+    state_violations,
+    total_variation,
+)
+from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
 
 
 def synthetic_frame(n=10001, T=100.0):

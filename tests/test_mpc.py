@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, augment_incremental
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.mpc import (
     INPUT_LOWER,
@@ -31,19 +32,19 @@ from tiltrotor_drake.control.mpc import (
     NonIncrementalMpcSettings,
     Plan,
     PredictionModel,
-    bench,
     build_design,
     make_mpc,
 )
 from tiltrotor_drake.control.qp import QpBackend, QpResult, QpSolverSettings, QpStatus, make_qp_solver
-from tiltrotor_drake.equilibrium import hover_equilibrium
-from tiltrotor_drake.linearization import DiscreteErrorModel, ModelKind, Weights, augment_incremental
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.experiments.scenarios import chapter5_scenario, table_4_steps
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.trajectories import Circle, Hover
+from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram
 from tiltrotor_drake.systems.disturbances import TABLE_4
-from tiltrotor_drake.systems.mpc_controller import MakeMpcClosedLoopDiagram, MpcController, extrapolate_reference
+from tiltrotor_drake.systems.mpc_controller import MpcController, extrapolate_reference
 from tiltrotor_drake.systems.plant import TiltrotorPlant
 from tiltrotor_drake.systems.reference import reference_vector, split_reference
-from tiltrotor_drake.trajectories import Circle, Hover
 
 TS = 0.012
 INC, NONINC = ControllerKind.INCREMENTAL, ControllerKind.NONINCREMENTAL
@@ -425,15 +426,31 @@ def test_log_vector_layout(designs):
 
 
 # ----------------------------------------------------------------------------- Drake controller
-def _run_diagram(mpc, trajectory, x0, duration, disturbances=None, log_period=None):
-    diagram, plant, controller, loggers = MakeMpcClosedLoopDiagram(mpc, trajectory, disturbance_steps=disturbances,
-                                                                   log_period=log_period)
-    sim = Simulator(diagram)
+def _closed_loop(mpc, trajectory, duration, disturbances=None, log_period=None, use_future_reference=False):
+    """The common closed-loop builder around ``mpc``: TiltrotorPlant, no saturation, ``disturbances``
+    (only ``TABLE_4`` or None), loggers at ``log_period`` (default t_s), the prediction logged."""
+    assert disturbances is None or tuple(disturbances) == tuple(TABLE_4)
+    scenario = chapter5_scenario("ni_ssmpc", duration=duration)
+    scenario.actuators.enabled = False
+    scenario.disturbances.steps = table_4_steps() if disturbances is not None else []
+    scenario.logging.period = log_period
+    eq = hover_equilibrium()
+    controller = MpcController(mpc, eq.u, trajectory if use_future_reference else None, eq)
+    return MakeClosedLoopDiagram(scenario, controller=controller, trajectory=trajectory, log_prediction=True)
+
+
+_LOGGER_KEYS = {"state": "state", "reference": "reference", "control": "command", "mpc_log": "controller",
+                "mpc_prediction": "prediction"}
+
+
+def _run_diagram(mpc, trajectory, x0, duration, disturbances=None, log_period=None, use_future_reference=False):
+    loop = _closed_loop(mpc, trajectory, duration, disturbances, log_period, use_future_reference)
+    sim = Simulator(loop.diagram)
     ctx = sim.get_mutable_context()
-    plant.SetState(plant.GetMyMutableContextFromRoot(ctx), x0)
+    loop.set_initial_state(ctx, x0)
     sim.AdvanceTo(duration)
-    logs = {k: v.FindLog(ctx) for k, v in loggers.items()}
-    return logs, controller, controller.GetMyContextFromRoot(ctx)
+    logs = {k: loop.loggers[v].logger.FindLog(ctx) for k, v in _LOGGER_KEYS.items()}
+    return logs, loop.controller, loop.controller.GetMyContextFromRoot(ctx)
 
 
 def test_controller_ports_and_names(designs):
@@ -516,15 +533,6 @@ def test_tracks_the_circle_with_table_4_disturbances(kind, backend, designs):
     assert np.all(violation[levels == 0] <= 1e-5)
 
 
-def test_bench_reports_medians_and_p95():
-    out = bench(quick=True)
-    for kind in ("incremental", "nonincremental"):
-        for backend in ("daqp", "clarabel", "osqp"):
-            assert out[f"mpc_step_{kind}_{backend}_median_us"] > 0
-            assert out[f"mpc_step_{kind}_{backend}_p95_us"] >= out[f"mpc_step_{kind}_{backend}_median_us"]
-    assert out["closed_loop_nonincremental_daqp_wall_s"] > 0
-
-
 def test_integral_limit_modes(designs):
     """Anti-windup clamps ξ and leaves the integral rows out of the QP; QP_ROWS bounds the predicted ξ."""
     design = designs[NONINC]
@@ -564,16 +572,12 @@ def test_time_varying_prediction_with_the_future_reference_in_closed_loop(design
     """TV prediction fed from the trajectory flies the circle at level 0, and ``mpc_prediction``
     forecasts the (nonlinear) plant's position N samples ahead to within 2 mm (off by one sample: ≈ 3 mm)."""
     mpc = make_mpc(designs[NONINC], _settings(NONINC, prediction=PredictionModel.TIME_VARYING))
-    diagram, plant, _, loggers = MakeMpcClosedLoopDiagram(mpc, Circle(), use_future_reference=True)
-    sim = Simulator(diagram)
-    ctx = sim.get_mutable_context()
     x0 = hover_equilibrium().state((3.0, 0.0, 1.0))
-    plant.SetState(plant.GetMyMutableContextFromRoot(ctx), x0)
-    sim.AdvanceTo(3.0)
-    levels = loggers["mpc_log"].FindLog(ctx).data()[LOG_FIELDS.index("fallback_level")]
+    logs, *_ = _run_diagram(mpc, Circle(), x0, 3.0, use_future_reference=True)
+    levels = logs["mpc_log"].data()[LOG_FIELDS.index("fallback_level")]
     assert np.all(levels == 0)
-    X = loggers["state"].FindLog(ctx).data()
-    pred = loggers["mpc_prediction"].FindLog(ctx).data()
+    X = logs["state"].data()
+    pred = logs["mpc_prediction"].data()
     N = mpc.N
     # The logger publishes at j·t_s before that sample's update: entry j holds the prediction made
     # at (j−1)·t_s, whose last block is the position at (j−1+N)·t_s.

@@ -13,10 +13,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.equilibrium import hover_equilibrium
-from tiltrotor_drake.models import TILTROTOR_SDF_PATH, MakeTiltrotorSdf, MakeVehicleSpec
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.vehicle import TILTROTOR_SDF_PATH, MakeTiltrotorSdf, MakeVehicleSpec
 from tiltrotor_drake.systems.multibody import (
     DissertationToMultibodyForces,
     DissertationToMultibodyState,
@@ -24,7 +24,6 @@ from tiltrotor_drake.systems.multibody import (
     EulerRateMatrixInWorldDot,
     MultibodyToDissertationState,
     TiltrotorMultibodyPlant,
-    bench,
 )
 from tiltrotor_drake.systems.plant import NonFiniteValueError, TiltrotorPlant
 
@@ -269,7 +268,7 @@ def test_bad_arguments_raise(dut: TiltrotorMultibodyPlant) -> None:
 # ----------------------------------------------------------------------------- SDF
 def test_committed_sdf_is_generated_from_default_params() -> None:
     assert TILTROTOR_SDF_PATH.read_text(encoding="utf-8") == MakeTiltrotorSdf(TiltrotorParams()), (
-        "tiltrotor.sdf is stale: run `python -m tiltrotor_drake.models`"
+        "tiltrotor.sdf is stale: run `python -m tiltrotor_drake.model`"
     )
 
 
@@ -334,12 +333,3 @@ def test_sdf_parsed_by_drake_has_the_twins_kinematics(dut: TiltrotorMultibodyPla
     inspector = scene_graph.model_inspector()
     n_visuals = sum(len(link.visuals) for link in MakeVehicleSpec().links)
     assert len(inspector.GetAllGeometryIds()) == n_visuals
-
-
-# ----------------------------------------------------------------------------- benchmark
-def test_bench_reports_both_plants() -> None:
-    result = bench(quick=True, repeats=1, calls=20, duration=0.2)
-    for key in ("multibody_derivative_us", "euler_lagrange_derivative_us", "multibody_plant_only_derivative_us",
-                "multibody_real_time_factor", "euler_lagrange_real_time_factor"):
-        assert result[key] > 0.0, key
-    assert all(isinstance(v, float) for v in result.values())  # flat numbers for `tiltrotor bench`

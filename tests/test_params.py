@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from tiltrotor_drake.params import PARAMETER_VECTOR_NAMES, TiltrotorParams
+from tiltrotor_drake.model.params import PARAMETER_VECTOR_NAMES, TiltrotorParams
 
 
 def test_table_1_in_si(params):

@@ -9,8 +9,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Linearize
 
 from tests.conftest import run_python
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.equilibrium import hover_equilibrium
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
 from tiltrotor_drake.systems.plant import NonFiniteValueError, TiltrotorPlant, TiltrotorPlant_
 
 

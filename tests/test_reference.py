@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.equilibrium import hover_equilibrium
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.trajectories import Circle
 from tiltrotor_drake.systems.disturbances import TABLE_4, DisturbanceStep, StepDisturbanceSource, step_disturbance
 from tiltrotor_drake.systems.reference import (
     REFERENCE_ACCELERATION,
@@ -19,7 +20,6 @@ from tiltrotor_drake.systems.reference import (
     ReferenceSource,
     split_reference,
 )
-from tiltrotor_drake.trajectories import Circle
 
 
 def test_layout_covers_the_reference_vector_once():

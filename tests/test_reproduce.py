@@ -3,8 +3,8 @@
 import pandas as pd
 import pytest
 
-from tiltrotor_drake import reproduce
-from tiltrotor_drake.params import COORDINATE_NAMES, INPUT_NAMES
+from tiltrotor_drake.experiments import reproduce
+from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
 
 
 def test_dissertation_tables_transcribed():

@@ -3,7 +3,7 @@
 import pytest
 
 from tiltrotor_drake.control.qp import QpBackend
-from tiltrotor_drake.scenarios import (
+from tiltrotor_drake.experiments.scenarios import (
     ControllerKind,
     Scenario,
     chapter5_scenario,
@@ -11,7 +11,7 @@ from tiltrotor_drake.scenarios import (
     scenario_from_dict,
     table_4_steps,
 )
-from tiltrotor_drake.trajectories import Circle, Hover
+from tiltrotor_drake.model.trajectories import Circle, Hover
 
 
 def test_defaults_are_chapter_5():

@@ -12,9 +12,9 @@ import pathlib
 import numpy as np
 import pytest
 
-from tiltrotor_drake.params import STATE_NAMES
-from tiltrotor_drake.scenarios import chapter5_scenario, load_scenario, scenario_from_dict
-from tiltrotor_drake.simulate import run_scenario
+from tiltrotor_drake.experiments.scenarios import chapter5_scenario, load_scenario, scenario_from_dict
+from tiltrotor_drake.experiments.simulate import run_scenario
+from tiltrotor_drake.model.params import STATE_NAMES
 
 DIAGRAMS = pathlib.Path(__file__).parent.parent / "diagrams"
 
@@ -71,8 +71,8 @@ def test_noisy_sensors_change_the_run_and_are_reproducible():
 def test_defaults_leave_the_loop_unchanged():
     results = run_scenario(chapter5_scenario("lqr", duration=0.5))
     assert not any(c.endswith("_est") or c.startswith("link_") for c in results.frame.columns)
-    handles = results.extras["handles"]
-    assert "estimator" not in handles and "sensor_link" not in handles
+    systems = results.closed_loop.systems
+    assert "estimator" not in systems and "sensor_link" not in systems
 
 
 def test_new_scenarios_load_and_expose_estimate_and_link_columns():
@@ -102,7 +102,7 @@ def test_bad_sensor_loop_settings_name_the_field(override, match):
 
 
 def test_loss_rate_and_camera_rate_are_sweep_dimensions():
-    from tiltrotor_drake.sweep import make_cases, spec_from_dict
+    from tiltrotor_drake.experiments.sweep import make_cases, spec_from_dict
 
     base = _base("lqr", 1.0)
     base["sensors"] = {"enabled": True}

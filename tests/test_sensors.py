@@ -11,8 +11,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from tiltrotor_drake.equilibrium import hover_equilibrium
-from tiltrotor_drake.sensing import (
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
+from tiltrotor_drake.sensing.sensors import (
     CameraModel,
     EncoderModel,
     ImuModel,

@@ -7,22 +7,22 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tiltrotor_drake.diagrams import InitialState, MakeClosedLoopDiagram
-from tiltrotor_drake.equilibrium import hover_equilibrium
-from tiltrotor_drake.metrics import compute_metrics
-from tiltrotor_drake.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
-from tiltrotor_drake.scenarios import chapter5_scenario, load_scenario, scenario_from_dict
-from tiltrotor_drake.simulate import cli_main, run_scenario
+from tiltrotor_drake.experiments.metrics import compute_metrics
+from tiltrotor_drake.experiments.scenarios import chapter5_scenario, load_scenario, scenario_from_dict
+from tiltrotor_drake.experiments.simulate import cli_main, run_scenario
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
+from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
+from tiltrotor_drake.systems.closed_loop import InitialState, MakeClosedLoopDiagram
 
 DIAGRAMS = sorted((pathlib.Path(__file__).parent.parent / "diagrams").glob("*.yaml"))
 
 
 def test_diagram_has_named_systems_and_ports():
-    diagram, handles = MakeClosedLoopDiagram(chapter5_scenario("ni_ssmpc", duration=1.0), return_handles=True)
-    names = {s.get_name() for s in diagram.GetSystems()}
+    loop = MakeClosedLoopDiagram(chapter5_scenario("ni_ssmpc", duration=1.0))
+    names = {s.get_name() for s in loop.diagram.GetSystems()}
     assert {"plant", "reference", "controller", "saturation", "disturbances"} <= names
-    assert handles["controller"].GetInputPort("state").size() == 20
-    assert handles["log_period"] == 0.012
+    assert loop.controller.GetInputPort("state").size() == 20
+    assert loop.log_period == 0.012
 
 
 @pytest.mark.parametrize("path", DIAGRAMS, ids=lambda p: p.stem)
@@ -119,7 +119,7 @@ def test_cli_run_bad_scenario_is_one_line(tmp_path, capsys):
 
 def test_cli_record_writes_meshcat_html_or_skips_viewer(tmp_path, capsys):
     """With Meshcat: a self-contained HTML animation of the run; without (DRAKE_ALLOW_NETWORK=none): the run still completes."""
-    from tiltrotor_drake.visualization import StartMeshcatIfAvailable
+    from tiltrotor_drake.systems.meshcat_scene import StartMeshcatIfAvailable
 
     out = tmp_path / "rec"
     code = cli_main([str(DIAGRAMS[0].parent / "hover_gust.yaml"), "--out", str(out), "--record", "--set", "duration=1.0", "--no-progress"])
@@ -139,7 +139,7 @@ def test_integral_limit_setting_reaches_the_controller():
             "disturbances": {"steps": [{"dof": "x", "value": 1.0, "time": 0.0}]}}
     clamped = run_scenario(scenario_from_dict(base))
     free = run_scenario(scenario_from_dict(base, ["controller.integral_limit=none"]))
-    ctrl_c, ctrl_f = clamped.extras["handles"]["controller"], free.extras["handles"]["controller"]
+    ctrl_c, ctrl_f = clamped.closed_loop.controller, free.closed_loop.controller
     xi_c = ctrl_c.integral_state(ctrl_c.GetMyContextFromRoot(clamped.extras["simulator"].get_context()))
     xi_f = ctrl_f.integral_state(ctrl_f.GetMyContextFromRoot(free.extras["simulator"].get_context()))
     assert abs(xi_c[0]) <= 0.01 + 1e-12 and abs(xi_f[0]) > 0.01

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tiltrotor_drake.sweep import finished_case_ids, load_sweep_spec, make_cases, run_sweep, spec_from_dict
+from tiltrotor_drake.experiments.sweep import finished_case_ids, load_sweep_spec, make_cases, run_sweep, spec_from_dict
 
 SPEC = {
     "name": "t",

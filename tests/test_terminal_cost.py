@@ -9,10 +9,9 @@ import time
 import numpy as np
 import pytest
 
-from tiltrotor_drake import terminal_cost as tc
-from tiltrotor_drake.linearization import DiscreteErrorModel, ModelKind, default_weights
-from tiltrotor_drake.params import TiltrotorParams
-from tiltrotor_drake.terminal_cost import (
+from tiltrotor_drake.control import terminal_cost as tc
+from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, default_weights
+from tiltrotor_drake.control.terminal_cost import (
     InitialState,
     SdpBackend,
     TerminalCostError,
@@ -25,6 +24,7 @@ from tiltrotor_drake.terminal_cost import (
     solve_terminal_cost,
     verify_terminal_cost,
 )
+from tiltrotor_drake.model.params import TiltrotorParams
 
 
 @pytest.fixture(autouse=True)

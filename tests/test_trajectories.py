@@ -5,7 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from tiltrotor_drake.trajectories import Circle, Helix, Hover, Lemniscate, Trajectory, Waypoints, sample_trajectory
+from tiltrotor_drake.model.trajectories import (
+    Circle,
+    Helix,
+    Hover,
+    Lemniscate,
+    Trajectory,
+    Waypoints,
+    sample_trajectory,
+)
 
 TRAJECTORIES = [
     Circle(),

@@ -14,12 +14,10 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from tests.conftest import run_python
-from tiltrotor_drake.equilibrium import hover_equilibrium
-from tiltrotor_drake.models import MakeVehicleSpec
-from tiltrotor_drake.systems.multibody import TiltrotorMultibodyPlant
-from tiltrotor_drake.systems.plant import TiltrotorPlant
-from tiltrotor_drake.trajectories import Circle
-from tiltrotor_drake.visualization import (
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
+from tiltrotor_drake.model.trajectories import Circle
+from tiltrotor_drake.model.vehicle import MakeVehicleSpec
+from tiltrotor_drake.systems.meshcat_scene import (
     AddMeshcatScene,
     LoadTrail,
     ReferencePathPoints,
@@ -27,6 +25,8 @@ from tiltrotor_drake.visualization import (
     StartMeshcatIfAvailable,
     TiltrotorGeometry,
 )
+from tiltrotor_drake.systems.multibody import TiltrotorMultibodyPlant
+from tiltrotor_drake.systems.plant import TiltrotorPlant
 
 PLANTS = {"euler_lagrange": TiltrotorPlant, "multibody": TiltrotorMultibodyPlant}
 
@@ -113,7 +113,7 @@ def test_meshcat_disabled_in_a_fresh_process(tmp_path: pathlib.Path) -> None:
         "import pathlib, sys\n"
         f"sys.path.insert(0, {str(repo)!r})\n"
         "from tests.test_visualization import fly\n"
-        "from tiltrotor_drake.visualization import StartMeshcatIfAvailable\n"
+        "from tiltrotor_drake.systems.meshcat_scene import StartMeshcatIfAvailable\n"
         "meshcat = StartMeshcatIfAvailable()\n"
         "assert meshcat is None, meshcat\n"
         f"scene, x, x0 = fly('multibody', meshcat, pathlib.Path({str(html)!r}), duration=0.5)\n"
@@ -176,9 +176,9 @@ def test_reference_path_points_and_errors(meshcat: Meshcat) -> None:
 
 def test_prediction_polyline_draws_the_mpc_horizon(meshcat: Meshcat) -> None:
     """In a closed loop with an MPC the predicted horizon is drawn and follows the controller's output."""
-    from tiltrotor_drake.scenarios import scenario_from_dict
-    from tiltrotor_drake.simulate import run_scenario
-    from tiltrotor_drake.visualization import PredictionPolyline
+    from tiltrotor_drake.experiments.scenarios import scenario_from_dict
+    from tiltrotor_drake.experiments.simulate import run_scenario
+    from tiltrotor_drake.systems.meshcat_scene import PredictionPolyline
 
     meshcat.Delete("/tiltrotor_prediction")
     scenario = scenario_from_dict({"duration": 0.1, "controller": {"kind": "i_ssmpc", "qp_solver": "daqp"}})

@@ -1,19 +1,59 @@
 """Benchmarks behind ``tiltrotor bench``: medians over repeats, reported, never asserted.
 
-Each section is a function returning a flat dict of numbers; sections that live in
-other modules are imported lazily so that ``tiltrotor bench`` reports what is
-installed and says which sections it could not run.
+Each section is a function returning a flat dict of numbers. They live here, on top of
+every layer, so the math and wiring modules carry no benchmark code (and no upward
+imports for it).
 """
 
 from __future__ import annotations
 
 import importlib
 import math
+import os
 import statistics
+import tempfile
 import time
 from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import NDArray
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from tiltrotor_drake.control.linearization import NX_AUGMENTED, ModelKind, default_weights
+from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrSettings
+from tiltrotor_drake.control.mpc import (
+    N_INPUT,
+    N_PHYSICAL,
+    ControllerKind,
+    IncrementalMpcSettings,
+    NonIncrementalMpcSettings,
+    build_design,
+    make_mpc,
+)
+from tiltrotor_drake.control.qp import QpBackend
+from tiltrotor_drake.control.terminal_cost import (
+    CACHE_ENV,
+    SdpBackend,
+    TerminalCostSettings,
+    _save,
+    cache_dir,
+    cache_filename,
+    design_key,
+    solve_terminal_cost,
+)
+from tiltrotor_drake.experiments.scenarios import chapter5_scenario
+from tiltrotor_drake.experiments.sweep import run_sweep, spec_from_dict
+from tiltrotor_drake.model import _generated_model
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.trajectories import Circle
+from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram, SetInitialConditions
+from tiltrotor_drake.systems.controllers import LqrControllerSystem
+from tiltrotor_drake.systems.multibody import DissertationToMultibodyState, TiltrotorMultibodyPlant
+from tiltrotor_drake.systems.plant import TiltrotorPlant
+from tiltrotor_drake.systems.reference import reference_vector, split_reference
 
 
 def time_call(fn: Callable[[], object], number: int, repeat: int = 7) -> dict[str, float]:
@@ -30,13 +70,6 @@ def time_call(fn: Callable[[], object], number: int, repeat: int = 7) -> dict[st
 
 def bench_plant(quick: bool = False) -> dict[str, float]:
     """TiltrotorPlant: CalcTimeDerivatives cost and the real-time factor of a 10 s open-loop hover."""
-    from pydrake.systems.analysis import Simulator
-
-    from tiltrotor_drake import _generated_model
-    from tiltrotor_drake.equilibrium import hover_equilibrium
-    from tiltrotor_drake.params import TiltrotorParams
-    from tiltrotor_drake.systems.plant import TiltrotorPlant
-
     params = TiltrotorParams()
     eq = hover_equilibrium(params)
     dut = TiltrotorPlant(params)
@@ -74,14 +107,281 @@ def bench_plant(quick: bool = False) -> dict[str, float]:
     return out
 
 
+def bench_mpc(quick: bool = False) -> dict[str, float]:
+    """MPC step (build + solve) per controller and backend, and Chapter 5 closed-loop wall times.
+
+    Step timings solve a sequence of samples recorded along the circle (errors of a few cm
+    and mrad, as in closed loop) and report the median and 95th percentile [µs]. The
+    closed loops are the 100 s Chapter 5 scenario with the Table 4 disturbances on
+    ``TiltrotorPlant`` (2 s when ``quick``), on the DAQP and Clarabel paths; their MSE of
+    x, y, z [m²] is reported too.
+    """
+    params = TiltrotorParams()
+    eq = hover_equilibrium(params)
+    trajectory = Circle()
+    rng = np.random.default_rng(0)
+    n_samples = 300 if quick else 3000
+    samples = []
+    for k in range(n_samples):
+        x_r, u_r, a_r = split_reference(reference_vector(trajectory, 0.012 * k, params, eq))
+        x_error = np.concatenate([0.02 * rng.standard_normal(N_PHYSICAL), 0.01 * rng.standard_normal(4)])
+        samples.append((x_error, 0.05 * rng.standard_normal(N_INPUT), u_r, x_r, a_r))
+    out: dict[str, float] = {}
+    for kind in ControllerKind:
+        design = build_design(kind, params)
+        for backend in QpBackend:
+            base = IncrementalMpcSettings() if kind is ControllerKind.INCREMENTAL else NonIncrementalMpcSettings()
+            mpc = make_mpc(design, base.replace(backend=backend))
+            times = []
+            for x_error, u_prev, u_r, x_r, a_r in samples[: (n_samples if backend is QpBackend.DAQP else n_samples // 3)]:
+                t0 = time.perf_counter()
+                if kind is ControllerKind.INCREMENTAL:
+                    mpc.solve(x_error, u_prev, u_r, x_r, a_r)
+                else:
+                    mpc.solve(x_error, u_r, x_r, a_r)
+                times.append((time.perf_counter() - t0) * 1e6)
+            times = times[5:]  # warm-up
+            key = f"mpc_step_{kind.value}_{backend.value}"
+            out[f"{key}_median_us"] = statistics.median(times)
+            out[f"{key}_p95_us"] = float(np.percentile(times, 95))
+
+
+    duration = 2.0 if quick else 100.0
+    for kind in ControllerKind:
+        for backend in (QpBackend.DAQP, QpBackend.CLARABEL):
+            name = "i_ssmpc" if kind is ControllerKind.INCREMENTAL else "ni_ssmpc"
+            scenario = chapter5_scenario(name, duration=duration)
+            scenario.controller.qp_solver = backend.value
+            loop = MakeClosedLoopDiagram(scenario)
+            sim = Simulator(loop.diagram)
+            ctx = sim.get_mutable_context()
+            SetInitialConditions(scenario, loop, ctx)
+            t0 = time.perf_counter()
+            sim.AdvanceTo(duration)
+            key = f"closed_loop_{kind.value}_{backend.value}"
+            out[f"{key}_wall_s"] = time.perf_counter() - t0
+            frame = loop.frame(ctx)
+            for axis in "xyz":
+                out[f"{key}_mse_{axis}"] = float(np.mean((frame[axis] - frame[f"{axis}_ref"]) ** 2))
+            out[f"{key}_step_median_us"] = float(np.median(frame["solve_time_s"]) * 1e6)
+            out[f"{key}_fallback_fraction"] = float(np.mean(frame["fallback_level"] > 0))
+    out["closed_loop_duration_s"] = duration
+    return out
+
+
+def bench_lqr(quick: bool = False, steps: int = 2000) -> dict[str, float]:
+    """Per-step cost [µs] of the LQR math (``compute``, hover and scheduled gain) and of the
+    Drake controller's periodic update (``quick``: fewer steps)."""
+    steps = min(steps, 300) if quick else steps
+    ctrl = LqrController()
+    rng = np.random.default_rng(0)
+    xs = rng.standard_normal((steps, NX_AUGMENTED)) * 1e-2
+    t0 = time.perf_counter()
+    for x in xs:
+        ctrl.compute(x)
+    math_us = (time.perf_counter() - t0) / steps * 1e6
+    sched = LqrController(settings=LqrSettings(schedule=GainSchedule.REFERENCE_ACCELERATION))
+    t0 = time.perf_counter()
+    for k in range(200):
+        sched.compute(xs[k], np.array([0.3 * math.cos(k / 50), 0.3 * math.sin(k / 50), 0.2]))
+    sched_us = (time.perf_counter() - t0) / 200 * 1e6
+    return {
+        "lqr_compute_us": math_us,
+        "lqr_scheduled_compute_us": sched_us,
+        "lqr_controller_update_us": bench_controller_update(steps),
+    }
+
+
+def bench_controller_update(steps: int = 2000) -> float:
+    """Mean cost [µs] of one periodic update of :class:`LqrControllerSystem`, measured through
+    Drake's ``Simulator`` on a diagram of the controller with constant inputs (includes the
+    event dispatch and the input evaluation)."""
+    builder = DiagramBuilder()
+    dut = builder.AddSystem(LqrControllerSystem())
+    eq = hover_equilibrium(dut.controller.params)
+    ref = np.concatenate([eq.state((0.0, 0.0, 1.0)), eq.u, np.zeros(3)])
+    state = builder.AddSystem(ConstantVectorSource(eq.state((0.01, 0.0, 1.0))))
+    reference = builder.AddSystem(ConstantVectorSource(ref))
+    builder.Connect(state.get_output_port(), dut.get_state_input_port())
+    builder.Connect(reference.get_output_port(), dut.get_reference_input_port())
+    simulator = Simulator(builder.Build())
+    simulator.Initialize()
+    simulator.AdvanceTo(10 * dut.sample_time)
+    t0 = time.perf_counter()
+    simulator.AdvanceTo((10 + steps) * dut.sample_time)
+    return (time.perf_counter() - t0) / steps * 1e6
+
+
+def bench_multibody(params: TiltrotorParams | None = None, quick: bool = False, repeats: int = 7, calls: int = 500,
+          duration: float = 10.0, accuracy: float = 1e-6, max_step: float = 0.012) -> dict[str, float]:
+    """Cost of the twin's derivative and real-time factors of both plants (a flat dict of numbers).
+
+    ``quick`` shortens everything (3 repeats of 100 calls, 2 s simulations) for smoke tests.
+    Returns, for ``multibody`` (the twin) and ``euler_lagrange`` (``TiltrotorPlant``):
+
+    * ``*_derivative_us``: median over ``repeats`` of the mean cost of ``calls`` calls of
+      ``SetContinuousState`` (a new state near hover, so caches hide nothing) followed by
+      ``CalcTimeDerivatives`` [µs]; ``multibody_plant_only_derivative_us`` is the same for
+      the bare MultibodyPlant inside the twin (no propellers, no force converter);
+    * ``*_real_time_factor``: simulated / wall time of a ``duration`` s open-loop
+      simulation from a slightly perturbed hover at u*, default integrator (RK3) at
+      ``accuracy`` with steps ≤ ``max_step`` [s] (the controllers' sample time), and
+      ``*_derivative_evaluations`` it took;
+    * ``derivative_speedup``: Euler–Lagrange cost / twin cost, and the ``settings_*`` used.
+    """
+    params = params if params is not None else TiltrotorParams()
+    if quick:
+        repeats, calls, duration = min(repeats, 3), min(calls, 100), min(duration, 2.0)
+    eq = hover_equilibrium(params)
+    rng = np.random.default_rng(0)
+    x_hover = eq.state((0.0, 0.0, 1.0))
+    states = [x_hover + np.concatenate([np.zeros(3), rng.uniform(-0.05, 0.05, 7), rng.uniform(-0.1, 0.1, 10)])
+              for _ in range(8)]
+    x0 = x_hover.copy()
+    x0[3:10] += 1e-3
+    twin = TiltrotorMultibodyPlant(params)
+    el = TiltrotorPlant(params)
+    coords = twin.coordinates
+
+    results: dict[str, float] = {}
+    for name, system, to_state in (
+        ("multibody", twin, lambda x: DissertationToMultibodyState(x, coords)),
+        ("euler_lagrange", el, lambda x: np.asarray(x, dtype=float)),
+    ):
+        context = system.CreateDefaultContext()
+        system.GetInputPort("control").FixValue(context, eq.u)
+        results[f"{name}_derivative_us"] = _time_derivatives_us(
+            system, context, [to_state(x) for x in states], repeats, calls
+        )
+        rtf, evaluations = _real_time_factor(system, to_state(x0), eq.u, duration, accuracy, max_step)
+        results[f"{name}_real_time_factor"] = rtf
+        results[f"{name}_derivative_evaluations"] = float(evaluations)
+    plant = twin.get_multibody_plant()
+    plant_context = plant.CreateDefaultContext()
+    plant.get_actuation_input_port().FixValue(plant_context, eq.u[2:])
+    results["multibody_plant_only_derivative_us"] = _time_derivatives_us(
+        plant, plant_context, [DissertationToMultibodyState(x, coords) for x in states], repeats, calls
+    )
+    results["derivative_speedup"] = results["euler_lagrange_derivative_us"] / results["multibody_derivative_us"]
+    results.update({
+        "settings_repeats": float(repeats), "settings_calls": float(calls), "settings_duration_s": duration,
+        "settings_rk3_accuracy": accuracy, "settings_max_step_s": max_step,
+    })
+    return results
+
+
+def _time_derivatives_us(system, context, states: list[NDArray[np.float64]], repeats: int, calls: int) -> float:
+    """Median over ``repeats`` of the mean cost of SetContinuousState + CalcTimeDerivatives [µs]."""
+    derivatives = system.AllocateTimeDerivatives()
+    for x in states:  # warm up (numba, caches)
+        context.SetContinuousState(x)
+        system.CalcTimeDerivatives(context, derivatives)
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for k in range(calls):
+            context.SetContinuousState(states[k % len(states)])  # a new state defeats the caches
+            system.CalcTimeDerivatives(context, derivatives)
+        samples.append((time.perf_counter() - start) / calls * 1e6)
+    return statistics.median(samples)
+
+
+def _real_time_factor(system, x0: NDArray[np.float64], u: NDArray[np.float64], duration: float,
+                      accuracy: float, max_step: float) -> tuple[float, int]:
+    simulator = Simulator(system)
+    context = simulator.get_mutable_context()
+    context.SetContinuousState(x0)
+    system.GetInputPort("control").FixValue(context, u)
+    integrator = simulator.get_mutable_integrator()
+    integrator.set_target_accuracy(accuracy)
+    integrator.set_maximum_step_size(max_step)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    return duration / wall, integrator.get_num_derivative_evaluations()
+
+
+def bench_terminal_cost(quick: bool = False, full: bool = False) -> dict[str, float]:
+    """Solve times per backend [s] and cache-hit time [s] for both default designs (flat floats).
+
+    The structured cvxopt backend solves both models afresh (not from the cache, ≈ 15–20 s
+    each) unless ``quick``, which times only the cache hits of the committed designs; with
+    ``full`` the dense cvxopt backend is timed as well (≈ 1–2 min per model).
+    """
+    out: dict[str, float] = {}
+    for kind in ModelKind:
+        settings = TerminalCostSettings(kind=kind)
+        if quick:
+            t0 = time.perf_counter()
+            hit = solve_terminal_cost(settings=settings, write_cache=False)
+            out[f"{kind.value}_cache_hit_s"] = time.perf_counter() - t0
+            out[f"{kind.value}_cache_hit"] = float(hit.from_cache is not None)
+            continue
+        r = solve_terminal_cost(settings=settings, use_cache=False, write_cache=False)
+        out[f"{kind.value}_cvxopt_structured_s"] = r.solve_time_s
+        out[f"{kind.value}_decrease_margin"] = r.verification.decrease_margin
+        with tempfile.TemporaryDirectory() as tmp:
+            old = os.environ.get(CACHE_ENV)
+            os.environ[CACHE_ENV] = tmp
+            try:
+                r.key = design_key(TiltrotorParams(), default_weights(), settings)
+                _save(cache_dir() / cache_filename(settings, r.key), r)
+                t0 = time.perf_counter()
+                hit = solve_terminal_cost(settings=settings)
+                out[f"{kind.value}_cache_hit_s"] = time.perf_counter() - t0
+                out[f"{kind.value}_cache_hit"] = float(hit.from_cache is not None)
+            finally:
+                if old is None:
+                    os.environ.pop(CACHE_ENV, None)
+                else:
+                    os.environ[CACHE_ENV] = old
+        if full:
+            dense = solve_terminal_cost(
+                settings=TerminalCostSettings(kind=kind, backend=SdpBackend.CVXOPT_DENSE), use_cache=False, write_cache=False
+            )
+            out[f"{kind.value}_cvxopt_dense_s"] = dense.solve_time_s
+    return out
+
+
+def bench_sweep(quick: bool = False, cases: int = 20, duration: float = 20.0, controller: str = "ni_ssmpc") -> dict[str, float]:
+    """Sweep throughput [cases/min] on 1 and 2 LocalCluster workers and the parallel efficiency.
+
+    ``cases`` Chapter 5 cases of ``duration`` s (DAQP backend, uncertain mass scale);
+    ``quick``: 6 cases of 5 s. Throughput counts the computing phase, after the cluster
+    has started and each worker has imported the toolkit (reported separately as
+    ``startup_s``: it is paid once per sweep, not per case).
+    """
+    if quick:
+        cases, duration = 6, 5.0
+    spec, base = spec_from_dict({
+        "name": "bench", "controllers": [controller], "samples": cases, "seed": 3, "duration": duration,
+        "overrides": ["controller.qp_solver=daqp"],
+        "distributions": [{"path": "uncertainty.mass_scale", "low": 0.8, "high": 1.2}],
+    })
+    out: dict[str, float] = {"sweep_cases": float(cases), "sweep_case_duration_s": duration}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            frame = run_sweep(spec, base, tmp, workers=workers, progress=False)
+            wall = time.perf_counter() - t0
+        timing = frame.attrs.get("timing", {})
+        out[f"sweep_{workers}_workers_wall_s"] = wall
+        out[f"sweep_{workers}_workers_startup_s"] = timing.get("startup_s", float("nan"))
+        out[f"sweep_{workers}_workers_cases_per_min"] = 60.0 * len(frame) / timing.get("compute_s", wall)
+        out[f"sweep_{workers}_workers_ok"] = float((frame["status"] == "ok").sum())
+    out["sweep_parallel_efficiency"] = out["sweep_2_workers_cases_per_min"] / (2.0 * out["sweep_1_workers_cases_per_min"])
+    return out
+
+
 #: (section name, "module:function") run by ``tiltrotor bench``; each returns a dict.
 SECTIONS: tuple[tuple[str, str], ...] = (
     ("plant", "tiltrotor_drake.bench:bench_plant"),
-    ("multibody", "tiltrotor_drake.systems.multibody:bench"),
-    ("terminal_cost", "tiltrotor_drake.terminal_cost:bench"),
-    ("lqr", "tiltrotor_drake.control.lqr:bench"),
-    ("mpc", "tiltrotor_drake.control.mpc:bench"),
-    ("sweep", "tiltrotor_drake.sweep:bench"),
+    ("multibody", "tiltrotor_drake.bench:bench_multibody"),
+    ("terminal_cost", "tiltrotor_drake.bench:bench_terminal_cost"),
+    ("lqr", "tiltrotor_drake.bench:bench_lqr"),
+    ("mpc", "tiltrotor_drake.bench:bench_mpc"),
+    ("sweep", "tiltrotor_drake.bench:bench_sweep"),
 )
 
 

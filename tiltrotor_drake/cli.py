@@ -8,9 +8,10 @@ import json
 import sys
 
 
+# Subcommands import their modules when they run: `tiltrotor --help` stays fast (no pydrake import).
 def _cmd_equilibrium(args: argparse.Namespace) -> int:
-    from tiltrotor_drake.equilibrium import TABLE_2, hover_equilibrium
-    from tiltrotor_drake.params import TiltrotorParams
+    from tiltrotor_drake.model.equilibrium import TABLE_2, hover_equilibrium  # on use (see above)
+    from tiltrotor_drake.model.params import TiltrotorParams
 
     params = TiltrotorParams()
     if args.scale != 1.0:
@@ -31,7 +32,7 @@ def _cmd_equilibrium(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from tiltrotor_drake.bench import run_benchmarks
+    from tiltrotor_drake.bench import run_benchmarks  # on use: imports every layer
 
     results = run_benchmarks(args.section or None, quick=args.quick)
     if args.json:
@@ -47,10 +48,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 #: Subcommands whose own module parses the rest of the command line.
 DELEGATED: dict[str, tuple[str, str]] = {
-    "terminal-cost": ("tiltrotor_drake.terminal_cost", "solve / show the terminal-cost LMI (3.47)"),
-    "run": ("tiltrotor_drake.simulate", "run one scenario YAML"),
-    "reproduce": ("tiltrotor_drake.reproduce", "the Chapter 5 protocol on the embedded scenarios"),
-    "sweep": ("tiltrotor_drake.sweep", "Monte-Carlo sweep on Dask"),
+    "terminal-cost": ("tiltrotor_drake.control.terminal_cost", "solve / show the terminal-cost LMI (3.47)"),
+    "run": ("tiltrotor_drake.experiments.simulate", "run one scenario YAML"),
+    "reproduce": ("tiltrotor_drake.experiments.reproduce", "the Chapter 5 protocol on the embedded scenarios"),
+    "sweep": ("tiltrotor_drake.experiments.sweep", "Monte-Carlo sweep on Dask"),
 }
 
 

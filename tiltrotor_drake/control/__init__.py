@@ -1,1 +1,3 @@
-"""Controller math: error-model LQR, prediction matrices, QP backends and the MPCs (no Drake systems)."""
+"""Controller math, no Drake systems: the LTV error model and weights (:mod:`.linearization`),
+the terminal-cost LMI (:mod:`.terminal_cost`), prediction matrices, QP backends, the MPCs,
+the LQR and the per-scenario :class:`~tiltrotor_drake.control.design.NominalDesign`."""

@@ -14,14 +14,13 @@ from __future__ import annotations
 
 import enum
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake.linearization import (
+from tiltrotor_drake.control.linearization import (
     NU,
     NX_AUGMENTED,
     SAMPLE_TIME,
@@ -31,7 +30,7 @@ from tiltrotor_drake.linearization import (
     Weights,
     default_weights,
 )
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model.params import TiltrotorParams
 
 
 class GainSchedule(enum.Enum):
@@ -106,6 +105,9 @@ class LqrController:
     params : plant parameters of the design model (default Table 1).
     weights : Σ_ρ (24), Σ_λ (4) (default (4.43–4.45)).
     settings : :class:`LqrSettings`.
+    model : the sampled error model to design on (default: built from ``params`` and
+        ``settings``; pass the scenario's :class:`~tiltrotor_drake.control.design.NominalDesign`
+        ``error_model`` to reuse it).
 
     Attributes
     ----------
@@ -118,6 +120,7 @@ class LqrController:
         params: TiltrotorParams | None = None,
         weights: Weights | None = None,
         settings: LqrSettings | None = None,
+        model: DiscreteErrorModel | None = None,
     ) -> None:
         self.params = params if params is not None else TiltrotorParams()
         self.weights = weights if weights is not None else default_weights(self.params)
@@ -126,9 +129,18 @@ class LqrController:
             raise ValueError(f"weights must be a Weights, got {type(self.weights).__name__}")
         if not isinstance(self.settings, LqrSettings):
             raise ValueError(f"settings must be an LqrSettings, got {type(self.settings).__name__}")
-        self.model = DiscreteErrorModel.build(
-            self.params, self.settings.sample_time, self.settings.discretization, yaw=self.settings.yaw
-        )
+        if model is not None:  # a model built once for the scenario (NominalDesign); it must match the settings
+            if not isinstance(model, DiscreteErrorModel):
+                raise ValueError(f"model must be a DiscreteErrorModel, got {type(model).__name__}")
+            if (model.sample_time, model.method, model.affine.yaw) != (
+                self.settings.sample_time, self.settings.discretization, self.settings.yaw
+            ):
+                raise ValueError("model does not match the settings (sample_time, discretization, yaw)")
+            self.model = model
+        else:
+            self.model = DiscreteErrorModel.build(
+                self.params, self.settings.sample_time, self.settings.discretization, yaw=self.settings.yaw
+            )
         self._Q = self.weights.state_weight(ModelKind.NONINCREMENTAL)
         self._R = self.weights.input_weight()
         self.K_hover, self.P_hover = self._solve(np.zeros(3))
@@ -163,28 +175,3 @@ class LqrController:
     @property
     def num_inputs(self) -> int:
         return NU
-
-
-def bench(quick: bool = False, steps: int = 2000) -> dict[str, float]:
-    """Per-step cost [µs] of the LQR math (``compute``, hover and scheduled gain) and of the
-    Drake controller's periodic update (``quick``: fewer steps)."""
-    from tiltrotor_drake.systems.controllers import bench_controller_update
-
-    steps = min(steps, 300) if quick else steps
-    ctrl = LqrController()
-    rng = np.random.default_rng(0)
-    xs = rng.standard_normal((steps, NX_AUGMENTED)) * 1e-2
-    t0 = time.perf_counter()
-    for x in xs:
-        ctrl.compute(x)
-    math_us = (time.perf_counter() - t0) / steps * 1e6
-    sched = LqrController(settings=LqrSettings(schedule=GainSchedule.REFERENCE_ACCELERATION))
-    t0 = time.perf_counter()
-    for k in range(200):
-        sched.compute(xs[k], np.array([0.3 * math.cos(k / 50), 0.3 * math.sin(k / 50), 0.2]))
-    sched_us = (time.perf_counter() - t0) / 200 * 1e6
-    return {
-        "lqr_compute_us": math_us,
-        "lqr_scheduled_compute_us": sched_us,
-        "lqr_controller_update_us": bench_controller_update(steps),
-    }

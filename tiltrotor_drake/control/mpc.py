@@ -28,16 +28,19 @@ next sample starts again at the hard QP.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import logging
 import math
 import time
 from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
+from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
 from tiltrotor_drake.control.qp import (
     QpBackend,
@@ -47,11 +50,8 @@ from tiltrotor_drake.control.qp import (
     check_solution,
     make_qp_solver,
 )
-
-if TYPE_CHECKING:
-    from tiltrotor_drake.linearization import DiscreteErrorModel, Weights
-    from tiltrotor_drake.params import TiltrotorParams
-    from tiltrotor_drake.terminal_cost import TerminalCostSettings
+from tiltrotor_drake.control.terminal_cost import TerminalCostSettings, solve_terminal_cost
+from tiltrotor_drake.model.params import TiltrotorParams
 
 _log = logging.getLogger(__name__)
 
@@ -867,13 +867,11 @@ class TerminalWeight(enum.Enum):
 
 
 def affine_basis(model: DiscreteErrorModel, kind: ControllerKind) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(A_basis (4, n, n), B) of a :class:`~tiltrotor_drake.linearization.DiscreteErrorModel`.
+    """(A_basis (4, n, n), B) of a :class:`~tiltrotor_drake.control.linearization.DiscreteErrorModel`.
 
     A_basis[0] = A_z(0), A_basis[1+j] = A_z(e_j) − A_z(0). Exact for forward Euler (A_z is
     then affine in a); for a zero-order hold this is the linearization of A_z in a.
     """
-    from tiltrotor_drake.linearization import ModelKind
-
     mk = ModelKind.INCREMENTAL if kind is ControllerKind.INCREMENTAL else ModelKind.NONINCREMENTAL
     A0, B = model.model(np.zeros(3), mk)
     basis = [A0] + [model.model(e, mk)[0] - A0 for e in np.eye(3)]
@@ -896,7 +894,7 @@ def build_design(
     params : TiltrotorParams (default Table 1).
     weights : linearization.Weights (default (4.43–4.45) at the hover equilibrium).
     terminal : TerminalWeight; ``LMI`` solves (or loads from the cache) the terminal-cost
-        design of :mod:`tiltrotor_drake.terminal_cost` for the matching model kind.
+        design of :mod:`tiltrotor_drake.control.terminal_cost` for the matching model kind.
     model : linearization.DiscreteErrorModel (default: built from ``params``, forward
         Euler at t_s = 12 ms).
     terminal_settings : terminal_cost.TerminalCostSettings (``LMI`` only; its kind is set
@@ -906,10 +904,6 @@ def build_design(
     Σ_ρ, Σ_λ (the LQR baseline of Section 4.3). The terminal policy K_t is the LMI's K
     (``LMI``) or the LQR gain of the controller's own model (``RICCATI``, ``STAGE``).
     """
-    from tiltrotor_drake.control.lqr import discrete_lqr
-    from tiltrotor_drake.linearization import DiscreteErrorModel, ModelKind, default_weights
-    from tiltrotor_drake.params import TiltrotorParams
-
     if not isinstance(kind, ControllerKind):
         raise ValueError(f"kind must be a ControllerKind, got {kind!r}")
     if not isinstance(terminal, TerminalWeight):
@@ -929,10 +923,6 @@ def build_design(
     elif terminal is TerminalWeight.RICCATI:
         L = S_model
     else:
-        import dataclasses
-
-        from tiltrotor_drake.terminal_cost import TerminalCostSettings, solve_terminal_cost
-
         ts = terminal_settings if terminal_settings is not None else TerminalCostSettings()
         ts = dataclasses.replace(ts, kind=mk, sample_time=model.sample_time, discretization=model.method)
         result = solve_terminal_cost(params, weights, ts)
@@ -944,79 +934,3 @@ def make_mpc(design: MpcDesign, settings: MpcSettings | None = None) -> Incremen
     """The MPC class matching ``design.kind``."""
     cls = IncrementalMpc if design.kind is ControllerKind.INCREMENTAL else NonIncrementalMpc
     return cls(design, settings)
-
-
-# ----------------------------------------------------------------------------- benchmark
-def bench(quick: bool = False) -> dict[str, float]:
-    """MPC step (build + solve) per controller and backend, and Chapter 5 closed-loop wall times.
-
-    Step timings solve a sequence of samples recorded along the circle (errors of a few cm
-    and mrad, as in closed loop) and report the median and 95th percentile [µs]. The
-    closed loops are the 100 s Chapter 5 scenario with the Table 4 disturbances on
-    ``TiltrotorPlant`` (2 s when ``quick``), on the DAQP and Clarabel paths; their MSE of
-    x, y, z [m²] is reported too.
-    """
-    import statistics
-
-    from tiltrotor_drake.equilibrium import hover_equilibrium
-    from tiltrotor_drake.params import TiltrotorParams
-    from tiltrotor_drake.systems.reference import reference_vector, split_reference
-    from tiltrotor_drake.trajectories import Circle
-
-    params = TiltrotorParams()
-    eq = hover_equilibrium(params)
-    trajectory = Circle()
-    rng = np.random.default_rng(0)
-    n_samples = 300 if quick else 3000
-    samples = []
-    for k in range(n_samples):
-        x_r, u_r, a_r = split_reference(reference_vector(trajectory, 0.012 * k, params, eq))
-        x_error = np.concatenate([0.02 * rng.standard_normal(N_PHYSICAL), 0.01 * rng.standard_normal(4)])
-        samples.append((x_error, 0.05 * rng.standard_normal(N_INPUT), u_r, x_r, a_r))
-    out: dict[str, float] = {}
-    for kind in ControllerKind:
-        design = build_design(kind, params)
-        for backend in QpBackend:
-            base = IncrementalMpcSettings() if kind is ControllerKind.INCREMENTAL else NonIncrementalMpcSettings()
-            mpc = make_mpc(design, base.replace(backend=backend))
-            times = []
-            for x_error, u_prev, u_r, x_r, a_r in samples[: (n_samples if backend is QpBackend.DAQP else n_samples // 3)]:
-                t0 = time.perf_counter()
-                if kind is ControllerKind.INCREMENTAL:
-                    mpc.solve(x_error, u_prev, u_r, x_r, a_r)
-                else:
-                    mpc.solve(x_error, u_r, x_r, a_r)
-                times.append((time.perf_counter() - t0) * 1e6)
-            times = times[5:]  # warm-up
-            key = f"mpc_step_{kind.value}_{backend.value}"
-            out[f"{key}_median_us"] = statistics.median(times)
-            out[f"{key}_p95_us"] = float(np.percentile(times, 95))
-    from pydrake.systems.analysis import Simulator
-
-    from tiltrotor_drake.systems.disturbances import TABLE_4
-    from tiltrotor_drake.systems.mpc_controller import MakeMpcClosedLoopDiagram
-
-    duration = 2.0 if quick else 100.0
-    for kind in ControllerKind:
-        design = build_design(kind, params)
-        for backend in (QpBackend.DAQP, QpBackend.CLARABEL):
-            base = IncrementalMpcSettings() if kind is ControllerKind.INCREMENTAL else NonIncrementalMpcSettings()
-            mpc = make_mpc(design, base.replace(backend=backend))
-            diagram, plant, _, loggers = MakeMpcClosedLoopDiagram(mpc, trajectory, params, TABLE_4)
-            sim = Simulator(diagram)
-            ctx = sim.get_mutable_context()
-            x0 = np.zeros(N_PHYSICAL)
-            x0[0], x0[2] = 3.0, 1.0
-            plant.SetState(plant.GetMyMutableContextFromRoot(ctx), x0)
-            t0 = time.perf_counter()
-            sim.AdvanceTo(duration)
-            key = f"closed_loop_{kind.value}_{backend.value}"
-            out[f"{key}_wall_s"] = time.perf_counter() - t0
-            X, R = loggers["state"].FindLog(ctx).data(), loggers["reference"].FindLog(ctx).data()
-            for i, axis in enumerate("xyz"):
-                out[f"{key}_mse_{axis}"] = float(np.mean((X[i] - R[i]) ** 2))
-            L = loggers["mpc_log"].FindLog(ctx).data()
-            out[f"{key}_step_median_us"] = float(np.median(L[0]) * 1e6)
-            out[f"{key}_fallback_fraction"] = float(np.mean(L[LOG_FIELDS.index("fallback_level")] > 0))
-    out["closed_loop_duration_s"] = duration
-    return out

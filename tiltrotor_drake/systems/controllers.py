@@ -8,15 +8,13 @@ the control is a discrete state updated by a periodic event every t_s and expose
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from tiltrotor_drake import dynamics
+from tiltrotor_drake.control.linearization import INTEGRATED_STATES
 from tiltrotor_drake.control.lqr import LqrController
-from tiltrotor_drake.equilibrium import hover_equilibrium
-from tiltrotor_drake.linearization import INTEGRATED_STATES
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
 from tiltrotor_drake.systems.reference import REFERENCE_SIZE, split_reference
 
 
@@ -87,27 +85,3 @@ class LqrControllerSystem(LeafSystem):
             raise RuntimeError(f"LqrControllerSystem: non-finite control at t = {context.get_time():.6g} s")
         discrete_state.get_mutable_vector(self._xi_index).SetFromVector(xi + self.sample_time * err[self._integrated])
         discrete_state.get_mutable_vector(self._u_index).SetFromVector(u)
-
-
-def bench_controller_update(steps: int = 2000) -> float:
-    """Mean cost [µs] of one periodic update of :class:`LqrControllerSystem`, measured through
-    Drake's ``Simulator`` on a diagram of the controller with constant inputs (includes the
-    event dispatch and the input evaluation)."""
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    builder = DiagramBuilder()
-    dut = builder.AddSystem(LqrControllerSystem())
-    eq = hover_equilibrium(dut.controller.params)
-    ref = np.concatenate([eq.state((0.0, 0.0, 1.0)), eq.u, np.zeros(3)])
-    state = builder.AddSystem(ConstantVectorSource(eq.state((0.01, 0.0, 1.0))))
-    reference = builder.AddSystem(ConstantVectorSource(ref))
-    builder.Connect(state.get_output_port(), dut.get_state_input_port())
-    builder.Connect(reference.get_output_port(), dut.get_reference_input_port())
-    simulator = Simulator(builder.Build())
-    simulator.Initialize()
-    simulator.AdvanceTo(10 * dut.sample_time)
-    t0 = time.perf_counter()
-    simulator.AdvanceTo((10 + steps) * dut.sample_time)
-    return (time.perf_counter() - t0) / steps * 1e6

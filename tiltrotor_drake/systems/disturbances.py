@@ -10,8 +10,8 @@ import numpy as np
 from numpy.typing import NDArray
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.params import COORDINATE_NAMES
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.params import COORDINATE_NAMES
 
 
 @dataclass(frozen=True)
@@ -20,7 +20,7 @@ class DisturbanceStep:
 
     Attributes
     ----------
-    coordinate : one of :data:`~tiltrotor_drake.params.COORDINATE_NAMES` (x, y, z, phi, …, gamma_2).
+    coordinate : one of :data:`~tiltrotor_drake.model.params.COORDINATE_NAMES` (x, y, z, phi, …, gamma_2).
     time : switch-on time [s].
     value : generalized force [N on x, y, z; N·m on the angles].
     """
@@ -72,7 +72,7 @@ class WindGust:
 
     Attributes
     ----------
-    coordinate : one of :data:`~tiltrotor_drake.params.COORDINATE_NAMES`.
+    coordinate : one of :data:`~tiltrotor_drake.model.params.COORDINATE_NAMES`.
     start : onset [s]. duration : length [s] (> 0). peak : largest value [N or N·m].
     """
 

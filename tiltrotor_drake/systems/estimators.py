@@ -1,4 +1,4 @@
-"""The onboard state estimator as a Drake system (math in :mod:`tiltrotor_drake.estimation`).
+"""The onboard state estimator as a Drake system (math in :mod:`tiltrotor_drake.sensing.estimation`).
 
 Its output is what the controllers take on their ``state`` input when the scenario
 has sensors: the 20-state estimate (2.53) assembled from the attitude filter, the
@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.estimation import Measurements, StateEstimator
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.sensing.estimation import Measurements, StateEstimator
 
-#: Sizes of the sensor inputs (layouts in :mod:`tiltrotor_drake.sensing`, sample index last).
+#: Sizes of the sensor inputs (layouts in :mod:`tiltrotor_drake.sensing.sensors`, sample index last).
 SENSOR_INPUTS: dict[str, int] = {"imu": 7, "sonar": 3, "position": 7, "encoders": 5, "camera": 5}
 
 
@@ -23,7 +23,7 @@ class StateEstimatorSystem(LeafSystem):
     Inputs
     ------
     imu : 7, sonar : 3, position : 7, encoders : 5, camera : 5
-        The sensors' ``measurement`` outputs (layouts in :mod:`tiltrotor_drake.sensing`).
+        The sensors' ``measurement`` outputs (layouts in :mod:`tiltrotor_drake.sensing.sensors`).
     control : 4
         The commanded input u (f_r, f_l [N], τ_r, τ_l [N·m]) that drives the load model.
 
@@ -37,13 +37,13 @@ class StateEstimatorSystem(LeafSystem):
 
     State
     -----
-    Discrete (:data:`~tiltrotor_drake.estimation.MEMORY_SIZE`): the estimator memory —
+    Discrete (:data:`~tiltrotor_drake.sensing.estimation.MEMORY_SIZE`): the estimator memory —
     tick index, initialized flag, the filters' means and covariances, the last sample
     index fused per sensor.
 
     Parameters
     ----------
-    estimator : :class:`~tiltrotor_drake.estimation.StateEstimator` (its settings give the period).
+    estimator : :class:`~tiltrotor_drake.sensing.estimation.StateEstimator` (its settings give the period).
     """
 
     def __init__(self, estimator: StateEstimator) -> None:

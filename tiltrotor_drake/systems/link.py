@@ -1,6 +1,6 @@
 """A lossy, late packet link as a Drake system (the MultiWii link of Section 6.3).
 
-The packet model is in :mod:`tiltrotor_drake.channel`. One packet is sent per period
+The packet model is in :mod:`tiltrotor_drake.sensing.link`. One packet is sent per period
 (offset 0). A received packet's payload is output from its arrival time on; otherwise
 the output holds the last valid value. The output is direct feedthrough: at a send
 instant the packet of that instant is already accounted for (its fate is a
@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from tiltrotor_drake.channel import LinkSettings, packet_fate
+from tiltrotor_drake.sensing.link import LinkSettings, packet_fate
 
 #: Names of the ``counters`` output.
 COUNTER_NAMES: tuple[str, ...] = ("sent", "received", "lost", "timeouts")
@@ -61,7 +61,7 @@ class LinkSystem(LeafSystem):
 
     Parameters
     ----------
-    size : int. settings : :class:`~tiltrotor_drake.channel.LinkSettings`.
+    size : int. settings : :class:`~tiltrotor_drake.sensing.link.LinkSettings`.
     initial : the held value before the first packet (size). capture : :class:`Capture`.
     seed, stream : noise seed and stream id (two links of one run use different streams).
     """

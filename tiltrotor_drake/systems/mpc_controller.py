@@ -7,12 +7,9 @@ discrete state, and holds the input between samples.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 from numpy.typing import NDArray
-from pydrake.systems.framework import BasicVector, Context, Diagram, DiscreteValues, LeafSystem
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from tiltrotor_drake.control.mpc import (
     LOG_FIELDS,
@@ -24,16 +21,14 @@ from tiltrotor_drake.control.mpc import (
     NonIncrementalMpc,
     Plan,
 )
-from tiltrotor_drake.equilibrium import Equilibrium
-from tiltrotor_drake.params import TiltrotorParams
-from tiltrotor_drake.systems.disturbances import DisturbanceStep
+from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_state
+from tiltrotor_drake.model.trajectories import Trajectory
 from tiltrotor_drake.systems.reference import (
     REFERENCE_ACCELERATION,
     REFERENCE_INPUT,
     REFERENCE_SIZE,
     REFERENCE_STATE,
 )
-from tiltrotor_drake.trajectories import Trajectory
 
 #: Indices of x, y, z and ψ, and of their rates, in the 20-state vector (2.53).
 _POSITION = np.array([0, 1, 2])
@@ -120,8 +115,6 @@ class MpcController(LeafSystem):
             raise ValueError(f"initial_input must be {N_INPUT} finite numbers, got {initial_input!r}")
         self._trajectory = trajectory
         if trajectory is not None and equilibrium is None:
-            from tiltrotor_drake.equilibrium import hover_equilibrium
-
             equilibrium = hover_equilibrium()
         self._equilibrium = equilibrium
         self.set_name("i_ssmpc" if self._incremental else "ni_ssmpc")
@@ -171,8 +164,6 @@ class MpcController(LeafSystem):
     def _horizon_reference(self, t: float, x_r: NDArray[np.float64], a_r: NDArray[np.float64]):
         if self._trajectory is None:
             return extrapolate_reference(x_r, a_r, self._ts, self._N), a_r
-        from tiltrotor_drake.equilibrium import reference_state
-
         samples = [self._trajectory.evaluate(t + i * self._ts) for i in range(self._N + 1)]
         x_ref = np.array([reference_state(s, self._equilibrium) for s in samples[1:]])
         acc = np.array([s.acceleration for s in samples[:-1]])
@@ -210,64 +201,3 @@ class MpcController(LeafSystem):
         if not np.all(np.isfinite(positions)):
             positions = x_ref[:, 0:3]
         discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(positions.reshape(-1))
-
-
-def MakeMpcClosedLoopDiagram(
-    mpc: IncrementalMpc | NonIncrementalMpc,
-    trajectory: Trajectory,
-    params: TiltrotorParams | None = None,
-    disturbance_steps: Sequence[DisturbanceStep] | None = None,
-    log_period: float | None = None,
-    use_future_reference: bool = False,
-) -> tuple[Diagram, LeafSystem, MpcController, dict[str, VectorLogSink]]:
-    """TiltrotorPlant + ReferenceSource (+ StepDisturbanceSource) + :class:`MpcController`, with loggers.
-
-    Parameters
-    ----------
-    mpc : the controller math.
-    trajectory : reference trajectory.
-    params : TiltrotorParams of the plant (default Table 1; the design keeps its own).
-    disturbance_steps : sequence of ``DisturbanceStep`` (e.g. ``TABLE_4``) or ``None``.
-    log_period : period of the loggers [s] (default t_s).
-    use_future_reference : sample x_r(k+i), a_r(k+j) from ``trajectory`` (else extrapolate).
-
-    Returns
-    -------
-    (diagram, plant, controller, loggers) where ``loggers`` maps ``"state"``, ``"reference"``,
-    ``"control"``, ``"mpc_log"``, ``"mpc_prediction"`` to VectorLogSink systems.
-    """
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import LogVectorOutput
-
-    from tiltrotor_drake.equilibrium import hover_equilibrium
-    from tiltrotor_drake.systems.disturbances import StepDisturbanceSource
-    from tiltrotor_drake.systems.plant import TiltrotorPlant
-    from tiltrotor_drake.systems.reference import ReferenceSource
-
-    params = params if params is not None else TiltrotorParams()
-    equilibrium = hover_equilibrium(params)
-    period = log_period if log_period is not None else mpc.settings.sample_time
-    builder = DiagramBuilder()
-    plant = builder.AddSystem(TiltrotorPlant(params))
-    plant.set_name("plant")
-    reference = builder.AddSystem(ReferenceSource(trajectory, params, equilibrium))
-    reference.set_name("reference")
-    controller = builder.AddSystem(MpcController(
-        mpc, equilibrium.u, trajectory if use_future_reference else None, equilibrium))
-    builder.Connect(plant.get_state_output_port(), controller.get_state_input_port())
-    builder.Connect(reference.get_reference_output_port(), controller.get_reference_input_port())
-    builder.Connect(controller.get_control_output_port(), plant.get_control_input_port())
-    if disturbance_steps is not None:
-        disturbance = builder.AddSystem(StepDisturbanceSource(tuple(disturbance_steps)))
-        disturbance.set_name("disturbance")
-        builder.Connect(disturbance.get_disturbance_output_port(), plant.get_disturbance_input_port())
-    loggers = {
-        "state": LogVectorOutput(plant.get_state_output_port(), builder, period),
-        "reference": LogVectorOutput(reference.get_reference_output_port(), builder, period),
-        "control": LogVectorOutput(controller.get_control_output_port(), builder, period),
-        "mpc_log": LogVectorOutput(controller.get_log_output_port(), builder, period),
-        "mpc_prediction": LogVectorOutput(controller.get_prediction_output_port(), builder, period),
-    }
-    diagram = builder.Build()
-    diagram.set_name("mpc_closed_loop")
-    return diagram, plant, controller, loggers

@@ -3,7 +3,7 @@
 :class:`TiltrotorMultibodyPlant` is a Diagram with the ports of
 :class:`~tiltrotor_drake.systems.plant.TiltrotorPlant` (``control``, ``disturbance``,
 ``state``, ``body_poses``) around a continuous ``MultibodyPlant`` built from
-:func:`tiltrotor_drake.models.MakeVehicleSpec` — the description that also writes
+:func:`tiltrotor_drake.model.vehicle.MakeVehicleSpec` — the description that also writes
 ``models/tiltrotor.sdf``:
 
 * the main body on an ``RpyFloatingJoint`` (q = [φ, θ, ψ, x, y, z]; its angles are
@@ -32,8 +32,6 @@ Coordinates. With N(η) = R_B^I·W_η the world-frame Euler-rate matrix (ω = N�
 from __future__ import annotations
 
 import math
-import statistics
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,13 +48,12 @@ from pydrake.multibody.tree import (
     SpatialInertia,
     UnitInertia,
 )
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, InputPort, LeafSystem, OutputPort
 from pydrake.systems.primitives import Demultiplexer
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.models.vehicle import LinkSpec, MakeVehicleSpec, Pose, ShapeKind, VehicleSpec, VisualSpec
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.vehicle import LinkSpec, MakeVehicleSpec, Pose, ShapeKind, VehicleSpec, VisualSpec
 from tiltrotor_drake.systems.plant import BODY_NAMES, NonFiniteValueError
 
 #: Links of the vehicle whose centre-of-mass poses form the ``body_poses`` output, in order
@@ -66,7 +63,7 @@ POSE_LINKS: tuple[str, ...] = BODY_NAMES
 
 # ----------------------------------------------------------------------------- model building
 def PoseToRigidTransform(pose: Pose) -> RigidTransform:
-    """The RigidTransform of a spec :class:`~tiltrotor_drake.models.Pose`."""
+    """The RigidTransform of a spec :class:`~tiltrotor_drake.model.vehicle.Pose`."""
     return RigidTransform(RollPitchYaw(*pose.rpy), np.asarray(pose.xyz, dtype=float))
 
 
@@ -590,94 +587,3 @@ class TiltrotorMultibodyPlant(Diagram):
 
 
 # ----------------------------------------------------------------------------- benchmark
-def _time_derivatives_us(system, context, states: list[NDArray[np.float64]], repeats: int, calls: int) -> float:
-    """Median over ``repeats`` of the mean cost of SetContinuousState + CalcTimeDerivatives [µs]."""
-    derivatives = system.AllocateTimeDerivatives()
-    for x in states:  # warm up (numba, caches)
-        context.SetContinuousState(x)
-        system.CalcTimeDerivatives(context, derivatives)
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for k in range(calls):
-            context.SetContinuousState(states[k % len(states)])  # a new state defeats the caches
-            system.CalcTimeDerivatives(context, derivatives)
-        samples.append((time.perf_counter() - start) / calls * 1e6)
-    return statistics.median(samples)
-
-
-def _real_time_factor(system, x0: NDArray[np.float64], u: NDArray[np.float64], duration: float,
-                      accuracy: float, max_step: float) -> tuple[float, int]:
-    simulator = Simulator(system)
-    context = simulator.get_mutable_context()
-    context.SetContinuousState(x0)
-    system.GetInputPort("control").FixValue(context, u)
-    integrator = simulator.get_mutable_integrator()
-    integrator.set_target_accuracy(accuracy)
-    integrator.set_maximum_step_size(max_step)
-    simulator.Initialize()
-    start = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    wall = time.perf_counter() - start
-    return duration / wall, integrator.get_num_derivative_evaluations()
-
-
-def bench(params: TiltrotorParams | None = None, quick: bool = False, repeats: int = 7, calls: int = 500,
-          duration: float = 10.0, accuracy: float = 1e-6, max_step: float = 0.012) -> dict[str, float]:
-    """Cost of the twin's derivative and real-time factors of both plants (a flat dict of numbers).
-
-    ``quick`` shortens everything (3 repeats of 100 calls, 2 s simulations) for smoke tests.
-    Returns, for ``multibody`` (the twin) and ``euler_lagrange`` (``TiltrotorPlant``):
-
-    * ``*_derivative_us``: median over ``repeats`` of the mean cost of ``calls`` calls of
-      ``SetContinuousState`` (a new state near hover, so caches hide nothing) followed by
-      ``CalcTimeDerivatives`` [µs]; ``multibody_plant_only_derivative_us`` is the same for
-      the bare MultibodyPlant inside the twin (no propellers, no force converter);
-    * ``*_real_time_factor``: simulated / wall time of a ``duration`` s open-loop
-      simulation from a slightly perturbed hover at u*, default integrator (RK3) at
-      ``accuracy`` with steps ≤ ``max_step`` [s] (the controllers' sample time), and
-      ``*_derivative_evaluations`` it took;
-    * ``derivative_speedup``: Euler–Lagrange cost / twin cost, and the ``settings_*`` used.
-    """
-    from tiltrotor_drake.equilibrium import hover_equilibrium
-    from tiltrotor_drake.systems.plant import TiltrotorPlant
-
-    params = params if params is not None else TiltrotorParams()
-    if quick:
-        repeats, calls, duration = min(repeats, 3), min(calls, 100), min(duration, 2.0)
-    eq = hover_equilibrium(params)
-    rng = np.random.default_rng(0)
-    x_hover = eq.state((0.0, 0.0, 1.0))
-    states = [x_hover + np.concatenate([np.zeros(3), rng.uniform(-0.05, 0.05, 7), rng.uniform(-0.1, 0.1, 10)])
-              for _ in range(8)]
-    x0 = x_hover.copy()
-    x0[3:10] += 1e-3
-    twin = TiltrotorMultibodyPlant(params)
-    el = TiltrotorPlant(params)
-    coords = twin.coordinates
-
-    results: dict[str, float] = {}
-    for name, system, to_state in (
-        ("multibody", twin, lambda x: DissertationToMultibodyState(x, coords)),
-        ("euler_lagrange", el, lambda x: np.asarray(x, dtype=float)),
-    ):
-        context = system.CreateDefaultContext()
-        system.GetInputPort("control").FixValue(context, eq.u)
-        results[f"{name}_derivative_us"] = _time_derivatives_us(
-            system, context, [to_state(x) for x in states], repeats, calls
-        )
-        rtf, evaluations = _real_time_factor(system, to_state(x0), eq.u, duration, accuracy, max_step)
-        results[f"{name}_real_time_factor"] = rtf
-        results[f"{name}_derivative_evaluations"] = float(evaluations)
-    plant = twin.get_multibody_plant()
-    plant_context = plant.CreateDefaultContext()
-    plant.get_actuation_input_port().FixValue(plant_context, eq.u[2:])
-    results["multibody_plant_only_derivative_us"] = _time_derivatives_us(
-        plant, plant_context, [DissertationToMultibodyState(x, coords) for x in states], repeats, calls
-    )
-    results["derivative_speedup"] = results["euler_lagrange_derivative_us"] / results["multibody_derivative_us"]
-    results.update({
-        "settings_repeats": float(repeats), "settings_calls": float(calls), "settings_duration_s": duration,
-        "settings_rk3_accuracy": accuracy, "settings_max_step_s": max_step,
-    })
-    return results

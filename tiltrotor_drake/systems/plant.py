@@ -10,8 +10,8 @@ from pydrake.math import RotationMatrix
 from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.params import TiltrotorParams
 
 #: Names of the four bodies, in the order of the ``body_poses`` output.
 BODY_NAMES: tuple[str, ...] = ("body", "rotor_r", "rotor_l", "load")
@@ -74,8 +74,7 @@ def TiltrotorPlant_(T):
             self._is_float = T is float
             self._zero_disturbance = np.zeros(dynamics.NQ)
             if self._is_float:
-                from tiltrotor_drake import _generated_model_float
-
+                from tiltrotor_drake.model import _generated_model_float
                 self._fast = _generated_model_float.state_derivative
             self._control = self.DeclareVectorInputPort(name="control", size=dynamics.NU)
             self._disturbance = self.DeclareVectorInputPort(name="disturbance", size=dynamics.NQ)

@@ -21,10 +21,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.equilibrium import Equilibrium, hover_equilibrium, reference_input, reference_state
-from tiltrotor_drake.params import TiltrotorParams
-from tiltrotor_drake.trajectories import Trajectory
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_input, reference_state
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.trajectories import Trajectory
 
 #: Slice of the reference state x_sr (20) in the ``reference`` vector.
 REFERENCE_STATE: slice = slice(0, dynamics.NX)

@@ -1,6 +1,6 @@
 """Sensors as Drake systems: each samples the plant state at its own rate with its own noise seed.
 
-The measurement models are in :mod:`tiltrotor_drake.sensing`; this module only samples
+The measurement models are in :mod:`tiltrotor_drake.sensing.sensors`; this module only samples
 them. A sampled sensor keeps its last sample in discrete state, updated by a periodic
 event at 1/rate_hz (offset 0) and exposed with ``DeclareStateOutputPort``: a zero-order
 hold. The noise of sample k is drawn from a generator seeded with (seed, sensor, k),
@@ -16,8 +16,8 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.sensing import (
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.sensing.sensors import (
     CameraModel,
     EncoderModel,
     ImuModel,
@@ -32,7 +32,7 @@ from tiltrotor_drake.sensing import (
 
 
 class SampledSensor(LeafSystem):
-    """One sensor of :mod:`tiltrotor_drake.sensing` sampled at ``model.rate_hz``.
+    """One sensor of :mod:`tiltrotor_drake.sensing.sensors` sampled at ``model.rate_hz``.
 
     Inputs
     ------
@@ -43,7 +43,7 @@ class SampledSensor(LeafSystem):
     -------
     measurement : size + rate channels + 1
         The last sample: channels, derivative channels (layouts in
-        :mod:`tiltrotor_drake.sensing`), then the sample index k (t_k = k / rate_hz);
+        :mod:`tiltrotor_drake.sensing.sensors`), then the sample index k (t_k = k / rate_hz);
         −1 for a continuous sensor.
 
     State
@@ -106,7 +106,7 @@ class ImuSensor(SampledSensor):
     """IMU: attitude solution and gyro with noise and a constant bias (Section 6.3.1.1).
 
     Outputs ``measurement`` (7): φ, θ, ψ [rad], ω_B [rad/s], k. See :class:`SampledSensor`
-    for the ports and state; parameters in :class:`~tiltrotor_drake.sensing.ImuModel`.
+    for the ports and state; parameters in :class:`~tiltrotor_drake.sensing.sensors.ImuModel`.
     """
 
     def __init__(self, model: ImuModel | None = None, seed: int = 0) -> None:
@@ -116,7 +116,7 @@ class ImuSensor(SampledSensor):
 class SonarSensor(SampledSensor):
     """Altitude sonar. Outputs ``measurement`` (3): z [m], ż (finite difference) [m/s], k.
 
-    Parameters in :class:`~tiltrotor_drake.sensing.SonarModel`.
+    Parameters in :class:`~tiltrotor_drake.sensing.sensors.SonarModel`.
     """
 
     def __init__(self, model: SonarModel | None = None, seed: int = 0) -> None:
@@ -126,7 +126,7 @@ class SonarSensor(SampledSensor):
 class MotionCaptureSensor(SampledSensor):
     """Motion-capture position. Outputs ``measurement`` (7): x, y, z [m], finite-difference velocity [m/s], k.
 
-    Parameters in :class:`~tiltrotor_drake.sensing.MotionCaptureModel`.
+    Parameters in :class:`~tiltrotor_drake.sensing.sensors.MotionCaptureModel`.
     """
 
     def __init__(self, model: MotionCaptureModel | None = None, seed: int = 0) -> None:
@@ -136,7 +136,7 @@ class MotionCaptureSensor(SampledSensor):
 class EncoderSensor(SampledSensor):
     """Servo encoders every 12 ms. Outputs ``measurement`` (5): α_r, α_l [rad], low-passed α̇ [rad/s], k.
 
-    Parameters in :class:`~tiltrotor_drake.sensing.EncoderModel` (5 Hz low-pass, Section 6.3.1.3).
+    Parameters in :class:`~tiltrotor_drake.sensing.sensors.EncoderModel` (5 Hz low-pass, Section 6.3.1.3).
     """
 
     def __init__(self, model: EncoderModel | None = None, seed: int = 0) -> None:
@@ -146,7 +146,7 @@ class EncoderSensor(SampledSensor):
 class CameraSensor(SampledSensor):
     """Load camera. Outputs ``measurement`` (5): γ₁, γ₂ [rad] from pixel centroids, frame-difference rates, k.
 
-    Parameters in :class:`~tiltrotor_drake.sensing.CameraModel` (Section 6.4.3.2).
+    Parameters in :class:`~tiltrotor_drake.sensing.sensors.CameraModel` (Section 6.4.3.2).
     """
 
     def __init__(self, model: CameraModel | None = None, seed: int = 0) -> None:

@@ -1,7 +1,7 @@
 """Position and load MSE of each controller with sensors, estimator and a lossy link in the loop.
 
-``python -m tiltrotor_drake.sensor_study --out DIR`` runs, for every packet-loss rate and
-camera frame rate, one Monte-Carlo sweep (:mod:`tiltrotor_drake.sweep`) of the Chapter 5
+``python -m tiltrotor_drake.experiments.sensor_study --out DIR`` runs, for every packet-loss rate and
+camera frame rate, one Monte-Carlo sweep (:mod:`tiltrotor_drake.experiments.sweep`) of the Chapter 5
 circle with Table 4 disturbances over ``duration`` s: ``samples`` seeds (each seed draws
 new sensor noise, gyro biases and packet losses) × the three controllers, and writes
 ``DIR/table.md`` and ``DIR/table.csv``: the median over seeds of the position MSE
@@ -18,7 +18,8 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from tiltrotor_drake.scenarios import chapter5_scenario
+from tiltrotor_drake.experiments.scenarios import chapter5_scenario
+from tiltrotor_drake.experiments.sweep import run_sweep, spec_from_dict
 
 CONTROLLERS: tuple[str, ...] = ("lqr", "i_ssmpc", "ni_ssmpc")
 
@@ -40,8 +41,6 @@ def run_study(
     controllers: Sequence[str] = CONTROLLERS, seed: int = 8,
 ) -> pd.DataFrame:
     """Run every cell's sweep (resuming finished cases) and return one row per case with its cell."""
-    from tiltrotor_drake.sweep import run_sweep, spec_from_dict
-
     out = pathlib.Path(out_dir)
     frames = []
     for loss in loss_rates:
@@ -91,7 +90,7 @@ def markdown_table(summary: pd.DataFrame) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tiltrotor_drake.sensor_study", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m tiltrotor_drake.experiments.sensor_study", description=__doc__.splitlines()[0])
     parser.add_argument("--out", required=True, help="output directory (resumes finished cases)")
     parser.add_argument("--samples", type=int, default=20, help="seeds per cell (default 20)")
     parser.add_argument("--duration", type=float, default=20.0, help="seconds of the Chapter 5 circle (default 20)")

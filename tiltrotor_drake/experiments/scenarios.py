@@ -21,28 +21,16 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import yaml
+from pydrake.common.yaml import yaml_load_typed
 
-from tiltrotor_drake import trajectories as traj
 from tiltrotor_drake.control.qp import QpBackend
-from tiltrotor_drake.params import COORDINATE_NAMES, TiltrotorParams
+from tiltrotor_drake.model import trajectories as traj
+from tiltrotor_drake.model.params import COORDINATE_NAMES, TiltrotorParams
+from tiltrotor_drake.sensing.link import LinkDirection, LinkLossModel
+from tiltrotor_drake.systems.closed_loop import ControllerKind, PlantModel
 
 
 # ----------------------------------------------------------------------------- enums
-class PlantModel(enum.Enum):
-    """Which plant simulates the vehicle."""
-
-    EULER_LAGRANGE = "euler_lagrange"
-    MULTIBODY = "multibody"
-
-
-class ControllerKind(enum.Enum):
-    """Which controller closes the loop."""
-
-    LQR = "lqr"
-    I_SSMPC = "i_ssmpc"
-    NI_SSMPC = "ni_ssmpc"
-
-
 def _parse_enum(enum_type: type[enum.Enum], value: str, where: str) -> enum.Enum:
     key = str(value).strip().lower().replace("-", "_")
     for member in enum_type:
@@ -300,21 +288,6 @@ class VisualizationConfig:
 
 
 # ----------------------------------------------------------------------------- sensors, estimation, link
-class LinkDirection(enum.Enum):
-    """Which directions of the onboard link are lossy."""
-
-    BOTH = "both"
-    CONTROL = "control"
-    SENSORS = "sensors"
-
-
-class LinkLossModel(enum.Enum):
-    """Packet loss model of the link (see :mod:`tiltrotor_drake.channel`)."""
-
-    BERNOULLI = "bernoulli"
-    GILBERT_ELLIOTT = "gilbert_elliott"
-
-
 @dataclass
 class ImuConfig:
     """IMU (Section 6.3.1.1): rate_hz [Hz] (.inf: continuous), attitude_std [rad], gyro_std [rad/s],
@@ -662,8 +635,6 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | None) -> dict[s
 
 def scenario_from_dict(data: dict[str, Any] | None, overrides: list[str] | None = None) -> Scenario:
     """Build and validate a :class:`Scenario` from a plain dict (strictly typed)."""
-    from pydrake.common.yaml import yaml_load_typed
-
     data = apply_overrides(data or {}, overrides)
     _schema_check(Scenario, data, "")
     text = yaml.safe_dump(data, sort_keys=False) if data else "{}"

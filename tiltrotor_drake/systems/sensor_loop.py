@@ -5,38 +5,41 @@
     plant ─► IMU, sonar, mocap, encoders, camera ─► estimator ─► [link] ─► controller ─► [link] ─► saturation
 
 Only what the scenario enables is added; with everything off the loop is unchanged.
-The functions here build the math objects from a :class:`~tiltrotor_drake.scenarios.Scenario`
-and connect the systems; the physics is in :mod:`tiltrotor_drake.sensing`,
-:mod:`tiltrotor_drake.estimation` and :mod:`tiltrotor_drake.channel`.
+The functions here build the math objects from a :class:`~tiltrotor_drake.experiments.scenarios.Scenario`
+and connect the systems; the physics is in :mod:`tiltrotor_drake.sensing.sensors`,
+:mod:`tiltrotor_drake.sensing.estimation` and :mod:`tiltrotor_drake.sensing.link`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 from pydrake.systems.primitives import LogVectorOutput
 
-from tiltrotor_drake.channel import LinkSettings, LossModel
-from tiltrotor_drake.dynamics import mass_matrix
-from tiltrotor_drake.equilibrium import Equilibrium
-from tiltrotor_drake.estimation import (
+from tiltrotor_drake.control.linearization import linearize
+from tiltrotor_drake.model.dynamics import mass_matrix
+from tiltrotor_drake.model.equilibrium import Equilibrium
+from tiltrotor_drake.model.params import STATE_NAMES
+from tiltrotor_drake.sensing.estimation import (
     AttitudeFilterSettings,
     LinearVehicleModel,
     StateEstimator,
     StateEstimatorSettings,
     camera_angle_variance,
 )
-from tiltrotor_drake.params import STATE_NAMES
-from tiltrotor_drake.scenarios import LinkDirection, LinkLossModel, Scenario
-from tiltrotor_drake.sensing import CameraModel, EncoderModel, ImuModel, MotionCaptureModel, SonarModel
+from tiltrotor_drake.sensing.link import LinkDirection, LinkLossModel, LinkSettings, LossModel
+from tiltrotor_drake.sensing.sensors import CameraModel, EncoderModel, ImuModel, MotionCaptureModel, SonarModel
 from tiltrotor_drake.systems.estimators import StateEstimatorSystem
 from tiltrotor_drake.systems.link import COUNTER_NAMES, Capture, LinkSystem
 from tiltrotor_drake.systems.sensors import SampledSensor
+
+if TYPE_CHECKING:  # the schema is a layer above; only its attributes are read here
+    from tiltrotor_drake.experiments.scenarios import Scenario
 
 #: Link noise streams (the two directions of one run draw independent packets).
 SENSOR_LINK_STREAM, CONTROL_LINK_STREAM = 0, 1
@@ -57,8 +60,6 @@ def sensor_models(scenario: Scenario) -> dict[str, Any]:
 
 def make_estimator(scenario: Scenario, equilibrium: Equilibrium) -> StateEstimator:
     """The estimator of ``scenario``, tuned to its sensors' noise model, with the hover pendulum model."""
-    from tiltrotor_drake.linearization import linearize
-
     s, e = scenario.sensors, scenario.estimation
     period = scenario.estimator_period()
     attitude = AttitudeFilterSettings(
@@ -85,7 +86,7 @@ def make_estimator(scenario: Scenario, equilibrium: Equilibrium) -> StateEstimat
 
 
 def link_settings(scenario: Scenario) -> LinkSettings:
-    """The :class:`~tiltrotor_drake.channel.LinkSettings` of ``scenario.link``."""
+    """The :class:`~tiltrotor_drake.sensing.link.LinkSettings` of ``scenario.link``."""
     k = scenario.link
     model = LossModel.GILBERT_ELLIOTT if scenario.link_loss_model() is LinkLossModel.GILBERT_ELLIOTT else LossModel.BERNOULLI
     return LinkSettings(period=scenario.link_period(), loss_probability=k.loss_probability, loss_model=model,
@@ -103,18 +104,18 @@ class SensorLoop:
     command: OutputPort
     estimator_control: InputPort | None = None
     systems: dict[str, Any] = field(default_factory=dict)
-    loggers: list[tuple[str, list[str]]] = field(default_factory=list)
+    loggers: dict[str, tuple[Any, list[str]]] = field(default_factory=dict)
 
 
 def AddSensorLoop(
     builder: DiagramBuilder, scenario: Scenario, plant_state: OutputPort, command: OutputPort,
-    initial_state: NDArray[np.float64], equilibrium: Equilibrium, log_period: float, handles: dict[str, Any],
+    initial_state: NDArray[np.float64], equilibrium: Equilibrium, log_period: float,
 ) -> SensorLoop:
     """Add the sensors, the estimator and the links that ``scenario`` enables; log their signals.
 
-    ``handles`` receives the systems and loggers (``estimate_logger``, ``camera_logger``,
-    ``link_<direction>_logger``) and ``extra_loggers`` lists (key, column names) for the
-    Results frame: ``<state>_est``, ``gamma_1_cam``, ``gamma_2_cam``, ``link_<direction>_<counter>``.
+    The returned loop's ``loggers`` maps ``estimate``, ``camera``, ``link_<direction>`` to
+    (logger, column names) for the Results frame: ``<state>_est``, ``gamma_1_cam``,
+    ``gamma_2_cam``, …, ``link_<direction>_<counter>``.
     """
     loop = SensorLoop(state=plant_state, command=command)
     estimate = None
@@ -129,12 +130,10 @@ def AddSensorLoop(
         loop.estimator_control = estimator.GetInputPort("control")
         loop.systems["estimator"] = estimator
         estimate = estimator.get_state_estimate_output_port()
-        handles["estimate_logger"] = LogVectorOutput(estimate, builder, log_period)
-        handles["camera_logger"] = LogVectorOutput(
-            loop.systems["camera_sensor"].get_measurement_output_port(), builder, log_period)
-        loop.loggers += [("estimate_logger", [f"{n}_est" for n in STATE_NAMES]),
-                         ("camera_logger", ["gamma_1_cam", "gamma_2_cam", "gamma_1_dot_cam", "gamma_2_dot_cam",
-                                            "camera_frame"])]
+        loop.loggers["estimate"] = (LogVectorOutput(estimate, builder, log_period), [f"{n}_est" for n in STATE_NAMES])
+        loop.loggers["camera"] = (
+            LogVectorOutput(loop.systems["camera_sensor"].get_measurement_output_port(), builder, log_period),
+            ["gamma_1_cam", "gamma_2_cam", "gamma_1_dot_cam", "gamma_2_dot_cam", "camera_frame"])
         if scenario.estimation.in_loop:
             loop.state = estimate
     if scenario.link.enabled:
@@ -147,8 +146,8 @@ def AddSensorLoop(
             builder.Connect(loop.state, link.get_link_input_port())
             loop.state = link.GetOutputPort("output")
             loop.systems["sensor_link"] = link
-            handles["link_sensors_logger"] = LogVectorOutput(link.GetOutputPort("counters"), builder, log_period)
-            loop.loggers.append(("link_sensors_logger", [f"link_sensors_{c}" for c in COUNTER_NAMES]))
+            loop.loggers["link_sensors"] = (LogVectorOutput(link.GetOutputPort("counters"), builder, log_period),
+                                            [f"link_sensors_{c}" for c in COUNTER_NAMES])
         if direction in (LinkDirection.BOTH, LinkDirection.CONTROL):
             link = builder.AddNamedSystem("control_link", LinkSystem(
                 4, settings, initial=equilibrium.u, capture=Capture.HELD, seed=scenario.seed,
@@ -156,8 +155,6 @@ def AddSensorLoop(
             builder.Connect(command, link.get_link_input_port())
             loop.command = link.GetOutputPort("output")
             loop.systems["control_link"] = link
-            handles["link_control_logger"] = LogVectorOutput(link.GetOutputPort("counters"), builder, log_period)
-            loop.loggers.append(("link_control_logger", [f"link_control_{c}" for c in COUNTER_NAMES]))
-    handles.update(loop.systems)
-    handles["extra_loggers"] = list(loop.loggers)
+            loop.loggers["link_control"] = (LogVectorOutput(link.GetOutputPort("counters"), builder, log_period),
+                                            [f"link_control_{c}" for c in COUNTER_NAMES])
     return loop

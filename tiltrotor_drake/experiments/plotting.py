@@ -11,7 +11,7 @@ matplotlib.use("Agg", force=False)
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from tiltrotor_drake.params import INPUT_NAMES  # noqa: E402
+from tiltrotor_drake.model.params import INPUT_NAMES  # noqa: E402
 
 _LABELS = {
     "x": "x [m]", "y": "y [m]", "z": "z [m]", "phi": "φ [rad]", "theta": "θ [rad]", "psi": "ψ [rad]",

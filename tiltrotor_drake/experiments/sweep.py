@@ -14,6 +14,7 @@ reason. ``DIR/results.parquet`` and ``DIR/summary.md`` are written at the end.
 """
 
 import argparse
+import copy
 import logging
 import math
 import pathlib
@@ -26,8 +27,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import yaml
+from pydrake.common.yaml import yaml_load_typed
+from threadpoolctl import threadpool_limits
 
-from tiltrotor_drake.scenarios import (
+from tiltrotor_drake.experiments.scenarios import (
     ControllerKind,
     _parse_enum,
     _schema_check,
@@ -35,6 +38,9 @@ from tiltrotor_drake.scenarios import (
     chapter5_scenario,
     scenario_from_dict,
 )
+from tiltrotor_drake.experiments.simulate import run_scenario
+from tiltrotor_drake.model import _generated_model_float
+from tiltrotor_drake.model.params import TiltrotorParams
 
 
 @dataclass
@@ -116,8 +122,6 @@ def load_sweep_spec(path: str | pathlib.Path) -> tuple[SweepSpec, dict[str, Any]
 
 def spec_from_dict(data: dict[str, Any], base_dir: pathlib.Path | None = None) -> tuple[SweepSpec, dict[str, Any]]:
     """Validate a sweep dict strictly; build every case's scenario once to catch bad paths early."""
-    from pydrake.common.yaml import yaml_load_typed
-
     if not isinstance(data, dict):
         raise ValueError("a sweep specification must be a mapping")
     base_inline = data.get("base_scenario")
@@ -203,8 +207,6 @@ def sample_values(spec: SweepSpec, sample: int) -> dict[str, Any]:
 
 def make_cases(spec: SweepSpec, base: dict[str, Any], limit: int | None = None) -> list[dict[str, Any]]:
     """Plain case dicts: ``case_id``, ``sample``, ``controller``, ``values`` and the full ``scenario`` dict."""
-    import copy
-
     cases = []
     for sample in range(spec.samples if limit is None else min(limit, spec.samples)):
         values = sample_values(spec, sample)
@@ -224,8 +226,6 @@ def make_cases(spec: SweepSpec, base: dict[str, Any], limit: int | None = None) 
 # ----------------------------------------------------------------------------- one case (runs on a worker)
 def run_case(case: dict[str, Any]) -> dict[str, Any]:
     """Run one case from its plain dict; never raises: failures become a row with status and reason."""
-    from tiltrotor_drake.simulate import run_scenario
-
     row: dict[str, Any] = {"case_id": case["case_id"], "sample": case["sample"], "controller": case["controller"]}
     for path, value in case["values"].items():
         if isinstance(value, list):
@@ -253,15 +253,7 @@ def _warm_worker() -> bool:
     Workers are single-threaded processes: a multi-threaded BLAS in each of them would
     oversubscribe the cores (measured: 77 % parallel efficiency on 2 cores without the pin).
     """
-    import numpy as np
-    from threadpoolctl import threadpool_limits
-
     threadpool_limits(limits=1)
-
-    from tiltrotor_drake import _generated_model_float
-    from tiltrotor_drake.params import TiltrotorParams
-    from tiltrotor_drake.simulate import run_scenario  # noqa: F401  (imports pydrake.systems)
-
     p = TiltrotorParams()
     _generated_model_float.state_derivative(np.zeros(20), np.zeros(4), np.zeros(10), p.as_vector(), np.asarray(p.friction))
     return True
@@ -306,7 +298,7 @@ def run_sweep(
     ``workers`` single-threaded processes is started on localhost. ``max_cases`` stops
     after that many new cases (used to test resuming).
     """
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, LocalCluster, as_completed  # heavy: only when a sweep runs
 
     out_dir = pathlib.Path(out_dir)
     _cases_dir(out_dir).mkdir(parents=True, exist_ok=True)
@@ -335,7 +327,7 @@ def run_sweep(
             t_warm = time.perf_counter()
             bar = None
             if progress:
-                from tqdm import tqdm
+                from tqdm import tqdm  # progress bar only
 
                 bar = tqdm(total=len(todo), desc=spec.name, unit="case", file=sys.stderr)
             futures = {client.submit(run_case, case, pure=False): case for case in todo}
@@ -367,10 +359,7 @@ def run_sweep(
 # ----------------------------------------------------------------------------- report
 def write_summary(frame: pd.DataFrame, out_dir: pathlib.Path, spec: SweepSpec, worst: int = 5) -> pathlib.Path:
     """summary.md: success rate per controller, MSE distributions (box plots), worst cases and their commands."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # heavy, and only needed for the summary figure
 
     lines = [f"# Sweep `{spec.name}`", "", f"{len(frame)} cases, seed {spec.seed}.", ""]
     lines += ["| controller | cases | ok | success rate | median position MSE [m²] | median load MSE [rad²] |", "|---|---|---|---|---|---|"]
@@ -386,7 +375,8 @@ def write_summary(frame: pd.DataFrame, out_dir: pathlib.Path, spec: SweepSpec, w
     if "position_mse" in frame:
         ok = frame[frame["status"] == "ok"]
         if len(ok):
-            fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
+            fig = Figure(figsize=(9, 3.5))
+            axes = fig.subplots(1, 2)
             for ax, col, label in ((axes[0], "position_mse", "position MSE [m²]"), (axes[1], "load_mse", "load MSE [rad²]")):
                 groups = [(c, g[col].dropna().to_numpy()) for c, g in ok.groupby("controller")]
                 ax.boxplot([g for _, g in groups], tick_labels=[c for c, _ in groups])
@@ -395,7 +385,6 @@ def write_summary(frame: pd.DataFrame, out_dir: pathlib.Path, spec: SweepSpec, w
                 ax.grid(True, alpha=0.3)
             fig.tight_layout()
             fig.savefig(out_dir / "mse_boxplots.png", dpi=110)
-            plt.close(fig)
             lines += ["", "![MSE distributions](mse_boxplots.png)"]
     failed = frame[frame["status"] != "ok"]
     if len(failed):
@@ -432,36 +421,3 @@ def cli_main(argv: list[str] | None = None) -> int:
     ok = int((frame["status"] == "ok").sum()) if len(frame) else 0
     print(f"{len(frame)} cases ({ok} ok) in {wall:.1f} s; results in {pathlib.Path(args.out) / 'results.parquet'}")
     return 0
-
-
-
-def bench(quick: bool = False, cases: int = 20, duration: float = 20.0, controller: str = "ni_ssmpc") -> dict[str, float]:
-    """Sweep throughput [cases/min] on 1 and 2 LocalCluster workers and the parallel efficiency.
-
-    ``cases`` Chapter 5 cases of ``duration`` s (DAQP backend, uncertain mass scale);
-    ``quick``: 6 cases of 5 s. Throughput counts the computing phase, after the cluster
-    has started and each worker has imported the toolkit (reported separately as
-    ``startup_s``: it is paid once per sweep, not per case).
-    """
-    import tempfile
-
-    if quick:
-        cases, duration = 6, 5.0
-    spec, base = spec_from_dict({
-        "name": "bench", "controllers": [controller], "samples": cases, "seed": 3, "duration": duration,
-        "overrides": ["controller.qp_solver=daqp"],
-        "distributions": [{"path": "uncertainty.mass_scale", "low": 0.8, "high": 1.2}],
-    })
-    out: dict[str, float] = {"sweep_cases": float(cases), "sweep_case_duration_s": duration}
-    for workers in (1, 2):
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            frame = run_sweep(spec, base, tmp, workers=workers, progress=False)
-            wall = time.perf_counter() - t0
-        timing = frame.attrs.get("timing", {})
-        out[f"sweep_{workers}_workers_wall_s"] = wall
-        out[f"sweep_{workers}_workers_startup_s"] = timing.get("startup_s", float("nan"))
-        out[f"sweep_{workers}_workers_cases_per_min"] = 60.0 * len(frame) / timing.get("compute_s", wall)
-        out[f"sweep_{workers}_workers_ok"] = float((frame["status"] == "ok").sum())
-    out["sweep_parallel_efficiency"] = out["sweep_2_workers_cases_per_min"] / (2.0 * out["sweep_1_workers_cases_per_min"])
-    return out

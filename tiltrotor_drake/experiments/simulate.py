@@ -18,10 +18,15 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+from tqdm import tqdm
 
-from tiltrotor_drake.metrics import InputBounds, compute_metrics
-from tiltrotor_drake.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
-from tiltrotor_drake.scenarios import Scenario, load_scenario
+from tiltrotor_drake.experiments.metrics import InputBounds, compute_metrics
+from tiltrotor_drake.experiments.scenarios import Scenario, load_scenario
+from tiltrotor_drake.model.params import INPUT_NAMES
+from tiltrotor_drake.systems.closed_loop import ClosedLoop, MakeClosedLoopDiagram, SetInitialConditions
+from tiltrotor_drake.systems.meshcat_scene import StartMeshcatIfAvailable
 
 #: The run stops as "diverged" when a position leaves ±DIVERGED_POSITION_M of the reference
 #: or an angle exceeds DIVERGED_ANGLE_RAD: far outside anything the controllers can recover.
@@ -34,7 +39,7 @@ class Results:
     """A finished (or stopped) run.
 
     ``frame``: one row per logged sample, one column per named signal (see
-    :mod:`tiltrotor_drake.metrics`); ``metrics``: flat dict of indices; ``status``:
+    :mod:`tiltrotor_drake.experiments.metrics`); ``metrics``: flat dict of indices; ``status``:
     ``ok``, ``diverged``, ``timeout`` or ``failed``; ``reason``: why it stopped early.
     """
 
@@ -46,6 +51,11 @@ class Results:
     wall_time: float = 0.0
     simulated_time: float = 0.0
     extras: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def closed_loop(self) -> ClosedLoop | None:
+        """The :class:`~tiltrotor_drake.systems.closed_loop.ClosedLoop` that ran (None for a loaded result)."""
+        return self.extras.get("closed_loop")
 
     @property
     def real_time_factor(self) -> float:
@@ -69,7 +79,7 @@ class Results:
         paths["metrics"].write_text(json.dumps(summary, indent=2, default=float))
         paths["scenario"].write_text(self.scenario.to_yaml())
         if figures and len(self.frame) > 1:
-            from tiltrotor_drake.plotting import save_run_figures
+            from tiltrotor_drake.experiments.plotting import save_run_figures  # matplotlib: heavy, figures optional
 
             for i, p in enumerate(save_run_figures({self.scenario.name: self.frame}, out)):
                 paths[f"figure_{i}"] = p
@@ -79,38 +89,6 @@ class Results:
 def input_bounds(scenario: Scenario) -> InputBounds:
     a = scenario.actuators
     return InputBounds(a.thrust_min, a.thrust_max, a.torque_max)
-
-
-def _frame_from_logs(handles: dict[str, Any], root_context) -> pd.DataFrame:
-    """Assemble the named columns from the diagram's loggers."""
-    columns: dict[str, np.ndarray] = {}
-    state_log = handles["state_logger"].FindLog(root_context)
-    times = state_log.sample_times()
-    columns["time"] = times
-    n = len(times)
-
-    def add(logger_key: str, names: list[str]) -> None:
-        logger = handles.get(logger_key)
-        if logger is None:
-            return
-        log = logger.FindLog(root_context)
-        data = log.data()
-        m = min(n, data.shape[1])
-        for i, name in enumerate(names):
-            col = np.full(n, np.nan)
-            col[:m] = data[i, :m]
-            columns[name] = col
-
-    add("state_logger", list(STATE_NAMES))
-    add("reference_logger", handles["reference_names"])
-    add("input_logger", list(INPUT_NAMES))
-    add("command_logger", [f"{u}_cmd" for u in INPUT_NAMES])
-    add("disturbance_logger", [f"F_{c}" for c in COORDINATE_NAMES])
-    if handles.get("controller_log_names"):
-        add("controller_logger", handles["controller_log_names"])
-    for logger_key, names in handles.get("extra_loggers", []):  # sensors, estimate, link counters
-        add(logger_key, names)
-    return pd.DataFrame(columns)
 
 
 def run_scenario(
@@ -127,18 +105,14 @@ def run_scenario(
     animation at this path (``Results.extras["recording"]``). ``wall_time_limit`` [s]
     stops the run with status ``timeout``.
     """
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import EventStatus
-
-    from tiltrotor_drake.diagrams import MakeClosedLoopDiagram, SetInitialConditions
-
     scenario.validate()
-    diagram, handles = MakeClosedLoopDiagram(scenario, meshcat=meshcat, return_handles=True)
+    loop = MakeClosedLoopDiagram(scenario, meshcat=meshcat)
+    diagram = loop.diagram
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
-    SetInitialConditions(scenario, diagram, handles, root)
-    plant = handles["plant"]
-    reference = handles["reference_trajectory"]
+    SetInitialConditions(scenario, loop, root)
+    plant = loop.plant
+    reference = loop.trajectory
     stop = {"status": "ok", "reason": ""}
     t_start = time.perf_counter()
 
@@ -163,14 +137,12 @@ def run_scenario(
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
-    scene = handles.get("scene")
+    scene = loop.scene
     if record is not None and scene is not None:
         scene.StartRecording()
     simulator.Initialize()
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=scenario.duration, unit="sim-s", desc=scenario.name, file=sys.stderr,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]")
     try:
@@ -189,10 +161,10 @@ def run_scenario(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t_start
-    extras: dict[str, Any] = {"handles": handles, "diagram": diagram, "simulator": simulator}
+    extras: dict[str, Any] = {"closed_loop": loop, "diagram": diagram, "simulator": simulator}
     if record is not None and scene is not None:
         extras["recording"] = scene.SaveRecording(record, root)
-    frame = _frame_from_logs(handles, root)
+    frame = loop.frame(root)
     metrics = compute_metrics(frame, input_bounds(scenario)) if len(frame) > 1 else {}
     return Results(scenario, frame, metrics, stop["status"], stop["reason"], wall, root.get_time(), extras=extras)
 
@@ -218,8 +190,6 @@ def cli_main(argv: list[str] | None = None) -> int:
         return 2
     meshcat = None
     if args.meshcat or args.record:
-        from tiltrotor_drake.visualization import StartMeshcatIfAvailable
-
         meshcat = StartMeshcatIfAvailable()
         if meshcat is None:
             print("tiltrotor run: Meshcat is not available here (DRAKE_ALLOW_NETWORK?); running without it", file=sys.stderr)

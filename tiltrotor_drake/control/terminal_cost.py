@@ -41,8 +41,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
 import enum
+import glob
 import hashlib
+import importlib.util
 import json
 import math
 import os
@@ -54,10 +57,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.linalg
+import scipy.sparse
 from numpy.typing import ArrayLike, NDArray
-from pydrake.solvers import MathematicalProgram
+from pydrake.solvers import ClarabelSolver, CsdpSolver, MathematicalProgram, ScsSolver
 
-from tiltrotor_drake.linearization import (
+from tiltrotor_drake.control.linearization import (
     DEFAULT_ACCELERATION_BOX,
     SAMPLE_TIME,
     DiscreteErrorModel,
@@ -68,12 +73,12 @@ from tiltrotor_drake.linearization import (
     default_weights,
     validate_acceleration_box,
 )
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model.params import TiltrotorParams
 
 #: Bump when the formulation changes so old cache files are not reused.
 FORMULATION_VERSION = 1
 #: Package directory of the committed default designs.
-PACKAGE_DATA_DIR = Path(__file__).resolve().parent / "data" / "terminal_cost"
+PACKAGE_DATA_DIR = Path(__file__).resolve().parent.parent / "data" / "terminal_cost"
 #: Environment variable overriding the user cache directory.
 CACHE_ENV = "TILTROTOR_CACHE_DIR"
 
@@ -238,8 +243,6 @@ def _balancing_scaling(problem: TerminalCostProblem) -> _Scaling:
 
     Without it the interior-point iterates of the 24/28-state LMI lose accuracy (eig(L) spans ~6 decades).
     """
-    import scipy.linalg
-
     try:
         P = scipy.linalg.solve_discrete_are(problem.A_vertices[0], problem.B, problem.Q, problem.R)
         d = np.diag(P)
@@ -601,7 +604,7 @@ class TerminalCostResult:
 # ----------------------------------------------------------------------------- backends
 def _import_cvxopt():
     try:
-        import cvxopt  # noqa: F401
+        import cvxopt  # noqa: F401  (optional extra `sdp`, GPL-3)
         from cvxopt import solvers
     except ImportError as err:  # pragma: no cover - depends on the environment
         raise ImportError(
@@ -654,8 +657,6 @@ class _StructuredKkt:
     """
 
     def __init__(self, structured: list[_StructuredLmi], variables: dict[str, _MatrixVariable], num_vars: int, G, dims):
-        import scipy.sparse
-
         self._blocks = [lmi.merged() for lmi in structured]
         self._G = G
         self._dims = dims
@@ -718,8 +719,7 @@ class _StructuredKkt:
         return np.asarray((T.T @ (T.T @ Hf).T).T)
 
     def __call__(self, W):
-        import scipy.linalg
-        from cvxopt import matrix, misc
+        from cvxopt import matrix, misc  # optional extra `sdp`
 
         rti = [np.array(r) for r in W["rti"]]
         H = self.hessian(rti)
@@ -787,10 +787,6 @@ def single_threaded_blas():
         with threadpool_limits(limits=1, user_api="blas"):
             yield
         return
-    import ctypes
-    import glob
-    import importlib.util
-
     restore = []
     for package in ("numpy", "scipy", "cvxopt"):
         spec = importlib.util.find_spec(package)
@@ -855,8 +851,6 @@ def _solve_cvxopt_impl(tcp: TerminalCostProgram, structured: bool, verbose: bool
 
 
 def _solve_drake(tcp: TerminalCostProgram, backend: SdpBackend) -> tuple[NDArray, str, dict]:
-    from pydrake.solvers import ClarabelSolver, CsdpSolver, ScsSolver
-
     solver = {SdpBackend.DRAKE_CLARABEL: ClarabelSolver, SdpBackend.DRAKE_SCS: ScsSolver, SdpBackend.DRAKE_CSDP: CsdpSolver}[
         backend
     ]()
@@ -1105,50 +1099,6 @@ def cli_main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-def bench(quick: bool = False, full: bool = False) -> dict[str, float]:
-    """Solve times per backend [s] and cache-hit time [s] for both default designs (flat floats).
-
-    The structured cvxopt backend solves both models afresh (not from the cache, ≈ 15–20 s
-    each) unless ``quick``, which times only the cache hits of the committed designs; with
-    ``full`` the dense cvxopt backend is timed as well (≈ 1–2 min per model).
-    """
-    import tempfile
-
-    out: dict[str, float] = {}
-    for kind in ModelKind:
-        settings = TerminalCostSettings(kind=kind)
-        if quick:
-            t0 = time.perf_counter()
-            hit = solve_terminal_cost(settings=settings, write_cache=False)
-            out[f"{kind.value}_cache_hit_s"] = time.perf_counter() - t0
-            out[f"{kind.value}_cache_hit"] = float(hit.from_cache is not None)
-            continue
-        r = solve_terminal_cost(settings=settings, use_cache=False, write_cache=False)
-        out[f"{kind.value}_cvxopt_structured_s"] = r.solve_time_s
-        out[f"{kind.value}_decrease_margin"] = r.verification.decrease_margin
-        with tempfile.TemporaryDirectory() as tmp:
-            old = os.environ.get(CACHE_ENV)
-            os.environ[CACHE_ENV] = tmp
-            try:
-                r.key = design_key(TiltrotorParams(), default_weights(), settings)
-                _save(cache_dir() / cache_filename(settings, r.key), r)
-                t0 = time.perf_counter()
-                hit = solve_terminal_cost(settings=settings)
-                out[f"{kind.value}_cache_hit_s"] = time.perf_counter() - t0
-                out[f"{kind.value}_cache_hit"] = float(hit.from_cache is not None)
-            finally:
-                if old is None:
-                    os.environ.pop(CACHE_ENV, None)
-                else:
-                    os.environ[CACHE_ENV] = old
-        if full:
-            dense = solve_terminal_cost(
-                settings=TerminalCostSettings(kind=kind, backend=SdpBackend.CVXOPT_DENSE), use_cache=False, write_cache=False
-            )
-            out[f"{kind.value}_cvxopt_dense_s"] = dense.solve_time_s
-    return out
-
-
 __all__ = [
     "CACHE_ENV",
     "PACKAGE_DATA_DIR",
@@ -1161,7 +1111,6 @@ __all__ = [
     "TerminalCostResult",
     "TerminalCostSettings",
     "Verification",
-    "bench",
     "build_problem",
     "cache_dir",
     "cli_main",

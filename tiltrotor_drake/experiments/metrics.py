@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from tiltrotor_drake.params import COORDINATE_NAMES, INPUT_NAMES
+from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
 
 #: State box of Section 4.3.4 (Table 3 with its columns un-swapped), by coordinate name.
 STATE_BOX: dict[str, tuple[float, float]] = {

@@ -1,7 +1,7 @@
 """``tiltrotor reproduce``: the Chapter 5 protocol end to end, beside the dissertation's Tables 5 and 6.
 
 Nine runs — {LQR, I-SSMPC, NI-SSMPC} × {nominal, +30 %, −30 %} — on the embedded
-default scenarios (:func:`tiltrotor_drake.scenarios.chapter5_scenario`, identical to
+default scenarios (:func:`tiltrotor_drake.experiments.scenarios.chapter5_scenario`, identical to
 ``diagrams/ch5_*.yaml``), then ``mse.csv``, ``tv.csv``, ``report.md`` (our tables, the
 dissertation's, their ratio, and a pass/fail check of each qualitative claim of
 Sections 5.5 and 7 with the numbers) and figures in the style of Figures 9–20.
@@ -22,7 +22,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from tiltrotor_drake.params import COORDINATE_NAMES, INPUT_NAMES
+from tiltrotor_drake.control.qp import QpBackend
+from tiltrotor_drake.experiments.scenarios import _parse_enum, chapter5_scenario, scenario_from_dict
+from tiltrotor_drake.experiments.simulate import run_scenario
+from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
 
 CONTROLLERS: tuple[str, ...] = ("lqr", "i_ssmpc", "ni_ssmpc")
 CASES: dict[str, float] = {"nominal": 0.0, "plus30": 0.3, "minus30": -0.3}
@@ -63,9 +66,6 @@ DIAGNOSTICS: dict[str, tuple[str, list[str]]] = {
 
 def _run_one(job: dict[str, Any]) -> dict[str, Any]:
     """Worker: run one scenario from plain values, save its time series, return metrics (never raises)."""
-    from tiltrotor_drake.scenarios import chapter5_scenario
-    from tiltrotor_drake.simulate import run_scenario
-
     t0 = time.perf_counter()
     try:
         scenario = chapter5_scenario(job["controller"], job["uncertainty"], job["duration"])
@@ -84,8 +84,6 @@ def _run_one(job: dict[str, Any]) -> dict[str, Any]:
 def _with_overrides(scenario, overrides: list[str]):
     if not overrides:
         return scenario
-    from tiltrotor_drake.scenarios import scenario_from_dict
-
     return scenario_from_dict(scenario.to_dict(), overrides)
 
 
@@ -104,7 +102,7 @@ def run_protocol(out_dir: pathlib.Path, jobs: int = 1, duration: float = 100.0, 
     results = []
     bar = None
     if progress:
-        from tqdm import tqdm
+        from tqdm import tqdm  # progress bar only
 
         bar = tqdm(total=len(todo), desc="Chapter 5", unit="run", file=sys.stderr)
     if jobs <= 1:
@@ -248,7 +246,7 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
 
 def write_figures(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> None:
     """Figures 9–20 style: each MPC against the LQR (nominal), and each controller across ±30 %."""
-    from tiltrotor_drake.plotting import save_run_figures
+    from tiltrotor_drake.experiments.plotting import save_run_figures  # matplotlib: heavy, figures only
 
     frames = {(r["controller"], r["case"]): pd.read_parquet(r["frame"]) for r in results if r.get("frame")}
     fig_dir = out_dir / "figures"
@@ -282,9 +280,6 @@ def cli_main(argv: list[str] | None = None) -> int:
         return 2
     overrides = []
     if args.qp_solver:
-        from tiltrotor_drake.control.qp import QpBackend
-        from tiltrotor_drake.scenarios import _parse_enum
-
         try:
             _parse_enum(QpBackend, args.qp_solver, "--qp-solver")
         except ValueError as err:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass
 
@@ -9,8 +10,8 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import NDArray
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.params import TiltrotorParams
 
 #: Keys of :meth:`Equilibrium.as_dict` (the rows of Table 2).
 EQUILIBRIUM_KEYS: tuple[str, ...] = (
@@ -82,10 +83,17 @@ def hover_equilibrium(params: TiltrotorParams | None = None, yaw: float = 0.0, t
 
     With q̇ = 0 the equilibrium is B(q*)·u* = G(q*): ten equations in ten unknowns
     (x, y, z are free and do not enter). Raises ``RuntimeError`` if no solution is found.
+    The solution is computed once per (parameter set, yaw, tol) and memoized: the
+    parameters and the returned :class:`Equilibrium` are frozen.
     """
     params = params if params is not None else TiltrotorParams()
     if not math.isfinite(yaw):
         raise ValueError(f"yaw must be finite, got {yaw}")
+    return _solve_hover_equilibrium(params, float(yaw), float(tol))
+
+
+@functools.lru_cache(maxsize=64)
+def _solve_hover_equilibrium(params: TiltrotorParams, yaw: float, tol: float) -> Equilibrium:
     hover_thrust = 0.5 * params.total_mass * params.gravity / math.cos(params.beta)
     z0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, hover_thrust, hover_thrust, 0.0, 0.0])
     sol = scipy.optimize.root(_residual, z0, args=(yaw, params), method="hybr", options={"xtol": 1e-14})

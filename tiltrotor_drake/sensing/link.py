@@ -87,3 +87,19 @@ def packet_fate(settings: LinkSettings, seed: int, stream: int, k: int, bad: boo
     delay = settings.latency + settings.jitter * float(draw[1])
     received = (not lost) and delay <= settings.timeout
     return PacketFate(lost, delay, received, bad)
+
+
+# ----------------------------------------------------------------------------- scenario choices
+class LinkDirection(enum.Enum):
+    """Which directions of the onboard link are lossy."""
+
+    BOTH = "both"
+    CONTROL = "control"
+    SENSORS = "sensors"
+
+
+class LinkLossModel(enum.Enum):
+    """Packet loss model of the link (the scenario's ``link.loss_model``; see :class:`LossModel`)."""
+
+    BERNOULLI = "bernoulli"
+    GILBERT_ELLIOTT = "gilbert_elliott"

@@ -3,7 +3,7 @@
 Everything here is plain math (numpy + Drake's AutoDiffXd); no Drake system is built.
 
 * :func:`linearize` differentiates the plant's own equations of motion
-  (:func:`tiltrotor_drake.dynamics.state_derivative`, the code ``TiltrotorPlant_[AutoDiffXd]``
+  (:func:`tiltrotor_drake.model.dynamics.state_derivative`, the code ``TiltrotorPlant_[AutoDiffXd]``
   runs) at a point (x_r, u_r) with AutoDiffXd. Nothing is typed in from Appendix A.
 * Along a reference with constant φ*, θ*, ψ, α*, γ* (2.60) the Jacobian is affine in
   a = [ẍ_r, ÿ_r, z̈_r, 1]: the dynamics do not depend on the translational velocity
@@ -32,10 +32,10 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.equilibrium import Equilibrium, hover_equilibrium, reference_input, reference_state
-from tiltrotor_drake.params import TiltrotorParams
-from tiltrotor_drake.trajectories import TrajectorySample
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_input, reference_state
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.trajectories import TrajectorySample
 
 #: Sample time of the controllers [s] (Sections 4.3.3, 6.4.3).
 SAMPLE_TIME: float = 0.012

@@ -2,7 +2,7 @@
 
 Either plant can be shown: both have a ``body_poses`` output (centre-of-mass poses of
 body, rotors and load), and :class:`TiltrotorGeometry` turns it into SceneGraph frame
-poses for the visual geometry of :func:`tiltrotor_drake.models.MakeVehicleSpec` (the
+poses for the visual geometry of :func:`tiltrotor_drake.model.vehicle.MakeVehicleSpec` (the
 geometry of the SDF and of the MultibodyPlant twin).
 
 Meshcat is optional. :func:`StartMeshcatIfAvailable` returns ``None`` when Meshcat
@@ -46,11 +46,11 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem, OutputPort, State
 
-from tiltrotor_drake.models.vehicle import MakeVehicleSpec, VehicleSpec, VehicleVisuals
-from tiltrotor_drake.params import TiltrotorParams
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.trajectories import Trajectory
+from tiltrotor_drake.model.vehicle import MakeVehicleSpec, VehicleSpec, VehicleVisuals
 from tiltrotor_drake.systems.multibody import POSE_LINKS, MakeShape, PoseToRigidTransform, TiltrotorMultibodyPlant
 from tiltrotor_drake.systems.plant import TiltrotorPlant
-from tiltrotor_drake.trajectories import Trajectory
 
 _logger = logging.getLogger(__name__)
 
@@ -108,7 +108,7 @@ class TiltrotorGeometry(LeafSystem):
     scene_graph : SceneGraph
         Where the geometry is registered.
     spec : VehicleSpec
-        Links and visuals (from :func:`~tiltrotor_drake.models.MakeVehicleSpec`).
+        Links and visuals (from :func:`~tiltrotor_drake.model.vehicle.MakeVehicleSpec`).
     """
 
     def __init__(self, scene_graph: SceneGraph, spec: VehicleSpec, source_name: str = "tiltrotor") -> None:

@@ -34,8 +34,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake import dynamics
-from tiltrotor_drake.equilibrium import Equilibrium
+from tiltrotor_drake.model import dynamics
+from tiltrotor_drake.model.equilibrium import Equilibrium
 
 
 # ----------------------------------------------------------------------------- generic Kalman steps
@@ -215,7 +215,7 @@ def camera_angle_variance(focal_px: float, noise_px: float, quantized: bool) -> 
 # ----------------------------------------------------------------------------- the full-state estimator
 @dataclass(frozen=True)
 class Measurements:
-    """The latest output of each sensor, in the layouts of :mod:`tiltrotor_drake.sensing`
+    """The latest output of each sensor, in the layouts of :mod:`tiltrotor_drake.sensing.sensors`
     (channels, derivative channels, sample index; the index is −1 for a continuous sensor)."""
 
     imu: NDArray[np.float64]

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake import dynamics
+from tiltrotor_drake.model import dynamics
 
 
 class SensorKind(enum.Enum):
