@@ -18,7 +18,12 @@ from tiltrotor_drake.model.equilibrium import hover_equilibrium
 from tiltrotor_drake.model.trajectories import Circle
 from tiltrotor_drake.model.vehicle import MakeVehicleSpec
 from tiltrotor_drake.systems.meshcat_scene import (
+    PREDICTION_PATH,
+    REFERENCE_PATH,
+    TRAIL_PATH,
     AddMeshcatScene,
+    FramingCameraPose,
+    HeadingOffset,
     LoadTrail,
     ReferencePathPoints,
     SetReferencePath,
@@ -95,8 +100,8 @@ def test_recording_is_saved_as_html_or_skipped_without_meshcat(
     animation = animations[-1]
     for link in ("body", "rotor_r", "rotor_l", "load"):
         assert f"/drake/visualizer/tiltrotor/{link}".encode() in animation
-    assert b"/tiltrotor_trail/load_recorded/0" in animation and b".visible" in animation
-    assert any(b"/tiltrotor_reference" in c for c in commands)
+    assert f"{TRAIL_PATH}_recorded/0".encode() in animation and b".visible" in animation
+    assert any(REFERENCE_PATH.encode() in c for c in commands)
     msgpack = pytest.importorskip("msgpack")
     tracks = {a["path"]: a["clip"]["tracks"] for a in msgpack.unpackb(animation)["animations"]}
     load_track = {t["name"]: t["keys"] for t in tracks["/drake/visualizer/tiltrotor/load"]}
@@ -180,10 +185,64 @@ def test_prediction_polyline_draws_the_mpc_horizon(meshcat: Meshcat) -> None:
     from tiltrotor_drake.experiments.simulate import run_scenario
     from tiltrotor_drake.systems.meshcat_scene import PredictionPolyline
 
-    meshcat.Delete("/tiltrotor_prediction")
+    meshcat.Delete(PREDICTION_PATH)
     scenario = scenario_from_dict({"duration": 0.1, "controller": {"kind": "i_ssmpc", "qp_solver": "daqp"}})
     results = run_scenario(scenario, meshcat=meshcat)
     assert results.status == "ok"
-    assert meshcat.HasPath("/tiltrotor_prediction")
+    assert meshcat.HasPath(f"{PREDICTION_PATH}/line")
+    horizon = scenario.controller.horizon
+    assert all(meshcat.HasPath(f"{PREDICTION_PATH}/points/{j}") for j in range(horizon))
+    assert not meshcat.HasPath(f"{PREDICTION_PATH}/points/{horizon}")
     with pytest.raises(ValueError, match="horizon"):
         PredictionPolyline(meshcat, 0)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_framing_camera_sees_every_point(seed: int) -> None:
+    """Every point of the set lies inside the camera's view cone (an independent projection)."""
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-5, 5, (50, 3)) * rng.uniform(0.1, 2.0, 3)
+    fov, aspect = 75.0, 16.0 / 9.0
+    camera, target = FramingCameraPose(points, fov_deg=fov, aspect=aspect)
+    np.testing.assert_allclose(target, 0.5 * (points.min(0) + points.max(0)))
+    axis = (target - camera) / np.linalg.norm(target - camera)
+    rays = (points - camera) / np.linalg.norm(points - camera, axis=1)[:, None]
+    angles = np.degrees(np.arccos(np.clip(rays @ axis, -1, 1)))
+    assert angles.max() < fov / 2  # inside the vertical (the narrower) field of view
+    # ... and not absurdly far: the farthest point uses more than a third of the half-angle.
+    assert angles.max() > fov / 6
+
+
+def test_framing_camera_errors() -> None:
+    with pytest.raises(ValueError, match="points"):
+        FramingCameraPose(np.zeros((0, 3)))
+    with pytest.raises(ValueError, match="direction"):
+        FramingCameraPose(np.zeros((2, 3)), direction=(0, 0, 0))
+
+
+def test_heading_offset_ramps_at_its_rate() -> None:
+    """yaw = base yaw + a ramp at ``rate`` to the target; the yaw rate is the ramp's slope."""
+    base = Circle(yaw=0.2)
+    heading = HeadingOffset(base, rate=0.5)
+    heading.Retarget(1.0, 0.4)
+    for t, offset, rate in [(0.5, 0.0, 0.0), (1.4, 0.2, 0.5), (2.0, 0.4, 0.0), (10.0, 0.4, 0.0)]:
+        sample = heading.evaluate(t)
+        assert sample.yaw == pytest.approx(0.2 + offset) and sample.yaw_rate == pytest.approx(rate)
+        np.testing.assert_array_equal(sample.position, base.evaluate(t).position)
+    heading.Retarget(3.0, -0.1)  # back down from 0.4 at the same rate: at 0.1 after 0.6 s
+    assert heading.evaluate(3.6).yaw == pytest.approx(0.2 + 0.1) and heading.evaluate(3.6).yaw_rate == -0.5
+    assert heading.evaluate(2.0).yaw == pytest.approx(0.6)  # the past is kept
+    with pytest.raises(ValueError, match="rate"):
+        HeadingOffset(base, rate=0.0)
+
+
+def test_camera_field_is_checked(meshcat: Meshcat) -> None:
+    from tiltrotor_drake.experiments.scenarios import scenario_from_dict
+
+    with pytest.raises(ValueError, match="visualization.camera"):
+        scenario_from_dict({"visualization": {"camera": "drone"}})
+    assert scenario_from_dict({"visualization": {"camera": "chase"}}).visualization.camera == "chase"
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(TiltrotorPlant())
+    with pytest.raises(ValueError, match="camera"):
+        AddMeshcatScene(builder, plant, meshcat, camera="drone")

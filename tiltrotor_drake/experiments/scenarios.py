@@ -279,12 +279,17 @@ class LoggingConfig:
 
 @dataclass
 class VisualizationConfig:
-    """Meshcat options: show the vehicle, the reference path, the load trail, the MPC prediction."""
+    """Meshcat options: show the vehicle, the reference path, the load trail, the MPC prediction.
+
+    camera: ``fixed`` (looks at the bounding box of the reference and the start) or
+    ``chase`` (follows the vehicle in a live view; recordings keep the framing camera).
+    """
 
     meshcat: bool = False
     record: bool = False
     show_prediction: bool = True
     trail_length: int = 400
+    camera: str = "fixed"
 
 
 # ----------------------------------------------------------------------------- sensors, estimation, link
@@ -543,6 +548,8 @@ class Scenario:
         if self.logging.period is not None:
             _check(self.logging.period > 0, "logging.period", f"must be positive, got {self.logging.period}")
         self.plant_params()
+        _check(self.visualization.camera in ("fixed", "chase"), "visualization.camera",
+               f"must be 'fixed' or 'chase', got {self.visualization.camera!r}")
         if self.sensors.enabled:
             self._validate_sensors()
         if self.link.enabled:

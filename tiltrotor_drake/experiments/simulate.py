@@ -26,7 +26,12 @@ from tiltrotor_drake.experiments.metrics import InputBounds, compute_metrics
 from tiltrotor_drake.experiments.scenarios import Scenario, load_scenario
 from tiltrotor_drake.model.params import INPUT_NAMES
 from tiltrotor_drake.systems.closed_loop import ClosedLoop, MakeClosedLoopDiagram, SetInitialConditions
-from tiltrotor_drake.systems.meshcat_scene import StartMeshcatIfAvailable
+from tiltrotor_drake.systems.meshcat_scene import (
+    PAUSE_BUTTON,
+    RECORD_BUTTON,
+    REPLAY_BUTTON,
+    StartMeshcatIfAvailable,
+)
 
 #: The run stops as "diverged" when a position leaves ±DIVERGED_POSITION_M of the reference
 #: or an angle exceeds DIVERGED_ANGLE_RAD: far outside anything the controllers can recover.
@@ -97,18 +102,34 @@ def run_scenario(
     progress: bool = False,
     wall_time_limit: float | None = None,
     record: str | pathlib.Path | None = None,
+    realtime_rate: float = 0.0,
+    live_controls: bool = False,
 ) -> Results:
     """Build the closed-loop diagram of ``scenario``, simulate ``scenario.duration`` s and collect Results.
 
     ``meshcat``: show the run live (the vehicle, reference path, load trail and the MPC's
     predicted horizon); ``record``: with ``meshcat``, also save a self-contained HTML
     animation at this path (``Results.extras["recording"]``). ``wall_time_limit`` [s]
-    stops the run with status ``timeout``.
+    stops the run with status ``timeout``. ``realtime_rate``: with ``meshcat``, pace the
+    simulation at this multiple of real time (0: as fast as possible; a run slower than
+    real time is not slowed further).
+
+    ``live_controls`` (with ``meshcat``): sliders in the Meshcat controls panel push the
+    vehicle and turn the reference heading (see
+    :class:`~tiltrotor_drake.systems.meshcat_scene.LiveControls`), a button pauses and
+    resumes (space), another stops the recording and saves it (to ``record``, or
+    ``<scenario>_meshcat.html`` in the working directory) or starts a new one (R). The
+    run is recorded from the start so that it can be replayed (``Results.extras["scene"]``).
     """
     scenario.validate()
-    loop = MakeClosedLoopDiagram(scenario, meshcat=meshcat)
+    if not (math.isfinite(realtime_rate) and realtime_rate >= 0.0):
+        raise ValueError(f"realtime_rate must be >= 0 (0: as fast as possible), got {realtime_rate}")
+    live_controls = live_controls and meshcat is not None
+    loop = MakeClosedLoopDiagram(scenario, meshcat=meshcat, live_controls=live_controls)
     diagram = loop.diagram
     simulator = Simulator(diagram)
+    if meshcat is not None and realtime_rate > 0.0:
+        simulator.set_target_realtime_rate(realtime_rate)
     root = simulator.get_mutable_context()
     SetInitialConditions(scenario, loop, root)
     plant = loop.plant
@@ -138,17 +159,21 @@ def run_scenario(
 
     simulator.set_monitor(monitor)
     scene = loop.scene
-    if record is not None and scene is not None:
-        scene.StartRecording()
+    buttons = _LiveButtons(meshcat, scene, scenario, record) if live_controls and scene is not None else None
+    recording = scene is not None and (record is not None or buttons is not None)
+    if recording:
+        scene.StartRecording(live=buttons is not None or realtime_rate > 0.0)
     simulator.Initialize()
     bar = None
     if progress:
         bar = tqdm(total=scenario.duration, unit="sim-s", desc=scenario.name, file=sys.stderr,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]")
     try:
-        chunk = 1.0
+        chunk = 0.1 if buttons is not None else 1.0  # buttons answer within 0.1 s of flight
         t = 0.0
         while t < scenario.duration - 1e-12 and stop["status"] == "ok":
+            if buttons is not None:
+                recording = buttons.Poll(simulator, root, recording)
             t = min(scenario.duration, t + chunk)
             status = simulator.AdvanceTo(t)
             if bar is not None:
@@ -161,40 +186,137 @@ def run_scenario(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t_start
-    extras: dict[str, Any] = {"closed_loop": loop, "diagram": diagram, "simulator": simulator}
-    if record is not None and scene is not None:
+    extras: dict[str, Any] = {"closed_loop": loop, "diagram": diagram, "simulator": simulator, "scene": scene}
+    if recording and record is not None:
         extras["recording"] = scene.SaveRecording(record, root)
+    elif recording:
+        scene.visualizer.StopRecording()
+    if buttons is not None:
+        extras["saved_recordings"] = buttons.saved
+        buttons.Remove()
+    if loop.live_controls is not None:
+        loop.live_controls.Remove()
     frame = loop.frame(root)
     metrics = compute_metrics(frame, input_bounds(scenario)) if len(frame) > 1 else {}
     return Results(scenario, frame, metrics, stop["status"], stop["reason"], wall, root.get_time(), extras=extras)
 
 
-def cli_main(argv: list[str] | None = None) -> int:
-    """``tiltrotor run SCENARIO.yaml [--out DIR] [--meshcat] [--record] [--set k=v]``."""
-    parser = argparse.ArgumentParser(prog="tiltrotor run", description="run one closed-loop scenario")
-    parser.add_argument("scenario", help="scenario YAML (see diagrams/)")
-    parser.add_argument("--out", default=None, help="output directory (default: nothing is written)")
-    parser.add_argument("--meshcat", action="store_true", help="show the run in Meshcat")
-    parser.add_argument("--record", action="store_true", help="save a self-contained Meshcat HTML animation in --out")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a scenario field, e.g. --set controller.horizon=8")
-    parser.add_argument("--no-progress", action="store_true")
-    args = parser.parse_args(argv)
+class _LiveButtons:
+    """The pause and record buttons of a live run (polled between short AdvanceTo steps)."""
+
+    def __init__(self, meshcat, scene, scenario: Scenario, record) -> None:
+        self.meshcat, self.scene = meshcat, scene
+        self.pause, self.record = PAUSE_BUTTON, RECORD_BUTTON
+        self.path = pathlib.Path(record) if record is not None else pathlib.Path(f"{scenario.name}_meshcat.html")
+        self.saved: list[pathlib.Path] = []
+        meshcat.AddButton(self.pause, "Space")
+        meshcat.AddButton(self.record, "KeyR")
+        self._clicks = {self.pause: 0, self.record: 0}
+
+    def _new_clicks(self, name: str) -> int:
+        clicks = self.meshcat.GetButtonClicks(name)
+        new, self._clicks[name] = clicks - self._clicks[name], clicks
+        return new
+
+    def Poll(self, simulator, root, recording: bool) -> bool:
+        """Handle clicks since the last call; return whether a recording is running."""
+        if self._new_clicks(self.record) % 2:
+            if recording:
+                path = self.path if not self.saved else self.path.with_stem(f"{self.path.stem}_{len(self.saved)}")
+                self.saved.append(self.scene.SaveRecording(path, root))
+                print(f"saved the recording to {path}", file=sys.stderr)
+                recording = False
+            else:
+                self.scene.visualizer.DeleteRecording()
+                self.scene.StartRecording(live=True)
+                print(f"recording from t = {root.get_time():.1f} s", file=sys.stderr)
+                recording = True
+        if self._new_clicks(self.pause) % 2:
+            print(f"paused at t = {root.get_time():.1f} s (click the pause button again to resume)", file=sys.stderr)
+            while not self._new_clicks(self.pause) % 2:
+                time.sleep(0.05)
+            simulator.ResetStatistics()  # real-time pacing restarts from now, no catching up
+        return recording
+
+    def Remove(self) -> None:
+        for name in (self.pause, self.record):
+            if name in self.meshcat.GetButtonNames():
+                self.meshcat.DeleteButton(name)
+
+
+def _keep_viewer_open(meshcat, scene) -> None:
+    """After a live run: keep the Meshcat server up, replay the recording on request, until Ctrl-C."""
+    can_replay = scene is not None and scene.has_recording
+    if can_replay:
+        meshcat.AddButton(REPLAY_BUTTON, "KeyP")
+        clicks = meshcat.GetButtonClicks(REPLAY_BUTTON)
+    how = f"click '{REPLAY_BUTTON}' in the controls panel (or press P) to replay the run; " if can_replay else ""
+    print(f"Meshcat stays open at {meshcat.web_url()}: {how}Ctrl-C to quit", file=sys.stderr, flush=True)
     try:
-        scenario = load_scenario(args.scenario, args.overrides)
+        while True:
+            time.sleep(0.1)
+            if can_replay and meshcat.GetButtonClicks(REPLAY_BUTTON) != clicks:
+                clicks = meshcat.GetButtonClicks(REPLAY_BUTTON)
+                scene.visualizer.PublishRecording()
+    except KeyboardInterrupt:
+        print("", file=sys.stderr)
+
+
+def cli_main(argv: list[str] | None = None) -> int:
+    """tiltrotor run SCENARIO [--out DIR] [--meshcat] [--record] [--realtime-rate R] [--set KEY=VALUE]."""
+    parser = argparse.ArgumentParser(
+        prog="tiltrotor run",
+        description="Run one closed-loop scenario. SCENARIO is the name of an embedded scenario "
+                    "(tiltrotor list) or the path to a scenario YAML file.",
+    )
+    parser.add_argument("scenario", help="scenario name (see tiltrotor list) or path to a scenario YAML file")
+    parser.add_argument("--out", default=None,
+                        help="write the time series (CSV, Parquet), metrics.json and PNG figures to this directory "
+                             "(default: write nothing)")
+    parser.add_argument("--meshcat", action="store_true",
+                        help="show the run live in Meshcat (the URL is printed), in real time, with sliders that push "
+                             "the vehicle and turn the reference heading and buttons to pause and to record; the viewer "
+                             "stays open after the run until Ctrl-C")
+    parser.add_argument("--record", action="store_true",
+                        help="save the run as a self-contained Meshcat HTML animation, DIR/meshcat.html (needs --out)")
+    parser.add_argument("--realtime-rate", type=float, default=None, metavar="R",
+                        help="pace the simulation at R times real time; 0 runs as fast as possible "
+                             "(default: 1 with --meshcat, 0 otherwise)")
+    parser.add_argument("--camera", choices=["fixed", "chase"], default=None,
+                        help="Meshcat camera: fixed looks at the whole reference path, chase follows the vehicle "
+                             "(default: the scenario's visualization.camera)")
+    parser.add_argument("--no-controls", action="store_true",
+                        help="with --meshcat, add no sliders or buttons to the Meshcat controls panel")
+    parser.add_argument("--no-wait", action="store_true",
+                        help="with --meshcat, exit when the run ends instead of keeping the viewer open")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario field, e.g. --set controller.horizon=8 (repeatable)")
+    parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
+    args = parser.parse_args(argv)
+    overrides = list(args.overrides) + ([f"visualization.camera={args.camera}"] if args.camera else [])
+    try:
+        scenario = load_scenario(args.scenario, overrides)
     except ValueError as err:
         print(f"tiltrotor run: {err}", file=sys.stderr)
         return 2
     if args.record and not args.out:
         print("tiltrotor run: --record needs --out DIR", file=sys.stderr)
         return 2
+    rate = args.realtime_rate if args.realtime_rate is not None else (1.0 if args.meshcat else 0.0)
+    if not (math.isfinite(rate) and rate >= 0):
+        print(f"tiltrotor run: --realtime-rate must be >= 0 (0: as fast as possible), got {rate}", file=sys.stderr)
+        return 2
     meshcat = None
     if args.meshcat or args.record:
         meshcat = StartMeshcatIfAvailable()
         if meshcat is None:
             print("tiltrotor run: Meshcat is not available here (DRAKE_ALLOW_NETWORK?); running without it", file=sys.stderr)
+        elif args.meshcat:
+            print(f"Meshcat: open {meshcat.web_url()} in a browser", file=sys.stderr, flush=True)
     record = pathlib.Path(args.out) / "meshcat.html" if args.record and meshcat is not None else None
-    results = run_scenario(scenario, meshcat=meshcat, progress=not args.no_progress, record=record)
+    live = args.meshcat and meshcat is not None
+    results = run_scenario(scenario, meshcat=meshcat, progress=not args.no_progress, record=record,
+                           realtime_rate=rate if live else 0.0, live_controls=live and not args.no_controls)
     print(f"{scenario.name}: {results.status}{' (' + results.reason + ')' if results.reason else ''}; "
           f"{results.simulated_time:.1f} s simulated in {results.wall_time:.1f} s (RTF {results.real_time_factor:.1f})")
     keys = [f"mse_{c}" for c in ("x", "y", "z", "gamma_1", "gamma_2")] + [f"tv_{u}" for u in INPUT_NAMES]
@@ -204,4 +326,8 @@ def cli_main(argv: list[str] | None = None) -> int:
         if "recording" in results.extras:
             paths["html"] = results.extras["recording"]
         print(f"  wrote {len(paths)} files to {args.out}")
+    for path in results.extras.get("saved_recordings", []):
+        print(f"  recording saved with the record button: {path}")
+    if live and not args.no_wait:
+        _keep_viewer_open(meshcat, results.extras.get("scene"))
     return 0 if results.status == "ok" else 1

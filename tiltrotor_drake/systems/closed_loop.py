@@ -39,7 +39,14 @@ from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NA
 from tiltrotor_drake.model.trajectories import Trajectory
 from tiltrotor_drake.systems.controllers import LqrControllerSystem
 from tiltrotor_drake.systems.disturbances import DisturbanceSource, DisturbanceStep, WindGust
-from tiltrotor_drake.systems.meshcat_scene import AddMeshcatScene, MeshcatScene, PredictionPolyline
+from tiltrotor_drake.systems.meshcat_scene import (
+    AddLiveControls,
+    AddMeshcatScene,
+    HeadingOffset,
+    LiveControls,
+    MeshcatScene,
+    PredictionPolyline,
+)
 from tiltrotor_drake.systems.mpc_controller import MpcController
 from tiltrotor_drake.systems.multibody import TiltrotorMultibodyPlant
 from tiltrotor_drake.systems.plant import TiltrotorPlant
@@ -100,6 +107,8 @@ class ClosedLoop:
     systems : the sensor loop's systems by name (``estimator``, ``<sensor>_sensor``,
         ``sensor_link``, ``control_link``).
     scene : the Meshcat scene (None without Meshcat).
+    live_controls : the Meshcat sliders pushing the vehicle and turning the heading
+        (None unless built with ``live_controls``).
     """
 
     diagram: Diagram
@@ -114,6 +123,7 @@ class ClosedLoop:
     log_period: float
     systems: dict[str, Any] = field(default_factory=dict)
     scene: MeshcatScene | None = None
+    live_controls: LiveControls | None = None
 
     @property
     def equilibrium(self) -> Equilibrium:
@@ -235,6 +245,7 @@ def MakeClosedLoopDiagram(
     controller: LeafSystem | None = None,
     trajectory: Trajectory | None = None,
     log_prediction: bool = False,
+    live_controls: bool = False,
 ) -> ClosedLoop:
     """Build the closed loop of ``scenario`` and return its :class:`ClosedLoop`.
 
@@ -250,11 +261,17 @@ def MakeClosedLoopDiagram(
     trajectory : the reference trajectory to fly instead of the scenario's.
     log_prediction : also log the MPC's ``mpc_prediction`` output (3·N predicted
         positions, columns ``pred_x_1``, ``pred_y_1``, ``pred_z_1``, …) as ``prediction``.
+    live_controls : with ``meshcat``, add sliders that push the vehicle (a generalized
+        force added to the disturbances, logged in the ``disturbance`` columns) and turn
+        the reference heading (:class:`~tiltrotor_drake.systems.meshcat_scene.LiveControls`).
     """
     scenario.validate()
     builder = DiagramBuilder()
     design = design if design is not None else MakeNominalDesign(scenario)
     trajectory = trajectory if trajectory is not None else scenario.trajectory.build()
+    live_controls = live_controls and meshcat is not None
+    if live_controls:  # the heading slider turns the reference of the reference source and the MPC alike
+        trajectory = HeadingOffset(trajectory)
     plant = builder.AddSystem(MakePlant(scenario))
     reference = builder.AddNamedSystem("reference", ReferenceSource(trajectory, design.params, design.equilibrium))
     if controller is None:
@@ -286,9 +303,15 @@ def MakeClosedLoopDiagram(
     if loop is not None and loop.estimator_control is not None:  # the onboard estimator knows the applied input
         builder.Connect(applied, loop.estimator_control)
     disturbances = MakeDisturbanceSource(scenario)
+    disturbance = None
     if disturbances is not None:
         builder.AddSystem(disturbances)
-        builder.Connect(disturbances.get_output_port(), plant.GetInputPort("disturbance"))
+        disturbance = disturbances.get_output_port()
+    controls = None
+    if live_controls:  # Meshcat sliders push the vehicle on top of the scenario's disturbances
+        controls, disturbance = AddLiveControls(builder, meshcat, trajectory, disturbance)
+    if disturbance is not None:
+        builder.Connect(disturbance, plant.GetInputPort("disturbance"))
 
     def log(port, columns: list[str]) -> LoggedSignal:
         return LoggedSignal(LogVectorOutput(port, builder, period), list(columns))
@@ -299,8 +322,8 @@ def MakeClosedLoopDiagram(
         "input": log(applied, INPUT_NAMES),
         "command": log(command, [f"{u}_cmd" for u in INPUT_NAMES]),
     }
-    if disturbances is not None:
-        loggers["disturbance"] = log(disturbances.get_output_port(), [f"F_{c}" for c in COORDINATE_NAMES])
+    if disturbance is not None:
+        loggers["disturbance"] = log(disturbance, [f"F_{c}" for c in COORDINATE_NAMES])
     if controller.HasOutputPort("mpc_log"):
         loggers["controller"] = log(controller.GetOutputPort("mpc_log"), mpc.LOG_FIELDS)
     if log_prediction and controller.HasOutputPort("mpc_prediction"):
@@ -313,16 +336,19 @@ def MakeClosedLoopDiagram(
     scene = None
     if meshcat is not None:
         scene = AddMeshcatScene(builder, plant, meshcat, params=scenario.plant_params(), reference_path=trajectory,
-                                reference_duration=scenario.duration)
+                                reference_duration=scenario.duration, camera=scenario.visualization.camera,
+                                initial_position=InitialState(scenario, design.equilibrium)[:3])
         if scene is not None and controller.HasOutputPort("mpc_prediction") and scenario.visualization.show_prediction:
             line = builder.AddNamedSystem("prediction_polyline", PredictionPolyline(meshcat, controller.mpc.N))
             builder.Connect(controller.GetOutputPort("mpc_prediction"), line.get_input_port())
+            scene.prediction = line
     diagram = builder.Build()
     diagram.set_name(scenario.name)
     return ClosedLoop(
         diagram=diagram, design=design, trajectory=trajectory, plant=plant, reference=reference,
         controller=controller, saturation=saturation, disturbances=disturbances, loggers=loggers,
         log_period=period, systems=dict(loop.systems) if loop is not None else {}, scene=scene,
+        live_controls=controls,
     )
 
 

@@ -22,6 +22,7 @@ the same diagram code runs with and without a viewer::
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import pathlib
@@ -41,10 +42,12 @@ from pydrake.geometry import (
     MeshcatVisualizerParams,
     Rgba,
     SceneGraph,
+    Sphere,
     StartMeshcat,
 )
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem, OutputPort, State
+from pydrake.systems.primitives import Adder
 
 from tiltrotor_drake.model.params import TiltrotorParams
 from tiltrotor_drake.model.trajectories import Trajectory
@@ -56,6 +59,20 @@ _logger = logging.getLogger(__name__)
 
 #: Index of the load in the ``body_poses`` vector (7 entries per body).
 LOAD_INDEX = POSE_LINKS.index("load")
+#: Index of the main body in the ``body_poses`` vector.
+BODY_INDEX = POSE_LINKS.index("body")
+
+# Meshcat paths double as the legend: the controls panel's scene tree lists them by name.
+REFERENCE_PATH = "/reference path (blue)"
+TRAIL_PATH = "/load trail (orange)/load"
+PREDICTION_PATH = "/predicted horizon (magenta)"
+REFERENCE_RGBA = (0.1, 0.4, 0.9, 1.0)
+TRAIL_RGBA = (0.9, 0.6, 0.1, 1.0)
+PREDICTION_RGBA = (0.85, 0.1, 0.75, 1.0)
+#: Meshcat's default perspective camera: vertical field of view [deg].
+CAMERA_FOV_DEG = 75.0
+#: Default viewing direction of the fixed camera (from the target towards the camera), z up.
+CAMERA_DIRECTION = (1.0, -1.5, 0.9)
 
 
 def StartMeshcatIfAvailable() -> Meshcat | None:
@@ -181,8 +198,8 @@ class LoadTrail(LeafSystem):
         Colour; ``line_width`` in pixels.
     """
 
-    def __init__(self, meshcat: Meshcat, period: float = 0.05, path: str = "/tiltrotor_trail/load",
-                 rgba=(0.9, 0.6, 0.1, 1.0), line_width: float = 2.0) -> None:
+    def __init__(self, meshcat: Meshcat, period: float = 0.05, path: str = TRAIL_PATH,
+                 rgba=TRAIL_RGBA, line_width: float = 2.0) -> None:
         super().__init__()
         if not (math.isfinite(period) and period > 0.0):
             raise ValueError(f"LoadTrail.period must be positive, got {period}")
@@ -214,7 +231,7 @@ class LoadTrail(LeafSystem):
 
 
 class PredictionPolyline(LeafSystem):
-    """Draws the MPC's predicted positions over the horizon as a polyline, updated every sample.
+    """Draws the MPC's predicted positions over the horizon as a polyline with a marker per sample.
 
     Inputs
     ------
@@ -238,29 +255,45 @@ class PredictionPolyline(LeafSystem):
     period : float
         Drawing period [s] (default 0.012 s, the controllers' t_s).
     path : str
-        Meshcat path of the polyline; ``rgba`` its colour, ``line_width`` in pixels.
+        Meshcat path: the polyline is ``path/line``, the sample markers ``path/points/<j>``.
+    rgba : 4 float
+        Colour (magenta by default: no other object uses it); ``line_width`` in pixels
+        (browsers may draw WebGL lines one pixel wide, hence the markers);
+        ``point_radius`` [m] of the markers.
+
+    While a Meshcat recording runs, the markers' poses are recorded too, so the horizon
+    moves in the saved HTML animation.
     """
 
-    def __init__(self, meshcat: Meshcat, horizon: int, period: float = 0.012, path: str = "/tiltrotor_prediction",
-                 rgba=(0.1, 0.8, 0.2, 1.0), line_width: float = 4.0) -> None:
+    def __init__(self, meshcat: Meshcat, horizon: int, period: float = 0.012, path: str = PREDICTION_PATH,
+                 rgba=PREDICTION_RGBA, line_width: float = 4.0, point_radius: float = 0.012) -> None:
         super().__init__()
         if not (isinstance(horizon, int) and horizon >= 1):
             raise ValueError(f"PredictionPolyline.horizon must be a positive integer, got {horizon!r}")
         if not (math.isfinite(period) and period > 0.0):
             raise ValueError(f"PredictionPolyline.period must be positive, got {period}")
+        if not (math.isfinite(point_radius) and point_radius > 0.0):
+            raise ValueError(f"PredictionPolyline.point_radius must be positive, got {point_radius}")
         self._meshcat = meshcat
         self.path = path
         self.rgba = _rgba(rgba)
         self.line_width = float(line_width)
         self.horizon = horizon
+        for j in range(horizon):
+            meshcat.SetObject(f"{path}/points/{j}", Sphere(point_radius), self.rgba)
         self._input = self.DeclareVectorInputPort(name="prediction", size=3 * horizon)
         self.DeclarePeriodicPublishEvent(period_sec=period, offset_sec=0.0, publish=self._Draw)
         self.DeclareForcedPublishEvent(self._Draw)
 
     def _Draw(self, context: Context) -> None:
         points = np.asarray(self._input.Eval(context)).reshape(self.horizon, 3)
-        if self.horizon >= 2 and np.all(np.isfinite(points)):
-            self._meshcat.SetLine(self.path, np.asfortranarray(points.T), self.line_width, self.rgba)
+        if not np.all(np.isfinite(points)):
+            return
+        if self.horizon >= 2:
+            self._meshcat.SetLine(f"{self.path}/line", np.asfortranarray(points.T), self.line_width, self.rgba)
+        t = context.get_time()
+        for j, p in enumerate(points):
+            self._meshcat.SetTransform(f"{self.path}/points/{j}", RigidTransform(p), t)
 
 
 # ----------------------------------------------------------------------------- reference
@@ -273,8 +306,8 @@ def ReferencePathPoints(trajectory: Trajectory, duration: float, count: int = 40
     return np.array([trajectory.evaluate(t).position for t in np.linspace(0.0, duration, count)])
 
 
-def SetReferencePath(meshcat: Meshcat, points: NDArray[np.float64], path: str = "/tiltrotor_reference",
-                     rgba=(0.1, 0.4, 0.9, 1.0), line_width: float = 2.0) -> None:
+def SetReferencePath(meshcat: Meshcat, points: NDArray[np.float64], path: str = REFERENCE_PATH,
+                     rgba=REFERENCE_RGBA, line_width: float = 2.0) -> None:
     """Draw the reference positions ``points`` (n, 3) [m] as a polyline at ``path``."""
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) < 2:
@@ -282,6 +315,223 @@ def SetReferencePath(meshcat: Meshcat, points: NDArray[np.float64], path: str = 
     if not np.all(np.isfinite(points)):
         raise ValueError("reference path must be finite")
     meshcat.SetLine(path, np.asfortranarray(points.T), line_width, _rgba(rgba))
+
+
+# ----------------------------------------------------------------------------- camera
+def FramingCameraPose(points: NDArray[np.float64], direction=CAMERA_DIRECTION, fov_deg: float = CAMERA_FOV_DEG,
+                      aspect: float = 16.0 / 9.0, margin: float = 1.15, min_radius: float = 1.0,
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Camera position and target [m] that frame ``points`` (n, 3): the bounding box is in view.
+
+    The target is the centre of the box; the camera looks at it along ``direction`` from
+    the distance at which the box's enclosing sphere (radius at least ``min_radius``,
+    times ``margin``) fits the narrower of the vertical field of view ``fov_deg`` and the
+    horizontal one of an ``aspect`` (width / height) window.
+    """
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) < 1 or not np.all(np.isfinite(points)):
+        raise ValueError(f"points must be a finite (n >= 1, 3) array, got shape {points.shape}")
+    direction = np.asarray(direction, dtype=float)
+    if direction.shape != (3,) or not np.linalg.norm(direction) > 0:
+        raise ValueError(f"direction must be a non-zero 3-vector, got {direction}")
+    if not (0.0 < fov_deg < 180.0 and aspect > 0.0 and margin > 0.0 and min_radius > 0.0):
+        raise ValueError("fov_deg must be in (0, 180), aspect, margin and min_radius positive")
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    target = 0.5 * (lo + hi)
+    radius = margin * max(min_radius, 0.5 * float(np.linalg.norm(hi - lo)))
+    half_v = math.radians(fov_deg) / 2.0
+    half = min(half_v, math.atan(aspect * math.tan(half_v)))
+    distance = radius / math.sin(half)
+    return target + distance * direction / np.linalg.norm(direction), target
+
+
+def FrameCamera(meshcat: Meshcat, points: NDArray[np.float64], **kwargs) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Point Meshcat's camera at the bounding box of ``points`` (see :func:`FramingCameraPose`)."""
+    camera, target = FramingCameraPose(points, **kwargs)
+    meshcat.SetCameraPose(camera, target)
+    return camera, target
+
+
+class ChaseCamera(LeafSystem):
+    """Keeps Meshcat's camera at a fixed offset from the vehicle, looking at it.
+
+    Inputs
+    ------
+    body_poses : 28
+        As ``TiltrotorPlant.body_poses``; the main body's position is followed [m].
+
+    Outputs
+    -------
+    None.
+
+    State
+    -----
+    None.
+
+    Parameters
+    ----------
+    meshcat : Meshcat
+        The viewer.
+    offset : 3 float
+        Camera position relative to the vehicle [m] (world axes).
+    period : float
+        Update period [s].
+
+    The camera of a saved HTML recording is not animated (Meshcat's orbit controls keep
+    their own target); recordings keep the framing camera.
+    """
+
+    def __init__(self, meshcat: Meshcat, offset=(2.0, -3.0, 1.5), period: float = 1.0 / 32.0) -> None:
+        super().__init__()
+        offset = np.asarray(offset, dtype=float)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)) or not np.linalg.norm(offset) > 0:
+            raise ValueError(f"ChaseCamera.offset must be a finite non-zero 3-vector, got {offset}")
+        if not (math.isfinite(period) and period > 0.0):
+            raise ValueError(f"ChaseCamera.period must be positive, got {period}")
+        self._meshcat = meshcat
+        self.offset = offset
+        self._poses = self.DeclareVectorInputPort(name="body_poses", size=7 * len(POSE_LINKS))
+        self.DeclarePeriodicPublishEvent(period_sec=period, offset_sec=0.0, publish=self._Follow)
+        self.DeclareForcedPublishEvent(self._Follow)
+
+    def _Follow(self, context: Context) -> None:
+        _, p = _com_pose(self._poses.Eval(context), BODY_INDEX)
+        if np.all(np.isfinite(p)):
+            self._meshcat.SetCameraPose(p + self.offset, p)
+
+
+# ----------------------------------------------------------------------------- live controls
+class HeadingOffset:
+    """A reference trajectory with an adjustable heading: yaw = base yaw + offset(t).
+
+    :meth:`Retarget` (called by :class:`LiveControls` when the heading slider moves)
+    schedules a ramp from the current offset to a new one at ``rate`` [rad/s], so the
+    reference yaw, its rate and acceleration stay consistent for the controllers (the
+    MPCs evaluate the trajectory over their horizon too). Positions are the base's.
+    """
+
+    def __init__(self, base: Trajectory, rate: float = 0.5) -> None:
+        if not hasattr(base, "evaluate"):
+            raise ValueError(f"base must have evaluate(t), got {type(base).__name__}")
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f"HeadingOffset.rate must be positive, got {rate}")
+        self.base = base
+        self.rate = float(rate)
+        self._ramps: list[tuple[float, float, float]] = []  # (start time, start offset, end offset)
+
+    def offset(self, t: float) -> tuple[float, float]:
+        """The heading offset [rad] and its rate [rad/s] at time ``t`` [s]."""
+        value, rate = 0.0, 0.0
+        for t0, a, b in self._ramps:
+            if t < t0:
+                break
+            span = abs(b - a) / self.rate
+            if t >= t0 + span:
+                value, rate = b, 0.0
+            else:
+                value, rate = a + math.copysign(self.rate, b - a) * (t - t0), math.copysign(self.rate, b - a)
+        return value, rate
+
+    def Retarget(self, t: float, target: float) -> None:
+        """From time ``t`` [s] on, move the offset towards ``target`` [rad]."""
+        if not math.isfinite(target):
+            raise ValueError(f"heading offset must be finite, got {target}")
+        self._ramps = [r for r in self._ramps if r[0] <= t]
+        self._ramps.append((float(t), self.offset(t)[0], float(target)))
+
+    def evaluate(self, t: float):
+        sample = self.base.evaluate(t)
+        value, rate = self.offset(t)
+        return dataclasses.replace(sample, yaw=sample.yaw + value, yaw_rate=sample.yaw_rate + rate)
+
+    def __getattr__(self, name):  # period, duration, … of the base trajectory
+        return getattr(self.base, name)
+
+
+#: Slider name → (coordinate index in q, range [N or N·m], step).
+PUSH_SLIDERS: dict[str, tuple[int, float, float]] = {
+    "push x [N]": (0, 3.0, 0.1),
+    "push y [N]": (1, 3.0, 0.1),
+    "push z [N]": (2, 5.0, 0.1),
+    "push load γ1 [N·m]": (8, 0.3, 0.01),
+    "push load γ2 [N·m]": (9, 0.3, 0.01),
+}
+HEADING_SLIDER = "reference heading offset [rad]"
+PAUSE_BUTTON = "pause / resume (space)"
+RECORD_BUTTON = "record: stop and save / restart (R)"
+REPLAY_BUTTON = "replay the recording"
+
+
+class LiveControls(LeafSystem):
+    """Meshcat sliders that push the vehicle and turn the reference heading while a run flies.
+
+    Adds the sliders of :data:`PUSH_SLIDERS` (a generalized force on x, y, z and the load
+    angles) and :data:`HEADING_SLIDER` to the Meshcat controls panel, reads them every
+    ``period`` and holds the values in its state.
+
+    Inputs
+    ------
+    None.
+
+    Outputs
+    -------
+    generalized_force : 10
+        The pushes on the generalized coordinates [N, N·m] (order of (2.53)); add it to
+        the plant's ``disturbance`` input.
+
+    State
+    -----
+    Discrete: the 10 generalized forces and the heading offset [rad] last read.
+
+    Parameters
+    ----------
+    meshcat : Meshcat
+        The viewer (sliders are added at construction; :meth:`Remove` deletes them).
+    heading : HeadingOffset or None
+        The reference whose heading the slider moves (None: no heading slider).
+    period : float
+        How often the sliders are read [s].
+    """
+
+    def __init__(self, meshcat: Meshcat, heading: HeadingOffset | None = None, period: float = 0.05) -> None:
+        super().__init__()
+        if not (math.isfinite(period) and period > 0.0):
+            raise ValueError(f"LiveControls.period must be positive, got {period}")
+        self._meshcat = meshcat
+        self.heading = heading
+        names = set(meshcat.GetSliderNames())
+        for name, (_, limit, step) in PUSH_SLIDERS.items():
+            if name in names:
+                meshcat.DeleteSlider(name)
+            meshcat.AddSlider(name, -limit, limit, step, 0.0)
+        if heading is not None:
+            if HEADING_SLIDER in names:
+                meshcat.DeleteSlider(HEADING_SLIDER)
+            meshcat.AddSlider(HEADING_SLIDER, -0.5, 0.5, 0.05, 0.0)
+        self._state = self.DeclareDiscreteState(11)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0, update=self._Read)
+        self.DeclareVectorOutputPort("generalized_force", 10, self._Output, prerequisites_of_calc={self.xd_ticket()})
+
+    def _Read(self, context: Context, discrete_state) -> None:
+        x = np.array(context.get_discrete_state(self._state).get_value())
+        for name, (i, _, _) in PUSH_SLIDERS.items():
+            x[i] = self._meshcat.GetSliderValue(name)
+        if self.heading is not None:
+            target = self._meshcat.GetSliderValue(HEADING_SLIDER)
+            if target != x[10]:
+                self.heading.Retarget(context.get_time(), target)
+                x[10] = target
+        discrete_state.get_mutable_vector(self._state).SetFromVector(x)
+
+    def _Output(self, context: Context, output) -> None:
+        output.SetFromVector(context.get_discrete_state(self._state).get_value()[:10])
+
+    def Remove(self) -> None:
+        """Delete the sliders from the controls panel."""
+        names = set(self._meshcat.GetSliderNames())
+        for name in [*PUSH_SLIDERS, HEADING_SLIDER]:
+            if name in names:
+                self._meshcat.DeleteSlider(name)
 
 
 # ----------------------------------------------------------------------------- scene
@@ -295,26 +545,52 @@ class MeshcatScene:
     geometry: TiltrotorGeometry
     trail: LoadTrail | None = None
     trail_segments: int = 100
+    camera: str = "fixed"
+    chase: ChaseCamera | None = None
+    reference_points: NDArray[np.float64] | None = None
+    prediction: PredictionPolyline | None = None
+    cable_length: float = 0.0
+    has_recording: bool = False
 
-    def StartRecording(self) -> None:
-        """Start recording an animation (frame rate 1/publish period). Call before simulating."""
-        self.visualizer.StartRecording(set_transforms_while_recording=False)
+    def StartRecording(self, live: bool = False) -> None:
+        """Start recording an animation (frame rate 1/publish period). Call before simulating.
+
+        ``live``: keep updating the browsers while recording (a live run); otherwise the
+        poses only go into the recording (faster).
+        """
+        self.visualizer.StartRecording(set_transforms_while_recording=live)
+        self.has_recording = True
 
     def SaveRecording(self, path: pathlib.Path | str, context: Context | None = None) -> pathlib.Path:
         """Stop recording, publish the animation and write Meshcat's self-contained HTML to ``path``.
 
         With the root ``context`` of the simulated diagram the load's trail is added to
-        the animation too: it grows as the vehicle flies (``trail_segments`` pieces).
+        the animation too: it grows as the vehicle flies (``trail_segments`` pieces), and
+        the camera frames the reference and the flown path. The predicted horizon's
+        markers move with the recording; its line (the last horizon) is hidden.
         The parent directory is created if needed. Returns the path.
         """
         path = pathlib.Path(path)
         self.visualizer.StopRecording()
+        samples = None
         if self.trail is not None and context is not None:
-            self._AnimateTrail(self.trail.GetTrail(self.trail.GetMyContextFromRoot(context)))
+            samples = self.trail.GetTrail(self.trail.GetMyContextFromRoot(context))
+            self._AnimateTrail(samples)
+        self._FrameRecording(samples)
+        if self.prediction is not None:
+            self.visualizer.get_mutable_recording().SetProperty(0, f"{self.prediction.path}/line", "visible", False)
         self.visualizer.PublishRecording()
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(self.meshcat.StaticHtml(), encoding="utf-8")
         return path
+
+    def _FrameRecording(self, samples: NDArray[np.float64] | None) -> None:
+        points = [] if self.reference_points is None else [self.reference_points]
+        if samples is not None and len(samples):
+            load = samples[:, 1:]
+            points += [load, load + np.array([0.0, 0.0, self.cable_length])]  # the vehicle hangs above
+        if points:
+            FrameCamera(self.meshcat, np.vstack(points))
 
     def _AnimateTrail(self, samples: NDArray[np.float64]) -> None:
         if len(samples) < 2:
@@ -334,6 +610,9 @@ class MeshcatScene:
             animation.SetProperty(max(shown, 1), segment, "visible", True)
 
 
+CAMERAS = ("fixed", "chase")
+
+
 def AddMeshcatScene(
     builder: DiagramBuilder,
     plant: TiltrotorPlant | TiltrotorMultibodyPlant,
@@ -346,6 +625,8 @@ def AddMeshcatScene(
     load_trail: bool = True,
     trail_period: float = 0.05,
     publish_period: float = 1.0 / 32.0,
+    camera: str = "fixed",
+    initial_position: NDArray[np.float64] | None = None,
 ) -> MeshcatScene | None:
     """Show ``plant`` (``TiltrotorPlant`` or ``TiltrotorMultibodyPlant``, already in ``builder``) in ``meshcat``.
 
@@ -354,9 +635,15 @@ def AddMeshcatScene(
     positions [m], or a trajectory sampled over ``reference_duration`` s) and the load's
     trail. ``params`` defaults to ``plant.params``. With ``meshcat=None`` nothing is added
     and ``None`` is returned.
+
+    ``camera``: ``fixed`` looks at the bounding box of the reference path and
+    ``initial_position`` [m] (the vehicle's start); ``chase`` follows the vehicle
+    (:class:`ChaseCamera`).
     """
     if meshcat is None:
         return None
+    if camera not in CAMERAS:
+        raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, got {camera!r}")
     params = params if params is not None else getattr(plant, "params", None)
     if not isinstance(params, TiltrotorParams):
         raise ValueError("params must be given (a TiltrotorParams) when the plant has no .params")
@@ -371,16 +658,55 @@ def AddMeshcatScene(
         trail = builder.AddNamedSystem("load_trail", LoadTrail(meshcat, trail_period))
         meshcat.Delete(trail.path.rsplit("/", 1)[0] or trail.path)  # the trails of earlier runs
         builder.Connect(body_poses, trail.get_input_port(0))
+    points = None
     if reference_path is not None:
         points = (
             ReferencePathPoints(reference_path, reference_duration)
             if isinstance(reference_path, Trajectory) else np.asarray(reference_path, dtype=float)
         )
         SetReferencePath(meshcat, points)
-    return MeshcatScene(meshcat, visualizer, scene_graph, geometry, trail)
+    frame = [p for p in (points, None if initial_position is None else np.reshape(initial_position, (1, 3)))
+             if p is not None]
+    if frame:  # the vehicle's path and, a cable length below, the load's
+        frame = np.vstack(frame)
+        FrameCamera(meshcat, np.vstack([frame, frame - np.array([0.0, 0.0, params.cable_length])]))
+    chase = None
+    if camera == "chase":
+        chase = builder.AddNamedSystem("chase_camera", ChaseCamera(meshcat, period=publish_period))
+        builder.Connect(body_poses, chase.get_input_port(0))
+    return MeshcatScene(meshcat, visualizer, scene_graph, geometry, trail, camera=camera, chase=chase,
+                        reference_points=points, cable_length=params.cable_length)
+
+
+def AddLiveControls(builder: DiagramBuilder, meshcat: Meshcat, heading: HeadingOffset | None,
+                    disturbance: OutputPort | None) -> tuple[LiveControls, OutputPort]:
+    """Add :class:`LiveControls`; return it and the port of ``disturbance`` + the pushes (or the pushes alone).
+
+    Connect the returned port to the plant's ``disturbance`` input instead of ``disturbance``.
+    """
+    controls = builder.AddNamedSystem("live_controls", LiveControls(meshcat, heading))
+    if disturbance is None:
+        return controls, controls.get_output_port()
+    adder = builder.AddNamedSystem("disturbance_plus_pushes", Adder(2, 10))
+    builder.Connect(disturbance, adder.get_input_port(0))
+    builder.Connect(controls.get_output_port(), adder.get_input_port(1))
+    return controls, adder.get_output_port()
 
 
 __all__ = [
+    "CAMERAS",
+    "HEADING_SLIDER",
+    "PAUSE_BUTTON",
+    "PUSH_SLIDERS",
+    "RECORD_BUTTON",
+    "REPLAY_BUTTON",
+    "AddLiveControls",
+    "ChaseCamera",
+    "FrameCamera",
+    "FramingCameraPose",
+    "HeadingOffset",
+    "LiveControls",
+    "PredictionPolyline",
     "LOAD_INDEX",
     "LoadTrail",
     "MeshcatScene",

@@ -1,0 +1,143 @@
+"""Meshcat in a real browser (headless Chromium) and its controls panel driven like a user would.
+
+The browser tests skip only where chromium/chromedriver are not installed (``.ci/run``
+installs them with apt-get when it can); Meshcat tests skip where Meshcat cannot start.
+Set ``TILTROTOR_UPDATE_FIGURES=1`` to copy the screenshot to ``docs/figures/``.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+import time
+
+import numpy as np
+import pytest
+
+from tests.browser_support import Browser, MeshcatUser, chromium_binaries
+from tiltrotor_drake.systems.meshcat_scene import HEADING_SLIDER, PUSH_SLIDERS, StartMeshcatIfAvailable
+
+REPO = pathlib.Path(__file__).resolve().parent.parent
+#: A short Chapter 5 run (NI-SSMPC, DAQP) whose recording the browser opens.
+OVERRIDES = ["duration=3", "controller.qp_solver=daqp"]
+
+
+@pytest.fixture(scope="module")
+def meshcat():
+    meshcat = StartMeshcatIfAvailable()
+    if meshcat is None:
+        pytest.skip("Meshcat cannot start here (e.g. DRAKE_ALLOW_NETWORK=none)")
+    return meshcat
+
+
+@pytest.fixture(scope="module")
+def browser():
+    chromium, chromedriver = chromium_binaries()
+    if chromium is None or chromedriver is None:
+        pytest.skip("headless Chromium is not installed here (apt-get install -y chromium chromium-driver; "
+                    ".ci/run installs it when it can)")
+    with Browser(1280, 720) as b:
+        yield b
+
+
+def vehicle_mask(shown: np.ndarray, hidden: np.ndarray, threshold: float = 0.08) -> np.ndarray:
+    """Pixels that change when the vehicle's geometry is hidden: where the vehicle is drawn."""
+    return np.abs(shown[..., :3] - hidden[..., :3]).max(axis=-1) > threshold
+
+
+def colour_counts(image: np.ndarray, mask: np.ndarray) -> dict[str, int]:
+    """How many masked pixels look like the right rotor (red), the left rotor (green) and the body (blue)."""
+    r, g, b = (image[..., i][mask] for i in range(3))
+    return {"red": int(np.sum((r > g + 0.2) & (r > b + 0.2))),
+            "green": int(np.sum((g > r + 0.15) & (g > b + 0.1))),
+            "blue": int(np.sum((b > r + 0.15) & (b > g + 0.1)))}
+
+
+@pytest.mark.slow
+def test_recording_shows_the_vehicle_inside_the_frame(meshcat, browser, tmp_path):
+    import matplotlib.image
+
+    from tiltrotor_drake.experiments.scenarios import load_scenario
+    from tiltrotor_drake.experiments.simulate import run_scenario
+
+    scenario = load_scenario("ch5_ni_ssmpc_nominal", OVERRIDES)
+    html = tmp_path / "meshcat.html"
+    results = run_scenario(scenario, meshcat=meshcat, record=html)
+    assert results.status == "ok" and html.exists()
+
+    browser.get(html.as_uri())
+    browser.wait_for("return typeof viewer !== 'undefined' && viewer.animator && viewer.animator.duration > 0")
+    duration = browser.run("return viewer.animator.duration")
+    assert duration == pytest.approx(scenario.duration, abs=0.1)
+    # Let the animation play to its end (it autoplays once), then look.
+    browser.wait_for("return !viewer.animator.playing && viewer.animator.time >= viewer.animator.duration",
+                     timeout=duration + 30)
+    shot = browser.screenshot(tmp_path / "shown.png")
+    browser.run("viewer.scene_tree.find(['drake', 'visualizer']).set_property('visible', false); viewer.set_dirty();")
+    time.sleep(0.5)
+    hidden = browser.screenshot(tmp_path / "hidden.png")
+    shown_px, hidden_px = matplotlib.image.imread(shot), matplotlib.image.imread(hidden)
+
+    mask = vehicle_mask(shown_px, hidden_px)
+    height, width = mask.shape
+    ys, xs = np.nonzero(mask)
+    assert mask.sum() > 300, f"the vehicle covers only {mask.sum()} pixels"
+    cx, cy = xs.mean() / width, ys.mean() / height
+    assert 0.25 < cx < 0.75 and 0.2 < cy < 0.8, f"vehicle centred at ({cx:.2f}, {cy:.2f}) of the frame"
+    assert xs.min() > 0 and xs.max() < width - 1 and ys.min() > 0 and ys.max() < height - 1, "vehicle cut at an edge"
+    counts = colour_counts(shown_px, mask)
+    assert min(counts.values()) > 20, f"the vehicle's colours are missing: {counts}"
+    if os.environ.get("TILTROTOR_UPDATE_FIGURES") == "1":
+        shutil.copy(shot, REPO / "docs" / "figures" / "meshcat_recording.png")
+
+
+def _closed_loop(meshcat, overrides):
+    from pydrake.systems.analysis import Simulator
+
+    from tiltrotor_drake.experiments.scenarios import load_scenario
+    from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram, SetInitialConditions
+
+    scenario = load_scenario("hover_gust", ["duration=2", "disturbances.gusts=[]", *overrides])
+    loop = MakeClosedLoopDiagram(scenario, meshcat=meshcat, live_controls=True)
+    simulator = Simulator(loop.diagram)
+    SetInitialConditions(scenario, loop, simulator.get_mutable_context())
+    return scenario, simulator, loop
+
+
+@pytest.mark.slow
+def test_sliders_push_the_vehicle_and_turn_the_heading(meshcat):
+    """A user moves the y-push and heading sliders (websocket messages, as the controls panel sends)."""
+    scenario, simulator, loop = _closed_loop(meshcat, ["controller.qp_solver=daqp"])
+    user = MeshcatUser(meshcat.ws_url())
+    push, heading = 2.0, 0.4
+    name = next(n for n, (i, _, _) in PUSH_SLIDERS.items() if i == 1)
+    try:
+        user.slider(name, push)
+        user.slider(HEADING_SLIDER, heading)
+        deadline = time.monotonic() + 5
+        while meshcat.GetSliderValue(HEADING_SLIDER) != pytest.approx(heading) and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        user.close()
+    assert meshcat.GetSliderValue(name) == pytest.approx(push)
+    simulator.AdvanceTo(scenario.duration)
+    frame = loop.frame(simulator.get_context())
+    loop.live_controls.Remove()
+    t = frame["time"].to_numpy()
+
+    # The push is the generalized force the plant received (the disturbance columns).
+    assert np.allclose(frame["F_y"].iloc[1:], push)
+    assert np.allclose(frame[[c for c in frame if c.startswith("F_") and c != "F_y"]].iloc[1:], 0.0)
+    # Hovering at equilibrium, a constant push accelerates the vehicle along +y before the
+    # controller answers: y(t) - y(0) ≈ F t² / (2 m_total) over the first 0.1 s (within a factor 2).
+    p = scenario.nominal_params()
+    m_total = p.m1 + p.m2 + p.m3 + p.m4
+    early = (t > 0.03) & (t < 0.1)
+    dy = frame["y"].to_numpy()[early] - frame["y"].iloc[0]
+    free = push * t[early] ** 2 / (2 * m_total)
+    assert np.all(dy > 0.5 * free) and np.all(dy < 2.0 * free), (dy, free)
+    # The reference heading ramps at HeadingOffset.rate = 0.5 rad/s to the slider's value,
+    # and the vehicle follows it.
+    assert np.allclose(frame["psi_ref"], np.minimum(0.5 * t, heading), atol=1e-9)
+    assert abs(frame["psi"].iloc[-1] - heading) < 0.05
