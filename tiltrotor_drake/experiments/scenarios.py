@@ -652,21 +652,107 @@ def scenario_from_dict(data: dict[str, Any] | None, overrides: list[str] | None 
     return scenario.validate()
 
 
-def load_scenario(path: str | pathlib.Path, overrides: list[str] | None = None) -> Scenario:
-    """Load a scenario YAML file strictly; ``overrides`` as ``["controller.horizon=8", ...]``."""
-    path = pathlib.Path(path)
+# ----------------------------------------------------------------------------- scenarios by name
+#: The scenario YAMLs of the repository (a source checkout or an editable install) ...
+SOURCE_SCENARIO_DIR = pathlib.Path(__file__).resolve().parents[2] / "diagrams"
+#: ... and the copy a wheel carries (setup.py copies diagrams/ into the package).
+PACKAGED_SCENARIO_DIR = pathlib.Path(__file__).resolve().parents[1] / "scenario_files"
+
+
+def scenario_directories() -> list[pathlib.Path]:
+    """Where scenarios are found by name: the checkout's ``diagrams/``, then the installed copy."""
+    return [d for d in (SOURCE_SCENARIO_DIR, PACKAGED_SCENARIO_DIR) if d.is_dir()]
+
+
+def find_scenario(name_or_path: str | pathlib.Path) -> pathlib.Path:
+    """The YAML file of a scenario given by path (``diagrams/helix.yaml``) or by name (``helix``).
+
+    A path that exists wins; otherwise the name (with or without ``.yaml``) is looked up in
+    :func:`scenario_directories`. Raises ``ValueError`` listing the embedded names.
+    """
+    path = pathlib.Path(name_or_path)
+    if path.is_file():
+        return path
+    if path.parent == pathlib.Path("."):
+        stem = path.name[:-5] if path.name.endswith(".yaml") else path.name
+        for directory in scenario_directories():
+            candidate = directory / f"{stem}.yaml"
+            if candidate.is_file():
+                return candidate
+    names = ", ".join(name for name, _, _ in list_scenarios())
+    raise ValueError(f"{name_or_path}: no such scenario file or embedded scenario (embedded: {names})")
+
+
+def list_scenarios() -> list[tuple[str, str, pathlib.Path]]:
+    """The embedded scenarios: (name, one-line description, path), sorted by name."""
+    found: dict[str, tuple[str, str, pathlib.Path]] = {}
+    for directory in scenario_directories():
+        for path in sorted(directory.glob("*.yaml")):
+            if path.stem in found:
+                continue
+            try:
+                data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+            except yaml.YAMLError:
+                data = {}
+            description = str(data.get("description", "")) if isinstance(data, dict) else ""
+            found[path.stem] = (path.stem, description.strip().splitlines()[0] if description.strip() else "", path)
+    return [found[k] for k in sorted(found)]
+
+
+def yaml_error(path: pathlib.Path | str, err: yaml.YAMLError) -> ValueError:
+    """A ValueError ``FILE:LINE:COLUMN: not valid YAML: PROBLEM`` (lines and columns from 1)."""
+    mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
+    where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark is not None else str(path)
+    problem = " ".join(str(p) for p in (getattr(err, "context", None), getattr(err, "problem", None)) if p)
+    return ValueError(f"{where}: not valid YAML: {problem or str(err).splitlines()[0]}")
+
+
+def _field_lines(text: str) -> dict[str, int]:
+    """Dotted field path (``controller.horizon``, ``disturbances.steps[2].value``) -> line (from 1)."""
+    lines: dict[str, int] = {}
+
+    def walk(node, where: str) -> None:
+        if isinstance(node, yaml.MappingNode):
+            for key, value in node.value:
+                path = f"{where}.{key.value}" if where else str(key.value)
+                lines.setdefault(path, key.start_mark.line + 1)
+                walk(value, path)
+        elif isinstance(node, yaml.SequenceNode):
+            for i, item in enumerate(node.value):
+                lines.setdefault(f"{where}[{i}]", item.start_mark.line + 1)
+                walk(item, f"{where}[{i}]")
+
     try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such scenario file") from None
+        walk(yaml.compose(text), "")
+    except yaml.YAMLError:
+        pass
+    return lines
+
+
+def load_scenario(path: str | pathlib.Path, overrides: list[str] | None = None) -> Scenario:
+    """Load a scenario YAML strictly, by path or by embedded name (``"helix"``, see :func:`list_scenarios`).
+
+    ``overrides`` as ``["controller.horizon=8", ...]``. Errors name the file and, where
+    the YAML has it, the line: ``helix.yaml:7: controller.horizon: expected an integer``.
+    """
+    path = find_scenario(path)
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = yaml.safe_load(text) or {}
     except yaml.YAMLError as err:
-        raise ValueError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
+        raise yaml_error(path, err) from None
     if not isinstance(data, dict):
         raise ValueError(f"{path}: a scenario must be a mapping")
     try:
         return scenario_from_dict(data, overrides)
     except ValueError as err:
-        raise ValueError(f"{path.name}: {err}") from None
+        message = str(err)
+        field = message.split(":", 1)[0].strip()
+        lines = _field_lines(text)
+        while field and field not in lines:  # the innermost field the file spells out
+            field = field.rsplit(".", 1)[0] if "." in field else ""
+        where = f"{path.name}:{lines[field]}" if field else path.name
+        raise ValueError(f"{where}: {message}") from None
 
 
 def chapter5_scenario(controller: str = "lqr", uncertainty: float = 0.0, duration: float = 100.0) -> Scenario:
