@@ -25,6 +25,7 @@ import pandas as pd
 from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.experiments.scenarios import _parse_enum, chapter5_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import run_scenario
+from tiltrotor_drake.model.kernel import float_kernel
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
 
 CONTROLLERS: tuple[str, ...] = ("lqr", "i_ssmpc", "ni_ssmpc")
@@ -99,24 +100,36 @@ def run_protocol(out_dir: pathlib.Path, jobs: int = 1, duration: float = 100.0, 
     if diagnostics:
         todo += [{"controller": c, "case": label, "uncertainty": 0.0, "duration": duration, "out": str(out_dir),
                   "overrides": list(overrides or []) + extra} for label, (c, extra) in DIAGNOSTICS.items()]
+    float_kernel()  # compile (or load) the model kernel once here, not in every worker at the same time
     results = []
     bar = None
     if progress:
         from tqdm import tqdm  # progress bar only
 
         bar = tqdm(total=len(todo), desc="Chapter 5", unit="run", file=sys.stderr)
+
+    def finished(r: dict[str, Any]) -> None:
+        results.append(r)
+        if bar is not None:
+            bar.set_postfix_str(f"{r['controller']} {r['case']}: {r['status']}", refresh=False)
+            bar.update(1)
+
     if jobs <= 1:
         for job in todo:
-            results.append(_run_one(job))
             if bar is not None:
-                bar.update(1)
+                bar.set_postfix_str(f"running {job['controller']} {job['case']}")
+            finished(_run_one(job))
     else:
         ctx = multiprocessing.get_context("spawn")  # pydrake objects do not fork/pickle: fresh workers
         with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            for r in pool.map(_run_one, todo):
-                results.append(r)
-                if bar is not None:
-                    bar.update(1)
+            futures = [pool.submit(_run_one, job) for job in todo]
+            if bar is not None:
+                first = ", ".join(f"{j['controller']} {j['case']}" for j in todo[:jobs])
+                bar.set_postfix_str(f"running {first}")
+            for future in concurrent.futures.as_completed(futures):
+                finished(future.result())
+        order = {(j["controller"], j["case"]): i for i, j in enumerate(todo)}
+        results.sort(key=lambda r: order[(r["controller"], r["case"])])
     if bar is not None:
         bar.close()
     return results

@@ -37,10 +37,10 @@ from tiltrotor_drake.experiments.scenarios import (
     apply_overrides,
     chapter5_scenario,
     scenario_from_dict,
+    yaml_error,
 )
 from tiltrotor_drake.experiments.simulate import run_scenario
-from tiltrotor_drake.model import _generated_model_float
-from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.kernel import float_kernel
 
 
 @dataclass
@@ -112,7 +112,7 @@ def load_sweep_spec(path: str | pathlib.Path) -> tuple[SweepSpec, dict[str, Any]
     except FileNotFoundError:
         raise ValueError(f"{path}: no such sweep specification") from None
     except yaml.YAMLError as err:
-        raise ValueError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
+        raise yaml_error(path, err) from None  # names the file, line and column
     try:
         spec = spec_from_dict(data, base_dir=path.parent)
     except ValueError as err:
@@ -254,8 +254,7 @@ def _warm_worker() -> bool:
     oversubscribe the cores (measured: 77 % parallel efficiency on 2 cores without the pin).
     """
     threadpool_limits(limits=1)
-    p = TiltrotorParams()
-    _generated_model_float.state_derivative(np.zeros(20), np.zeros(4), np.zeros(10), p.as_vector(), np.asarray(p.friction))
+    float_kernel()  # compiles (with a one-line message) only when numba has no cache yet
     return True
 
 

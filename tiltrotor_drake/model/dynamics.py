@@ -267,9 +267,9 @@ def model_terms(q: Sequence[Any], qd: Sequence[Any], params: TiltrotorParams | S
     p = params.as_vector() if isinstance(params, TiltrotorParams) else params
     trig = trig_for(q[3])
     if trig is FLOAT_TRIG and trig_for(qd[0]) is FLOAT_TRIG:
-        from tiltrotor_drake.model import _generated_model_float  # numba kernel: compiled on first use
+        from tiltrotor_drake.model.kernel import float_kernel  # numba kernel: compiled on first use, with a message
 
-        M, Cqd, G, B = _generated_model_float.model_terms(
+        M, Cqd, G, B = float_kernel().model_terms(
             np.asarray(q, dtype=float), np.asarray(qd, dtype=float), np.asarray(p, dtype=float)
         )
         return ModelTerms(M, Cqd, G, B)

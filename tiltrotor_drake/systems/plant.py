@@ -74,8 +74,8 @@ def TiltrotorPlant_(T):
             self._is_float = T is float
             self._zero_disturbance = np.zeros(dynamics.NQ)
             if self._is_float:
-                from tiltrotor_drake.model import _generated_model_float
-                self._fast = _generated_model_float.state_derivative
+                from tiltrotor_drake.model.kernel import float_kernel  # says so when numba compiles it
+                self._fast = float_kernel().state_derivative
             self._control = self.DeclareVectorInputPort(name="control", size=dynamics.NU)
             self._disturbance = self.DeclareVectorInputPort(name="disturbance", size=dynamics.NQ)
             self.DeclareContinuousState(dynamics.NQ, dynamics.NQ, 0)

@@ -1,0 +1,56 @@
+"""The numba-compiled model kernel, loaded once with a message before its first compilation.
+
+numba compiles :mod:`tiltrotor_drake.model._generated_model_float` the first time it is called
+(about 10 s) and caches the machine code next to the module; later processes load the
+cache in well under a second. :func:`float_kernel` says so on stderr when no cache is
+found, compiles right away and reports the time, so that no run sits silent.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import sys
+import time
+from types import ModuleType
+
+_loaded: ModuleType | None = None
+
+MESSAGE = "tiltrotor_drake: compiling the model kernel once, ~10 s; cached afterwards"
+
+
+def _is_cached(dispatcher) -> bool:
+    """Whether numba has an on-disk cache index for ``dispatcher`` (it may still be stale)."""
+    try:
+        cache = dispatcher._cache
+        name = f"{dispatcher.py_func.__module__.rsplit('.', 1)[-1]}.{dispatcher.py_func.__qualname__}-"
+        return any(pathlib.Path(cache._cache_path).glob(f"{name}*.nbi"))
+    except (AttributeError, OSError):  # a numba without this layout: assume cached, say nothing
+        return True
+
+
+def float_kernel() -> ModuleType:
+    """``_generated_model_float``, compiled (with a one-line message when it was not cached)."""
+    global _loaded
+    if _loaded is not None:
+        return _loaded
+    import numpy as np
+
+    from tiltrotor_drake.model import _generated_model_float as kernel
+
+    functions = (kernel.model_terms, kernel.state_derivative)
+    if not all(_is_cached(f) for f in functions):
+        print(MESSAGE, file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        _warm(kernel, np)
+        print(f"tiltrotor_drake: model kernel compiled in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
+    _loaded = kernel
+    return kernel
+
+
+def _warm(kernel: ModuleType, np) -> None:
+    from tiltrotor_drake.model.params import TiltrotorParams
+
+    params = TiltrotorParams()
+    p = np.asarray(params.as_vector(), dtype=float)
+    kernel.model_terms(np.zeros(10), np.zeros(10), p)
+    kernel.state_derivative(np.zeros(20), np.zeros(4), np.zeros(10), p, np.asarray(params.friction, dtype=float))
