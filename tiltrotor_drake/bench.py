@@ -11,6 +11,7 @@ import importlib
 import math
 import os
 import statistics
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -385,22 +386,41 @@ SECTIONS: tuple[tuple[str, str], ...] = (
 )
 
 
-def run_benchmarks(sections: list[str] | None = None, quick: bool = False) -> dict[str, dict]:
-    """Run the named sections (all by default); a section that cannot run reports why."""
+def section_names() -> list[str]:
+    """The names ``tiltrotor bench --section`` accepts."""
+    return [name for name, _ in SECTIONS]
+
+
+def run_benchmarks(sections: list[str] | None = None, quick: bool = False, progress: bool = False) -> dict[str, dict]:
+    """Run the named sections (all by default); a section that cannot run reports why.
+
+    An unknown section name is a ``ValueError`` listing the known ones. ``progress``
+    prints one line per section on stderr as it starts and finishes.
+    """
+    unknown = [s for s in sections or [] if s not in section_names()]
+    if unknown:
+        raise ValueError(f"unknown bench section(s) {', '.join(unknown)} (choose from: {', '.join(section_names())})")
+    chosen = [(name, target) for name, target in SECTIONS if not sections or name in sections]
     results: dict[str, dict] = {}
-    for name, target in SECTIONS:
-        if sections and name not in sections:
-            continue
-        module_name, func_name = target.split(":")
-        try:
-            func = getattr(importlib.import_module(module_name), func_name)
-        except (ImportError, AttributeError) as err:
-            results[name] = {"skipped": f"not available: {err}"}
-            continue
-        try:
-            results[name] = func(quick=quick)
-        except TypeError:
-            results[name] = func()
-        except Exception as err:  # a broken section must not hide the others
-            results[name] = {"error": f"{type(err).__name__}: {err}"}
+    for k, (name, target) in enumerate(chosen, start=1):
+        if progress:
+            print(f"bench [{k}/{len(chosen)}] {name} ...", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        results[name] = _run_section(target, quick)
+        if progress:
+            print(f"bench [{k}/{len(chosen)}] {name} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
     return results
+
+
+def _run_section(target: str, quick: bool) -> dict:
+    module_name, func_name = target.split(":")
+    try:
+        func = getattr(importlib.import_module(module_name), func_name)
+    except (ImportError, AttributeError) as err:
+        return {"skipped": f"not available: {err}"}
+    try:
+        return func(quick=quick)
+    except TypeError:
+        return func()
+    except Exception as err:  # a broken section must not hide the others
+        return {"error": f"{type(err).__name__}: {err}"}

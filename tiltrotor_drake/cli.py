@@ -1,11 +1,22 @@
-"""The ``tiltrotor`` command line: equilibrium, bench, terminal-cost, run, reproduce, sweep."""
+"""The tiltrotor command line: equilibrium, bench, list, terminal-cost, run, reproduce, sweep."""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import json
+import os
 import sys
+
+DESCRIPTION = (
+    "Tilt-rotor UAV with a cable-suspended load, on Drake: the hover equilibrium, closed-loop runs "
+    "of the scenarios (LQR, I-SSMPC, NI-SSMPC), the Chapter 5 protocol, Monte-Carlo sweeps and benchmarks. "
+    "Run 'tiltrotor COMMAND --help' for the options of a command."
+)
+
+#: The sections of tiltrotor bench (the names of bench.SECTIONS, repeated here so that
+#: tiltrotor --help does not import pydrake; a test keeps the two lists equal).
+BENCH_SECTIONS = ("plant", "multibody", "terminal_cost", "lqr", "mpc", "sweep")
 
 
 # Subcommands import their modules when they run: `tiltrotor --help` stays fast (no pydrake import).
@@ -34,7 +45,12 @@ def _cmd_equilibrium(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from tiltrotor_drake.bench import run_benchmarks  # on use: imports every layer
 
-    results = run_benchmarks(args.section or None, quick=args.quick)
+    unknown = [s for s in args.section or [] if s not in BENCH_SECTIONS]
+    if unknown:
+        print(f"tiltrotor bench: unknown section {', '.join(unknown)} (choose from: {', '.join(BENCH_SECTIONS)})",
+              file=sys.stderr)
+        return 2
+    results = run_benchmarks(args.section or None, quick=args.quick, progress=not args.json)
     if args.json:
         print(json.dumps(results, indent=2, default=float))
         return 0
@@ -46,12 +62,27 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_list(args: argparse.Namespace) -> int:
+    from tiltrotor_drake.experiments.scenarios import list_scenarios  # on use (see above)
+
+    scenarios = list_scenarios()
+    if args.json:
+        print(json.dumps([{"name": n, "description": d, "path": str(p)} for n, d, p in scenarios], indent=2))
+        return 0
+    width = max((len(n) for n, _, _ in scenarios), default=0)
+    for name, description, _ in scenarios:
+        print(f"{name:{width}s}  {description}")
+    print(f"\n{len(scenarios)} scenarios; run one with: tiltrotor run NAME (or give the path of a YAML file)")
+    return 0
+
+
 #: Subcommands whose own module parses the rest of the command line.
 DELEGATED: dict[str, tuple[str, str]] = {
     "terminal-cost": ("tiltrotor_drake.control.terminal_cost", "solve / show the terminal-cost LMI (3.47)"),
-    "run": ("tiltrotor_drake.experiments.simulate", "run one scenario YAML"),
-    "reproduce": ("tiltrotor_drake.experiments.reproduce", "the Chapter 5 protocol on the embedded scenarios"),
-    "sweep": ("tiltrotor_drake.experiments.sweep", "Monte-Carlo sweep on Dask"),
+    "run": ("tiltrotor_drake.experiments.simulate", "run one scenario, by name or YAML path, optionally live in Meshcat"),
+    "reproduce": ("tiltrotor_drake.experiments.reproduce",
+                  "run the Chapter 5 protocol (9 runs) and compare with Tables 5 and 6"),
+    "sweep": ("tiltrotor_drake.experiments.sweep", "run a Monte-Carlo sweep on Dask"),
 }
 
 
@@ -66,27 +97,40 @@ def _delegate(command: str, argv: list[str]) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tiltrotor", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(prog="tiltrotor", description=DESCRIPTION)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("equilibrium", help="print the hover equilibrium (Table 2 analogue)")
-    p.add_argument("--json", action="store_true", help="print JSON with keys phi, theta, …, tau_l")
-    p.add_argument("--yaw", type=float, default=0.0, help="yaw angle ψ [rad] (default 0)")
-    p.add_argument("--scale", type=float, default=1.0, help="scale masses and inertias (e.g. 1.3)")
+    p = sub.add_parser("equilibrium", help="print the hover equilibrium next to the dissertation's Table 2",
+                       description="Print the hover equilibrium (2.56) next to the dissertation's Table 2.")
+    p.add_argument("--json", action="store_true", help="print the values as JSON (keys phi, theta, ..., tau_l)")
+    p.add_argument("--yaw", type=float, default=0.0, help="yaw angle psi in rad (default 0)")
+    p.add_argument("--scale", type=float, default=1.0,
+                   help="multiply masses and inertias by this factor, e.g. 1.3 for the +30%% plant (default 1)")
     p.set_defaults(func=_cmd_equilibrium)
 
-    p = sub.add_parser("bench", help="benchmarks (medians); see README")
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--quick", action="store_true", help="fewer repeats")
-    p.add_argument("--section", action="append", help="run only this section (repeatable)")
+    names = ", ".join(BENCH_SECTIONS)
+    p = sub.add_parser("bench", help="time the model, controllers and sweeps (medians)",
+                       description=f"Benchmarks: medians over repeats, section by section. Sections: {names}.")
+    p.add_argument("--json", action="store_true", help="print the results as JSON (and no progress lines)")
+    p.add_argument("--quick", action="store_true", help="fewer repeats and shorter runs: rough numbers, sooner")
+    p.add_argument("--section", action="append", metavar="NAME",
+                   help=f"run only this section; repeat the option to run several. One of: {names}")
     p.set_defaults(func=_cmd_bench)
 
+    p = sub.add_parser("list", help="list the embedded scenarios with their descriptions",
+                       description="List the scenarios shipped with the package; tiltrotor run NAME runs one.")
+    p.add_argument("--json", action="store_true", help="print name, description and file path as JSON")
+    p.set_defaults(func=_cmd_list)
+
     for name, (_, helptext) in DELEGATED.items():
-        sub.add_parser(name, help=f"{helptext} (tiltrotor {name} --help)", add_help=False)
+        sub.add_parser(name, help=f"{helptext} (see tiltrotor {name} --help)", add_help=False)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    # A command line writes figures to files: a non-interactive matplotlib backend unless the
+    # user chose one. (Library modules never choose a backend.)
+    os.environ.setdefault("MPLBACKEND", "Agg")
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in DELEGATED:
         return _delegate(argv[0], argv[1:])

@@ -1069,9 +1069,14 @@ def cli_main(argv: Sequence[str] | None = None) -> int:
     Prints the solve time, the eigenvalue range of L, the spectral radius of A_i + B K at
     each vertex and the worst Lyapunov decrease margin. Returns the exit code.
     """
-    parser = argparse.ArgumentParser(prog="tiltrotor terminal-cost", description=cli_main.__doc__.splitlines()[0])
-    parser.add_argument("--model", choices=[k.value for k in ModelKind], default=ModelKind.NONINCREMENTAL.value)
-    parser.add_argument("--backend", choices=[b.value for b in SdpBackend], default=SdpBackend.CVXOPT.value)
+    parser = argparse.ArgumentParser(
+        prog="tiltrotor terminal-cost",
+        description="Solve (or load from the cache) the terminal-cost LMI (3.47) and print the solve time, the "
+                    "eigenvalues of L, the closed-loop spectral radii and the Lyapunov decrease margin.")
+    parser.add_argument("--model", choices=[k.value for k in ModelKind], default=ModelKind.NONINCREMENTAL.value,
+                        help="which error model the terminal cost is for (default: nonincremental)")
+    parser.add_argument("--backend", choices=[b.value for b in SdpBackend], default=SdpBackend.CVXOPT.value,
+                        help="SDP solver for the LMI (default: cvxopt)")
     parser.add_argument("--no-cache", action="store_true", help="solve even if a cached design exists")
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
     parser.add_argument("--verbose", action="store_true", help="print solver progress")

@@ -275,15 +275,15 @@ def write_figures(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> None:
 
 def cli_main(argv: list[str] | None = None) -> int:
     """``tiltrotor reproduce [--out DIR] [--jobs N] [--qp-solver NAME] [--duration S]``."""
-    parser = argparse.ArgumentParser(prog="tiltrotor reproduce", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="tiltrotor reproduce", description=__doc__.splitlines()[0].replace("``", ""))
     parser.add_argument("--out", default=None, help="output directory (default: a new temporary directory)")
     parser.add_argument("--jobs", type=int, default=2, help="runs in parallel (default 2)")
     parser.add_argument("--qp-solver", default=None, help="MPC QP backend: clarabel (default), osqp, daqp")
     parser.add_argument("--duration", type=float, default=100.0, help="simulated seconds per run (default 100)")
     parser.add_argument("--diagnostics", action="store_true",
                         help="also run the nominal MPC variants that explain the claims (integral bound, terminal weight)")
-    parser.add_argument("--no-figures", action="store_true")
-    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     args = parser.parse_args(argv)
     if args.jobs < 1:
         print("tiltrotor reproduce: --jobs must be >= 1", file=sys.stderr)

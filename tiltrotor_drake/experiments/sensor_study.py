@@ -90,11 +90,11 @@ def markdown_table(summary: pd.DataFrame) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tiltrotor_drake.experiments.sensor_study", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m tiltrotor_drake.experiments.sensor_study", description=__doc__.splitlines()[0].replace("``", ""))
     parser.add_argument("--out", required=True, help="output directory (resumes finished cases)")
     parser.add_argument("--samples", type=int, default=20, help="seeds per cell (default 20)")
     parser.add_argument("--duration", type=float, default=20.0, help="seconds of the Chapter 5 circle (default 20)")
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=int, default=2, help="Dask worker processes (default 2)")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     rows = run_study(args.out, samples=args.samples, duration=args.duration, workers=args.workers)

@@ -407,7 +407,7 @@ def cli_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True, help="output directory (resumes if it has finished cases)")
     parser.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
     parser.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler (tcp://host:8786)")
-    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     args = parser.parse_args(argv)
     try:
         spec, base = load_sweep_spec(args.spec)
