@@ -142,4 +142,9 @@ class MeshcatUser:
         self.send({"type": "button", "name": name})
 
     def close(self) -> None:
+        """Send a close frame, then close the socket."""
+        try:
+            self.sock.sendall(bytes([0x88, 0x80]) + os.urandom(4))
+        except OSError:
+            pass
         self.sock.close()

@@ -41,6 +41,14 @@ def browser():
         yield b
 
 
+def base64_commands(html: str) -> list[bytes]:
+    """The msgpack commands Meshcat embeds in its static HTML (base64 data URLs)."""
+    import base64
+    import re
+
+    return [base64.b64decode(b) for b in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)]
+
+
 def vehicle_mask(shown: np.ndarray, hidden: np.ndarray, threshold: float = 0.08) -> np.ndarray:
     """Pixels that change when the vehicle's geometry is hidden: where the vehicle is drawn."""
     return np.abs(shown[..., :3] - hidden[..., :3]).max(axis=-1) > threshold
@@ -141,3 +149,113 @@ def test_sliders_push_the_vehicle_and_turn_the_heading(meshcat):
     # and the vehicle follows it.
     assert np.allclose(frame["psi_ref"], np.minimum(0.5 * t, heading), atol=1e-9)
     assert abs(frame["psi"].iloc[-1] - heading) < 0.05
+
+
+@pytest.mark.slow
+def test_live_run_in_real_time_with_sliders_then_replay_until_ctrl_c(browser, tmp_path):
+    """tiltrotor run --meshcat as a user lives it: URL, real time, sliders move the vehicle, replay, Ctrl-C."""
+    import re
+    import signal
+    import subprocess
+    import sys
+
+    import matplotlib.image
+
+    from tiltrotor_drake.systems.meshcat_scene import REPLAY_BUTTON
+
+    if os.environ.get("DRAKE_ALLOW_NETWORK") == "none":
+        pytest.skip("Meshcat is disabled (DRAKE_ALLOW_NETWORK=none)")
+    duration = 8.0
+    command = [sys.executable, "-m", "tiltrotor_drake.cli", "run", "ch5_ni_ssmpc_nominal", "--meshcat", "--no-progress",
+               "--set", f"duration={duration}", "--set", "disturbances.steps=[]", "--set", "controller.qp_solver=daqp"]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    process = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    lines: list[str] = []
+
+    def wait_for_line(pattern: str, timeout: float) -> re.Match:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            line = process.stdout.readline()
+            if not line and process.poll() is not None:
+                break
+            lines.append(line)
+            match = re.search(pattern, line)
+            if match:
+                return match
+        raise AssertionError(f"no line matching {pattern!r} in:\n{''.join(lines)}")
+
+    try:
+        url = wait_for_line(r"Meshcat: open (http://\S+)", 120).group(1)
+        browser.get(url)
+        browser.wait_for(f"return typeof viewer !== 'undefined' && viewer.gui_controllers && "
+                         f"Object.keys(viewer.gui_controllers).length >= {len(PUSH_SLIDERS) + 1}", timeout=120)
+        user = MeshcatUser(url.replace("http://", "ws://"))
+        user.slider("push y [N]", 2.5)
+        user.slider(HEADING_SLIDER, 0.4)
+        browser.run("viewer.gui.open();")
+        time.sleep(3.0)
+        shot = browser.screenshot(tmp_path / "live.png")
+        summary = wait_for_line(r"ok; ([\d.]+) s simulated in ([\d.]+) s", duration + 120)
+        simulated, wall = float(summary.group(1)), float(summary.group(2))
+        assert simulated == pytest.approx(duration)
+        assert wall > 0.9 * simulated, f"not paced in real time: {simulated} s in {wall} s"
+        wait_for_line(r"Meshcat stays open at .*Ctrl-C", 30)
+        time.sleep(1.0)
+        assert process.poll() is None, "the viewer did not stay open"
+        assert browser.run("return !viewer.animator || viewer.animator.duration == 0"), "replayed before asked"
+        user.click(REPLAY_BUTTON)
+        browser.wait_for("return viewer.animator && viewer.animator.duration > 0", timeout=30)
+        assert browser.run("return viewer.animator.duration") == pytest.approx(duration, abs=0.1)
+        user.close()
+        process.send_signal(signal.SIGINT)
+        assert process.wait(30) == 0
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait(10)
+    image = matplotlib.image.imread(shot)
+    assert image.shape[0] > 100 and image.std() > 0.01  # a rendered scene, not a blank page
+    if os.environ.get("TILTROTOR_UPDATE_FIGURES") == "1":
+        shutil.copy(shot, REPO / "docs" / "figures" / "meshcat_live_sliders.png")
+
+
+@pytest.mark.slow
+def test_pause_and_record_buttons(meshcat, browser, tmp_path):
+    """Pause holds the simulation (real-time pacing resumes without catching up); record saves HTML."""
+    import threading
+
+    from tiltrotor_drake.experiments.scenarios import load_scenario
+    from tiltrotor_drake.experiments.simulate import run_scenario
+    from tiltrotor_drake.systems.meshcat_scene import PAUSE_BUTTON, RECORD_BUTTON
+
+    scenario = load_scenario("hover_gust", ["duration=3", "controller.qp_solver=daqp"])
+    pause = 1.5
+    log: list[str] = []
+    url, ws_url = meshcat.web_url(), meshcat.ws_url()  # Meshcat's methods belong to the main thread
+
+    def user_clicks():
+        browser.get(url)
+        browser.wait_for(f"return typeof viewer !== 'undefined' && viewer.gui_controllers && "
+                         f"{PAUSE_BUTTON!r} in viewer.gui_controllers", timeout=120)
+        user = MeshcatUser(ws_url)
+        time.sleep(0.5)
+        user.click(PAUSE_BUTTON)
+        time.sleep(pause)
+        user.click(PAUSE_BUTTON)
+        time.sleep(0.5)
+        user.click(RECORD_BUTTON)
+        time.sleep(0.5)  # let the server read the click before the socket closes
+        user.close()
+        log.append("done")
+
+    thread = threading.Thread(target=user_clicks, daemon=True)
+    thread.start()
+    results = run_scenario(scenario, meshcat=meshcat, realtime_rate=1.0, live_controls=True)
+    thread.join(30)
+    assert log == ["done"] and results.status == "ok"
+    assert results.wall_time > scenario.duration + 0.8 * pause, "the pause did not hold the simulation"
+    assert results.wall_time < scenario.duration + pause + 3.0, "the paced run raced or stalled after the pause"
+    saved = results.extras["saved_recordings"]
+    assert len(saved) == 1 and saved[0].exists()
+    assert "set_animation" in str(base64_commands(saved[0].read_text(encoding="utf-8")))
+    assert PAUSE_BUTTON not in meshcat.GetButtonNames()  # the run removes its controls

@@ -118,7 +118,7 @@ def run_scenario(
     vehicle and turn the reference heading (see
     :class:`~tiltrotor_drake.systems.meshcat_scene.LiveControls`), a button pauses and
     resumes (space), another stops the recording and saves it (to ``record``, or
-    ``<scenario>_meshcat.html`` in the working directory) or starts a new one (R). The
+    a new temporary directory; the path is printed) or starts a new one (R). The
     run is recorded from the start so that it can be replayed (``Results.extras["scene"]``).
     """
     scenario.validate()
@@ -207,7 +207,7 @@ class _LiveButtons:
     def __init__(self, meshcat, scene, scenario: Scenario, record) -> None:
         self.meshcat, self.scene = meshcat, scene
         self.pause, self.record = PAUSE_BUTTON, RECORD_BUTTON
-        self.path = pathlib.Path(record) if record is not None else pathlib.Path(f"{scenario.name}_meshcat.html")
+        self.record_path, self.name = record, scenario.name
         self.saved: list[pathlib.Path] = []
         meshcat.AddButton(self.pause, "Space")
         meshcat.AddButton(self.record, "KeyR")
@@ -222,7 +222,12 @@ class _LiveButtons:
         """Handle clicks since the last call; return whether a recording is running."""
         if self._new_clicks(self.record) % 2:
             if recording:
-                path = self.path if not self.saved else self.path.with_stem(f"{self.path.stem}_{len(self.saved)}")
+                if self.record_path is None:  # nothing is written into the working directory unasked
+                    import tempfile
+
+                    self.record_path = pathlib.Path(tempfile.mkdtemp(prefix="tiltrotor_recording_")) / f"{self.name}.html"
+                base = pathlib.Path(self.record_path)
+                path = base if not self.saved else base.with_stem(f"{base.stem}_{len(self.saved)}")
                 self.saved.append(self.scene.SaveRecording(path, root))
                 print(f"saved the recording to {path}", file=sys.stderr)
                 recording = False
