@@ -246,3 +246,28 @@ def test_camera_field_is_checked(meshcat: Meshcat) -> None:
     plant = builder.AddSystem(TiltrotorPlant())
     with pytest.raises(ValueError, match="camera"):
         AddMeshcatScene(builder, plant, meshcat, camera="drone")
+
+
+@pytest.mark.parametrize("camera", ["fixed", "chase"])
+def test_camera_target_frames_the_reference_or_follows_the_vehicle(meshcat: Meshcat, camera: str) -> None:
+    """The camera target Meshcat keeps (and puts in its HTML) is the box centre, or the vehicle at the end."""
+    msgpack = pytest.importorskip("msgpack")
+    from tiltrotor_drake.experiments.scenarios import scenario_from_dict
+    from tiltrotor_drake.experiments.simulate import run_scenario
+
+    scenario = scenario_from_dict({"duration": 2.0, "controller": {"kind": "lqr"}, "visualization": {"camera": camera},
+                                   "trajectory": {"lemniscate": {}}, "initial": {"position": [0, 0, 2]}})
+    results = run_scenario(scenario, meshcat=meshcat)
+    targets = [msgpack.unpackb(c) for c in _commands(meshcat.StaticHtml()) if b"set_target" in c]
+    x, y, z = np.asarray(targets[-1]["value"], dtype=float)  # Meshcat's y-up frame: (x, z, -y)
+    target = np.array([x, -z, y])
+    if camera == "chase":
+        # The main body's centre of mass, a few centimetres from the frame origin (x, y, z).
+        np.testing.assert_allclose(target, results.frame[["x", "y", "z"]].iloc[-1], atol=0.1)
+    else:
+        points = ReferencePathPoints(scenario.trajectory.build(), scenario.duration)
+        points = np.vstack([points, [[0, 0, 2]]])
+        cable = scenario.plant_params().cable_length
+        lo, hi = points.min(0), points.max(0)
+        lo[2] -= cable  # the load hangs a cable length below the vehicle
+        np.testing.assert_allclose(target, 0.5 * (lo + hi), atol=1e-9)

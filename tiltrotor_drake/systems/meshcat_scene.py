@@ -381,7 +381,7 @@ class ChaseCamera(LeafSystem):
     their own target); recordings keep the framing camera.
     """
 
-    def __init__(self, meshcat: Meshcat, offset=(2.0, -3.0, 1.5), period: float = 1.0 / 32.0) -> None:
+    def __init__(self, meshcat: Meshcat, offset=(1.2, -1.8, 0.9), period: float = 1.0 / 32.0) -> None:
         super().__init__()
         offset = np.asarray(offset, dtype=float)
         if offset.shape != (3,) or not np.all(np.isfinite(offset)) or not np.linalg.norm(offset) > 0:
