@@ -228,7 +228,7 @@ def test_pause_and_record_buttons(meshcat, browser, tmp_path):
     from tiltrotor_drake.experiments.simulate import run_scenario
     from tiltrotor_drake.systems.meshcat_scene import PAUSE_BUTTON, RECORD_BUTTON
 
-    scenario = load_scenario("hover_gust", ["duration=3", "controller.qp_solver=daqp"])
+    scenario = load_scenario("hover_gust", ["duration=6", "controller.qp_solver=daqp"])  # room for a slow browser
     pause = 1.5
     log: list[str] = []
     url, ws_url = meshcat.web_url(), meshcat.ws_url()  # Meshcat's methods belong to the main thread
@@ -242,7 +242,7 @@ def test_pause_and_record_buttons(meshcat, browser, tmp_path):
         user.click(PAUSE_BUTTON)
         time.sleep(pause)
         user.click(PAUSE_BUTTON)
-        time.sleep(0.5)
+        time.sleep(0.3)
         user.click(RECORD_BUTTON)
         time.sleep(0.5)  # let the server read the click before the socket closes
         user.close()

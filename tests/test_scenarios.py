@@ -89,9 +89,9 @@ def test_file_errors_name_the_file(tmp_path):
         load_scenario(tmp_path / "missing.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("duration: [1, 2\n")
-    with pytest.raises(ValueError, match="bad.yaml: not valid YAML"):
+    with pytest.raises(ValueError, match=r"bad\.yaml:2:1: not valid YAML"):  # file, line and column
         load_scenario(bad)
     typo = tmp_path / "typo.yaml"
     typo.write_text("controller:\n  horizn: 3\n")
-    with pytest.raises(ValueError, match=r"typo.yaml: controller\.horizn: unknown field"):
+    with pytest.raises(ValueError, match=r"typo\.yaml:2: controller\.horizn: unknown field"):  # and the line
         load_scenario(typo)
