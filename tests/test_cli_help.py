@@ -73,3 +73,8 @@ def test_bench_reports_progress_per_section(monkeypatch, capsys):
     assert bench.run_benchmarks(progress=True) == {"one": {"value": 1.0}, "two": {"value": 1.0}}
     err = capsys.readouterr().err.splitlines()
     assert err[0] == "bench [1/2] one ..." and err[-1].startswith("bench [2/2] two done in ")
+
+
+def test_run_rejects_a_negative_realtime_rate(capsys):
+    assert main(["run", "hover_gust", "--realtime-rate", "-1"]) == 2
+    assert "--realtime-rate must be >= 0" in capsys.readouterr().err

@@ -69,6 +69,10 @@ def test_yaml_errors_name_file_and_line(tmp_path):
     bad.write_text("name: x\ndisturbances:\n  steps:\n    - {dof: x, value: 1.0, time: 1.0}\n    - {dof: q, value: 1.0}\n")
     with pytest.raises(ValueError, match=r"^bad\.yaml:5: disturbances\.steps\[1\]\.dof"):
         load_scenario(bad)
+    # An error in a --set override is not blamed on a line of the file.
+    bad.write_text("name: x\ncontroller:\n  kind: lqr\n")
+    with pytest.raises(ValueError, match=r"^bad\.yaml: controller\.horizon: expected an integer"):
+        load_scenario(bad, ["controller.horizon=five"])
     # The README's old sweep example: [ ] inside a flow mapping is not valid YAML.
     bad.write_text("name: x\nlist:\n  - {path: disturbances.steps[2].value, kind: uniform}\n")
     with pytest.raises(ValueError, match=rf"^{bad}:3:\d+: not valid YAML"):

@@ -748,10 +748,9 @@ def load_scenario(path: str | pathlib.Path, overrides: list[str] | None = None) 
     except ValueError as err:
         message = str(err)
         field = message.split(":", 1)[0].strip()
-        lines = _field_lines(text)
-        while field and field not in lines:  # the innermost field the file spells out
-            field = field.rsplit(".", 1)[0] if "." in field else ""
-        where = f"{path.name}:{lines[field]}" if field else path.name
+        line = _field_lines(text).get(field)
+        overridden = any(o.split("=", 1)[0].strip() == field for o in overrides or [])
+        where = f"{path.name}:{line}" if line is not None and not overridden else path.name  # the line that says it
         raise ValueError(f"{where}: {message}") from None
 
 
