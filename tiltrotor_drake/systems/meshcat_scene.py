@@ -405,9 +405,12 @@ class HeadingOffset:
     """A reference trajectory with an adjustable heading: yaw = base yaw + offset(t).
 
     :meth:`Retarget` (called by :class:`LiveControls` when the heading slider moves)
-    schedules a ramp from the current offset to a new one at ``rate`` [rad/s], so the
-    reference yaw, its rate and acceleration stay consistent for the controllers (the
-    MPCs evaluate the trajectory over their horizon too). Positions are the base's.
+    schedules a ramp from the current offset to a new one at ``rate`` [rad/s]: the
+    reference yaw and yaw rate stay consistent for the controllers (the MPCs evaluate the
+    trajectory over their horizon too); the ramp's corners are not smoothed (the yaw
+    acceleration is the base's). Positions are the base's. The ramps are kept in this
+    object, outside any Context (they come from a person at the sliders): simulating the
+    same diagram again replays them.
     """
 
     def __init__(self, base: Trajectory, rate: float = 0.5) -> None:
@@ -445,6 +448,8 @@ class HeadingOffset:
         return dataclasses.replace(sample, yaw=sample.yaw + value, yaw_rate=sample.yaw_rate + rate)
 
     def __getattr__(self, name):  # period, duration, … of the base trajectory
+        if name == "base":  # not set yet (a copy being made): no recursion
+            raise AttributeError(name)
         return getattr(self.base, name)
 
 
