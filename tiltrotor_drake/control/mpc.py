@@ -61,6 +61,10 @@ N_ERROR: int = 24
 N_INPUT: int = 4
 
 _ANGLE = 0.5236  # ±30° [rad], Section 4.3.4
+#: The controller wrappers hand the MPC errors and references in the frame of the reference's
+#: heading (:mod:`tiltrotor_drake.control.heading`), so the ψ entry bounds the heading *error* ψ − ψ_r
+#: and the x, y entries the position in that frame; φ, θ, α, γ are bounded as themselves (a reading
+#: of Table 3, whose ±30° on ψ read literally would forbid any heading beyond 30°).
 #: Lower bounds of Section 4.3.4 (Table 3 with its columns swapped back): x, y, z [m], 7 angles [rad],
 #: 3 velocities [m/s], 7 angular rates [rad/s], 4 integral states.
 STATE_LOWER: tuple[float, ...] = (-4.0, -4.0, 0.0) + (-_ANGLE,) * 7 + (-3.0,) * 10 + (-0.5,) * 4

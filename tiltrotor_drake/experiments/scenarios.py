@@ -186,6 +186,22 @@ class ActuatorLimits:
 
 # ----------------------------------------------------------------------------- controller
 @dataclass
+class GovernorConfig:
+    """The reference governor of every controller (``control.heading.ReferenceGovernor``).
+
+    The error handed to the controller is bounded: position [m] and velocity [m/s] error
+    norms, heading error [rad] (``.inf`` disables a bound); beyond them the controller is
+    given a reference that re-joins the trajectory at ``rejoin_rate`` [rad/s]. The defaults
+    lie above every error of the Chapter 5 runs (≤ 0.26 m, ≤ 0.45 m/s), which they do not change.
+    """
+
+    position: float = 0.3
+    velocity: float = 0.5
+    heading: float = 0.3
+    rejoin_rate: float = 1.0
+
+
+@dataclass
 class ControllerConfig:
     """Controller choice and settings.
 
@@ -198,6 +214,7 @@ class ControllerConfig:
     integral_limit: how the ±``integral_bound`` bound on the integral states (Section
     4.3.4) is enforced: ``anti_windup`` (clamp the integrator, default), ``qp_rows``
     (bound ξ(k+i) in the QP, literally (4.20)) or ``none`` (no bound).
+    governor: the bound on the error handed to the controller (:class:`GovernorConfig`).
     constraint_horizon: extra samples after N on which the state box is imposed
     through the terminal gain (0 = the dissertation). lqr_scheduled: re-schedule the
     LQR gain with the reference acceleration.
@@ -215,6 +232,7 @@ class ControllerConfig:
     integral_bound: float = 0.5
     constraint_horizon: int = 0
     lqr_scheduled: bool = False
+    governor: GovernorConfig = field(default_factory=GovernorConfig)
 
 
 # ----------------------------------------------------------------------------- disturbances

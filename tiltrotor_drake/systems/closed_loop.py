@@ -33,6 +33,7 @@ from pydrake.systems.primitives import LogVectorOutput, Saturation, VectorLogSin
 
 from tiltrotor_drake.control import mpc
 from tiltrotor_drake.control.design import NominalDesign
+from tiltrotor_drake.control.heading import ReferenceGovernor
 from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrSettings
 from tiltrotor_drake.model.equilibrium import Equilibrium
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
@@ -176,13 +177,15 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDe
     """The controller of ``scenario`` on the *nominal* model, named ``controller``."""
     kind = scenario.controller_kind()
     c = scenario.controller
+    g = c.governor
+    governor = ReferenceGovernor(g.position, g.velocity, g.heading, g.rejoin_rate, c.sample_time)
     if kind is ControllerKind.LQR:
         settings = LqrSettings(
             sample_time=c.sample_time,
             schedule=GainSchedule.REFERENCE_ACCELERATION if c.lqr_scheduled else GainSchedule.HOVER,
         )
         model = design.error_model if design.sample_time == c.sample_time else None
-        system = LqrControllerSystem(LqrController(design.params, design.weights, settings, model=model))
+        system = LqrControllerSystem(LqrController(design.params, design.weights, settings, model=model), governor)
     else:
         mpc_kind = mpc.ControllerKind.INCREMENTAL if kind is ControllerKind.I_SSMPC else mpc.ControllerKind.NONINCREMENTAL
         terminal = {"lmi": mpc.TerminalWeight.LMI, "riccati": mpc.TerminalWeight.RICCATI,
@@ -200,7 +203,7 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDe
         )
         system = MpcController(mpc.make_mpc(design.mpc_design(mpc_kind, terminal), settings),
                                initial_input=design.equilibrium.u, trajectory=trajectory,
-                               equilibrium=design.equilibrium)
+                               equilibrium=design.equilibrium, governor=governor)
     system.set_name("controller")
     return system
 

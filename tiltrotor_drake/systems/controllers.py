@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from tiltrotor_drake.control import heading
 from tiltrotor_drake.control.linearization import INTEGRATED_STATES
 from tiltrotor_drake.control.lqr import LqrController
 from tiltrotor_drake.model import dynamics
@@ -23,6 +24,10 @@ class LqrControllerSystem(LeafSystem):
 
     At each sample k (t = k·t_s): x̃ = x_s − x_sr, x̃_a = [x̃; ξ(k)], u(k) = u_r − K(a)·x̃_a,
     then ξ(k+1) = ξ(k) + t_s·C·x̃ (forward Euler of (2.64)). u is held until the next sample.
+    x̃ is the error to the governed reference (:class:`~tiltrotor_drake.control.heading.ReferenceGovernor`,
+    the true reference while the error is inside its bounds) in the frame of its heading ψ_r
+    (angle errors wrapped), and ξ, kept in the world frame, and a_r are rotated into it: the
+    hover gain of ψ = 0 then holds at any heading (:mod:`tiltrotor_drake.control.heading`).
 
     Inputs
     ------
@@ -43,14 +48,18 @@ class LqrControllerSystem(LeafSystem):
     -----
     Discrete group 0 ``integral`` (4): ξ, initially 0.
     Discrete group 1 ``control`` (4): the held u, initially the hover input u*.
+    Discrete group 2 ``governor`` (8): the governed reference's offset (0 while inside the bounds).
 
     Parameters
     ----------
     controller : :class:`~tiltrotor_drake.control.lqr.LqrController` (gain, sample time, schedule).
+    governor : :class:`~tiltrotor_drake.control.heading.ReferenceGovernor` (default: no bounds).
     """
 
-    def __init__(self, controller: LqrController | None = None) -> None:
+    def __init__(self, controller: LqrController | None = None,
+                 governor: heading.ReferenceGovernor | None = None) -> None:
         super().__init__()
+        self.governor = governor if governor is not None else heading.ReferenceGovernor()
         self.controller = controller if controller is not None else LqrController()
         if not isinstance(self.controller, LqrController):
             raise ValueError(f"controller must be an LqrController, got {type(self.controller).__name__}")
@@ -61,6 +70,7 @@ class LqrControllerSystem(LeafSystem):
         u0 = hover_equilibrium(self.controller.params).u
         self._xi_index = self.DeclareDiscreteState(BasicVector(np.zeros(len(INTEGRATED_STATES))))
         self._u_index = self.DeclareDiscreteState(BasicVector(u0))
+        self._governor_index = self.DeclareDiscreteState(heading.GOVERNOR_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self.sample_time, offset_sec=0.0, update=self._update)
         self._control = self.DeclareStateOutputPort("control", self._u_index)
         self._integral = self.DeclareStateOutputPort("integral", self._xi_index)
@@ -78,10 +88,15 @@ class LqrControllerSystem(LeafSystem):
         x = self._state.Eval(context)
         x_r, u_r, acc = split_reference(self._reference.Eval(context))
         xi = context.get_discrete_state(self._xi_index).get_value()
-        err = x - x_r
-        x_aug = np.concatenate([err, xi])
-        u = u_r + self.controller.compute(x_aug, acc)
+        governed, governor = self.governor.step(heading.world_error(x, x_r),
+                                                context.get_discrete_state(self._governor_index).get_value())
+        psi_r = float(x_r[heading.PSI]) + governor[6]  # heading of the governed reference
+        err = heading.to_heading_frame(governed, psi_r)
+        x_aug = np.concatenate([err, heading.integral_to_heading(xi, psi_r)])
+        u = u_r + self.controller.compute(x_aug, heading.rotate_xy(acc, -psi_r))
         if not np.all(np.isfinite(u)):
             raise RuntimeError(f"LqrControllerSystem: non-finite control at t = {context.get_time():.6g} s")
-        discrete_state.get_mutable_vector(self._xi_index).SetFromVector(xi + self.sample_time * err[self._integrated])
+        discrete_state.get_mutable_vector(self._xi_index).SetFromVector(
+            xi + self.sample_time * heading.integral_to_world(err[self._integrated], psi_r))
         discrete_state.get_mutable_vector(self._u_index).SetFromVector(u)
+        discrete_state.get_mutable_vector(self._governor_index).SetFromVector(governor)

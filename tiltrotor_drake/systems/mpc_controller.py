@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
+from tiltrotor_drake.control import heading
 from tiltrotor_drake.control.mpc import (
     LOG_FIELDS,
     N_ERROR,
@@ -77,8 +78,14 @@ class MpcController(LeafSystem):
     State
     -----
     Discrete, updated every t_s (offset 0): group 0 the held input u (4); group 1 the
-    memory [ξ (4 integral states, m·s / rad·s), ũ(k−1) (4), plan moves (M·4), plan age,
-    plan valid]; group 2 the log; group 3 the predicted positions.
+    memory [ξ (4 integral states, world frame, m·s / rad·s), ũ(k−1) (4), plan moves (M·4),
+    plan age, plan valid, governor offset (8)]; group 2 the log; group 3 the predicted positions.
+
+    The MPC is given the error to the governed reference (``governor``; the true reference
+    while the error is inside its bounds) in the frame of that reference's heading ψ_r:
+    positions, velocities, ξ and a_r rotated by R_z(−ψ_r), angle errors wrapped, the horizon
+    reference in the same frame. The ψ = 0 design then holds at any heading, and the state box
+    bounds φ, θ, α, γ and the heading *error*, not ψ itself (:mod:`tiltrotor_drake.control.heading`).
 
     Parameters
     ----------
@@ -94,6 +101,8 @@ class MpcController(LeafSystem):
     equilibrium : Equilibrium, optional
         The hover equilibrium that fixes the constant reference angles (needed with
         ``trajectory``; default: that of the default parameters).
+    governor : ReferenceGovernor, optional
+        The bound on the error handed to the MPC (default: no bounds).
     """
 
     def __init__(
@@ -102,8 +111,10 @@ class MpcController(LeafSystem):
         initial_input: NDArray[np.float64] | None = None,
         trajectory: Trajectory | None = None,
         equilibrium: Equilibrium | None = None,
+        governor: heading.ReferenceGovernor | None = None,
     ) -> None:
         super().__init__()
+        self.governor = governor if governor is not None else heading.ReferenceGovernor()
         if not isinstance(mpc, IncrementalMpc | NonIncrementalMpc):
             raise ValueError(f"mpc must be an IncrementalMpc or NonIncrementalMpc, got {type(mpc).__name__}")
         self.mpc = mpc
@@ -122,7 +133,7 @@ class MpcController(LeafSystem):
         self._reference_port = self.DeclareVectorInputPort(name="reference", size=REFERENCE_SIZE)
         self._u_index = self.DeclareDiscreteState(BasicVector(u0))
         # memory: ξ (4), ũ(k−1) (4), plan (M·4), age, valid
-        self._n_memory = 8 + self._M * N_INPUT + 2
+        self._n_memory = 8 + self._M * N_INPUT + 2 + heading.GOVERNOR_SIZE
         self._memory_index = self.DeclareDiscreteState(self._n_memory)
         self._log_index = self.DeclareDiscreteState(len(LOG_FIELDS))
         self._prediction_index = self.DeclareDiscreteState(3 * self._N)
@@ -178,26 +189,40 @@ class MpcController(LeafSystem):
         xi, u_prev = memory[0:4], memory[4:8]
         m0 = 8 + self._M * N_INPUT
         plan = Plan(memory[8:m0].reshape(self._M, N_INPUT).copy(), int(memory[m0])) if memory[m0 + 1] > 0.5 else None
+        # Error to the governed reference (the true one inside the governor's bounds), in the
+        # frame of its heading ψ_r(k): the ψ = 0 model and terminal cost hold (control.heading).
+        g0 = m0 + 2
+        governed, governor = self.governor.step(heading.world_error(x, x_r), memory[g0:])
+        psi_r = float(x_r[heading.PSI]) + governor[6]  # heading of the governed reference
         x_error = np.empty(N_ERROR)
-        x_error[:N_PHYSICAL] = x - x_r
-        x_error[N_PHYSICAL:] = xi
-        x_ref, acc = self._horizon_reference(context.get_time(), x_r, a_r)
+        x_error[:N_PHYSICAL] = heading.to_heading_frame(governed, psi_r)
+        x_error[N_PHYSICAL:] = heading.integral_to_heading(xi, psi_r)
+        x_ref_world, acc = self._horizon_reference(context.get_time(), x_r, a_r)
+        # The governed reference (offset d): the state box then bounds the true position and
+        # velocity, and the governed heading error (the ψ box is on the error, ψ_r(k) removed).
+        x_ref_world[:, heading.POSITION] += governor[0:3]
+        x_ref_world[:, heading.VELOCITY] += governor[3:6]
+        x_ref_world[:, heading.PSI] += governor[6]
+        x_ref_world[:, heading.PSI + 10] += governor[7]
+        x_ref = heading.reference_horizon(x_ref_world, psi_r)
+        acc = heading.rotate_xy(acc, -psi_r)
         if self._incremental:
             step = self.mpc.solve(x_error, u_prev, u_r, x_ref, acc, plan)
         else:
             step = self.mpc.solve(x_error, u_r, x_ref, acc, plan)
         new_memory = np.empty(self._n_memory)
-        new_memory[0:4] = self.mpc.next_integral(x_error, step.u_error)
+        new_memory[0:4] = heading.integral_to_world(self.mpc.next_integral(x_error, step.u_error), psi_r)
         new_memory[4:8] = step.u_error
         if step.plan is not None:
             new_memory[8:m0] = step.plan.moves.reshape(-1)
             new_memory[m0], new_memory[m0 + 1] = step.plan.age, 1.0
         else:
             new_memory[8:m0], new_memory[m0], new_memory[m0 + 1] = 0.0, 0.0, 0.0
+        new_memory[g0:] = governor
         discrete_state.get_mutable_vector(self._u_index).SetFromVector(step.u)
         discrete_state.get_mutable_vector(self._memory_index).SetFromVector(new_memory)
         discrete_state.get_mutable_vector(self._log_index).SetFromVector(step.log_vector())
-        positions = x_ref[:, 0:3] + step.predicted_states[:, 0:3]
+        positions = heading.rotate_xy(x_ref[:, 0:3] + step.predicted_states[:, 0:3], psi_r)
         if not np.all(np.isfinite(positions)):
-            positions = x_ref[:, 0:3]
+            positions = x_ref_world[:, 0:3]
         discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(positions.reshape(-1))
