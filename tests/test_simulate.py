@@ -133,7 +133,8 @@ def test_cli_record_writes_meshcat_html_or_skips_viewer(tmp_path, capsys):
 
 def test_integral_limit_setting_reaches_the_controller():
     """The anti-windup clamp holds ξ within ±integral_bound; with ``none`` it does not."""
-    base = {"duration": 3.0, "controller": {"kind": "ni_ssmpc", "qp_solver": "daqp", "integral_bound": 0.01},
+    base = {"duration": 3.0, "controller": {"kind": "ni_ssmpc", "qp_solver": "daqp", "integral_bound": 0.01,
+                                             "integral_limit": "anti_windup"},
             "trajectory": {"hover": {"position": [0, 0, 1]}},
             "initial": {"position": [0, 0, 1], "at_equilibrium": True},
             "disturbances": {"steps": [{"dof": "x", "value": 1.0, "time": 0.0}]}}

@@ -57,8 +57,8 @@ TABLE_6: dict[str, dict[str, float]] = {
 #: Extra nominal runs that explain the claims that do not reproduce (``--diagnostics``):
 #: label → (controller, overrides).
 DIAGNOSTICS: dict[str, tuple[str, list[str]]] = {
-    "i_ssmpc_no_integral_bound": ("i_ssmpc", ["controller.integral_limit=none"]),
-    "ni_ssmpc_no_integral_bound": ("ni_ssmpc", ["controller.integral_limit=none"]),
+    "i_ssmpc_integral_clamp": ("i_ssmpc", ["controller.integral_limit=anti_windup"]),
+    "ni_ssmpc_integral_clamp": ("ni_ssmpc", ["controller.integral_limit=anti_windup"]),
     "ni_ssmpc_riccati_M5": ("ni_ssmpc", ["controller.terminal_cost=riccati", "controller.control_horizon=5"]),
     "ni_ssmpc_riccati_M5_unconstrained": ("ni_ssmpc", ["controller.terminal_cost=riccati", "controller.control_horizon=5",
                                                        "controller.state_constraints=false", "controller.integral_limit=none"]),
@@ -200,6 +200,8 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
     lines = ["# Chapter 5 reproduction", "",
              f"{len(results)} closed-loop runs of {results[0]['duration'] if results else 0:g} s on `TiltrotorPlant` "
              f"(wall time {wall:.1f} s with {jobs} job(s)).", "",
+             "Integral-state bound (±0.5, Section 4.3.4): not enforced (`controller.integral_limit: none`, the "
+             "default); the anti-windup clamp reading is run beside it with `--diagnostics` (`*_integral_clamp`).", "",
              "| run | status | wall [s] | real-time factor | median solve [ms] | fallback steps |", "|---|---|---|---|---|---|"]
     for r in results:
         m = r["metrics"]
@@ -239,7 +241,8 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
             label = "LQR (reference)" if r is lqr else r["case"]
             lines.append(f"| {label} | " + " | ".join(f"{m.get(k, float('nan')):.3g}" for k in
                          ("mse_x", "mse_y", "mse_z", "tv_f_r", "tv_f_l", "tv_tau_r", "tv_tau_l")) + " |")
-        lines += ["", "`*_no_integral_bound`: the ±0.5 bound on the integral states (Section 4.3.4) removed; "
+        lines += ["", "`*_integral_clamp`: the ±0.5 bound on the integral states (Section 4.3.4) enforced as an "
+                  "anti-windup clamp (the default runs do not enforce it); "
                   "`ni_ssmpc_riccati_M5`: terminal weight = LQR cost-to-go and M = N = 5; `..._unconstrained`: "
                   "also without state constraints, which must reproduce the LQR run (Section 5.5)."]
     lines += ["", "## Qualitative claims of Sections 5.5 and 7", "", "| claim | result | numbers |", "|---|---|---|"]

@@ -212,8 +212,10 @@ class ControllerConfig:
     reference accelerations instead of freezing A_z(k). terminal_cost: ``lmi`` (3.47),
     ``riccati`` (the LQR cost-to-go of the hover model) or ``none`` (L = Σ_ρ).
     integral_limit: how the ±``integral_bound`` bound on the integral states (Section
-    4.3.4) is enforced: ``anti_windup`` (clamp the integrator, default), ``qp_rows``
-    (bound ξ(k+i) in the QP, literally (4.20)) or ``none`` (no bound).
+    4.3.4) is enforced: ``none`` (not enforced, default), ``anti_windup`` (clamp the
+    integrator) or ``qp_rows`` (bound ξ(k+i) in the QP, literally (4.20)). The clamp caps
+    the integral action below what the −30 % plant under the Table 4 steps needs (x RMSE
+    0.17 m against the LQR's 0.035 m, whose integrator is not clamped), so it is not the default.
     governor: the bound on the error handed to the controller (:class:`GovernorConfig`).
     constraint_horizon: extra samples after N on which the state box is imposed
     through the terminal gain (0 = the dissertation). lqr_scheduled: re-schedule the
@@ -228,7 +230,7 @@ class ControllerConfig:
     state_constraints: bool = True
     time_varying_prediction: bool = False
     terminal_cost: str = "lmi"
-    integral_limit: str = "anti_windup"
+    integral_limit: str = "none"
     integral_bound: float = 0.5
     constraint_horizon: int = 0
     lqr_scheduled: bool = False
@@ -544,6 +546,10 @@ class Scenario:
         _check(math.isfinite(c.integral_bound) and c.integral_bound > 0, "controller.integral_bound",
                f"must be positive, got {c.integral_bound}")
         _check(c.constraint_horizon >= 0, "controller.constraint_horizon", f"must be >= 0, got {c.constraint_horizon}")
+        for name in ("position", "velocity", "heading", "rejoin_rate"):
+            v = getattr(c.governor, name)
+            _check(v > 0 and (math.isfinite(v) or name != "rejoin_rate"), f"controller.governor.{name}",
+                   f"must be positive{' and finite' if name == 'rejoin_rate' else ' (.inf: no bound)'}, got {v}")
         for name in ("mass_scale", "inertia_scale", "load_mass_scale", "cable_length_scale"):
             v = getattr(self.uncertainty, name)
             _check(math.isfinite(v) and v > 0, f"uncertainty.{name}", f"must be positive, got {v}")
