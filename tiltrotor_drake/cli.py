@@ -83,6 +83,8 @@ DELEGATED: dict[str, tuple[str, str]] = {
     "reproduce": ("tiltrotor_drake.experiments.reproduce",
                   "run the Chapter 5 protocol (9 runs) and compare with Tables 5 and 6"),
     "sweep": ("tiltrotor_drake.experiments.sweep", "run a Monte-Carlo sweep on Dask"),
+    "envelope": ("tiltrotor_drake.experiments.envelope",
+                 "fly the flight-envelope grid (headings, initial errors, plants) for the three controllers on Dask"),
 }
 
 

@@ -79,6 +79,16 @@ def load_swing(frame: pd.DataFrame) -> dict[str, float]:
     }
 
 
+def final_error(frame: pd.DataFrame) -> dict[str, float]:
+    """Distance from the reference position [m] and wrapped heading error [rad] at the last sample."""
+    if not len(frame):
+        return {}
+    last = frame.iloc[-1]
+    d = math.sqrt(sum((last[c] - last[f"{c}_ref"]) ** 2 for c in ("x", "y", "z")))
+    dpsi = math.remainder(last["psi"] - last["psi_ref"], 2.0 * math.pi)
+    return {"final_position_error_m": float(d), "final_heading_error_rad": abs(float(dpsi))}
+
+
 def solver_stats(frame: pd.DataFrame) -> dict[str, float]:
     """Median / p95 solve time [s], QP failures and fallback counts, if the controller logged them."""
     out: dict[str, float] = {}
@@ -105,6 +115,7 @@ def compute_metrics(frame: pd.DataFrame, bounds: InputBounds = InputBounds()) ->
     out.update(input_violations(frame, bounds))
     out.update(state_violations(frame))
     out.update(load_swing(frame))
+    out.update(final_error(frame))
     out.update(solver_stats(frame))
     out["duration_s"] = float(frame["time"].iloc[-1] - frame["time"].iloc[0]) if len(frame) else 0.0
     out["position_rmse_m"] = math.sqrt(sum(out[f"mse_{c}"] for c in ("x", "y", "z")))

@@ -297,11 +297,30 @@ def run_sweep(
     ``workers`` single-threaded processes is started on localhost. ``max_cases`` stops
     after that many new cases (used to test resuming).
     """
+    frame = run_cases(make_cases(spec, base), out_dir, spec.name, workers, scheduler, progress, max_cases)
+    if len(frame):
+        write_summary(frame, pathlib.Path(out_dir), spec)
+    return frame
+
+
+def run_cases(
+    cases: list[dict[str, Any]],
+    out_dir: str | pathlib.Path,
+    name: str = "sweep",
+    workers: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+    max_cases: int | None = None,
+) -> pd.DataFrame:
+    """Run plain case dicts (the format of :func:`make_cases`) not yet in ``out_dir`` on Dask.
+
+    The execution half of :func:`run_sweep` (resumable rows in ``out_dir/cases``,
+    ``out_dir/results.parquet``), for any list of cases — a Monte-Carlo sample or a fixed grid.
+    """
     from dask.distributed import Client, LocalCluster, as_completed  # heavy: only when a sweep runs
 
     out_dir = pathlib.Path(out_dir)
     _cases_dir(out_dir).mkdir(parents=True, exist_ok=True)
-    cases = make_cases(spec, base)
     for case in cases:  # the command that re-runs each case alone
         path = _cases_dir(out_dir) / f"{case['case_id']}.yaml"
         if not path.exists():
@@ -328,7 +347,7 @@ def run_sweep(
             if progress:
                 from tqdm import tqdm  # progress bar only
 
-                bar = tqdm(total=len(todo), desc=spec.name, unit="case", file=sys.stderr)
+                bar = tqdm(total=len(todo), desc=name, unit="case", file=sys.stderr)
             futures = {client.submit(run_case, case, pure=False): case for case in todo}
             for future in as_completed(list(futures)):
                 try:
@@ -350,7 +369,6 @@ def run_sweep(
     frame = collect_results(out_dir)
     if len(frame):
         frame.to_parquet(out_dir / "results.parquet", index=False)
-        write_summary(frame, out_dir, spec)
     frame.attrs["timing"] = timing  # cluster start-up, worker warm-up, computing the new cases [s]
     return frame
 

@@ -1,0 +1,221 @@
+"""``tiltrotor envelope``: fly the envelope a user flies, for the three controllers.
+
+A fixed grid of cases (:func:`envelope_cases`), each run for LQR, I-SSMPC and NI-SSMPC
+through the sweep machinery (:func:`tiltrotor_drake.experiments.sweep.run_cases`, Dask, resumable):
+
+* headings: hover at ψ_r ∈ {0, ±1, ±3} rad started on the reference with a 1 N step on x
+  at 1 s; a 0 → 2.5 rad heading turn in 10 s; a helix facing its velocity;
+* initial offsets {0.5, 1, 2} m (horizontal, diagonal), initial speeds {1, 2.5} m/s, a load
+  swing of 0.5 rad, and 2 m off with the load 0.5 rad off vertical (hover at ψ_r = 0);
+* plants: the Chapter 5 circle with the Table 4 steps (100 s) on the nominal, ±30 %,
+  load mass +50 % and cable length ±20 % plants.
+
+``envelope.csv`` has one row per case and controller (status, reason, position RMSE,
+final error, max load swing, whether it succeeded); ``envelope.md`` the success matrix.
+A case succeeds when the run completes, ends within :data:`FINAL_ERROR_M` of the
+reference and, when it starts on the reference, tracks it with a position RMSE below its
+limit (:data:`RMSE_M`; :data:`STEP_RMSE_M` for the hovers with a step disturbance).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pathlib
+import sys
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from tiltrotor_drake.experiments.reproduce import CONTROLLERS, LABELS
+
+#: Success thresholds: final distance to the reference [m] and position RMSE [m] of the cases
+#: that start on the reference (the Chapter 5 protocol's 0.05 m), and of the hovers that take
+#: a 1 N step (its transient alone is several cm).
+FINAL_ERROR_M: float = 0.05
+RMSE_M: float = 0.05
+STEP_RMSE_M: float = 0.1
+#: Hover point of the hover cases [m] and their duration [s].
+HOVER: tuple[float, float, float] = (0.0, 0.0, 1.5)
+HOVER_DURATION: float = 10.0
+
+
+def _state(position, yaw: float = 0.0, velocity=(0.0, 0.0, 0.0), load=(0.0, 0.0), yaw_rate: float = 0.0) -> list[float]:
+    """x_s(0) at the hover equilibrium, at ``position`` [m], heading ``yaw`` [rad], ``velocity`` [m/s],
+    the load ``load`` [rad] off its equilibrium."""
+    from tiltrotor_drake.model.equilibrium import hover_equilibrium
+
+    x = hover_equilibrium().state(position)
+    x[5] = yaw
+    x[10:13] = velocity
+    x[15] = yaw_rate
+    x[8:10] += np.asarray(load, dtype=float)
+    return [float(v) for v in x]
+
+
+def _hover(name: str, group: str, yaw: float = 0.0, offset: float = 0.0, velocity=(0.0, 0.0, 0.0),
+           load=(0.0, 0.0), step: bool = False, duration: float = HOVER_DURATION) -> dict[str, Any]:
+    p0 = np.array(HOVER) + offset / math.sqrt(2.0) * np.array([1.0, 1.0, 0.0])
+    scenario = {
+        "duration": duration,
+        "trajectory": {"hover": {"position": list(HOVER), "yaw": yaw}},
+        "initial": {"state": _state(p0, yaw, velocity, load)},
+    }
+    if step:
+        scenario["disturbances"] = {"steps": [{"dof": "x", "value": 1.0, "time": 1.0}]}
+    on_reference = offset == 0.0 and not any(velocity) and not any(load)
+    limit = (STEP_RMSE_M if step else RMSE_M) if on_reference else math.nan
+    return {"name": name, "group": group, "scenario": scenario, "rmse_limit": limit}
+
+
+def envelope_cases(duration_scale: float = 1.0) -> list[dict[str, Any]]:
+    """The grid: dicts with ``name``, ``group``, ``scenario`` (a partial scenario dict) and
+    ``rmse_limit`` [m] (NaN for the cases that start off the reference). ``duration_scale`` shortens every run (tests, quick looks)."""
+    from tiltrotor_drake.experiments.scenarios import chapter5_scenario
+
+    d = HOVER_DURATION * duration_scale
+    cases = [_hover(f"heading {y:+g} rad, 1 N x step", "heading", yaw=y, step=True, duration=d)
+             for y in (0.0, 1.0, -1.0, 3.0, -3.0)]
+    w = 2.0 * math.pi / 30.0
+    cases.append({"name": "heading turn 0 → 2.5 rad in 10 s", "group": "heading", "rmse_limit": RMSE_M, "scenario": {
+        "duration": 12.0 * duration_scale,
+        "trajectory": {"waypoints": {"points": [list(HOVER), list(HOVER)], "durations": [10.0], "yaws": [0.0, 2.5]}},
+        "initial": {"state": _state(HOVER)}}})
+    cases.append({"name": "helix facing its velocity", "group": "heading", "rmse_limit": RMSE_M, "scenario": {
+        "duration": 20.0 * duration_scale,
+        "trajectory": {"helix": {"radius": 1.5, "period": 30.0, "z0": 1.0, "climb_rate": 0.05, "face_velocity": True}},
+        "initial": {"state": _state((1.5, 0.0, 1.0), math.pi / 2, (0.0, 1.5 * w, 0.05), yaw_rate=w)}}})
+    cases += [_hover(f"start {o:g} m off", "initial error", offset=o, duration=d) for o in (0.5, 1.0, 2.0)]
+    cases += [_hover(f"start at {v:g} m/s", "initial error", velocity=(v, 0.0, 0.0), duration=d) for v in (1.0, 2.5)]
+    cases.append(_hover("load swing 0.5 rad", "initial error", load=(0.5, 0.0), duration=d))
+    cases.append(_hover("2 m off, load 0.5 rad", "initial error", offset=2.0, load=(0.5, 0.0), duration=d))
+    plants = {"nominal": {}, "+30 %": {"mass_scale": 1.3, "inertia_scale": 1.3, "load_mass_scale": 1.3},
+              "−30 %": {"mass_scale": 0.7, "inertia_scale": 0.7, "load_mass_scale": 0.7},
+              "load mass +50 %": {"load_mass_scale": 1.5}, "cable +20 %": {"cable_length_scale": 1.2},
+              "cable −20 %": {"cable_length_scale": 0.8}}
+    for label, scales in plants.items():
+        base = chapter5_scenario("lqr", 0.0, 100.0 * duration_scale).to_dict()
+        scenario = {k: base[k] for k in ("duration", "trajectory", "initial", "disturbances")}
+        scenario["uncertainty"] = scales
+        cases.append({"name": f"circle, {label} plant", "group": "plant", "scenario": scenario, "rmse_limit": RMSE_M})
+    return cases
+
+
+def make_envelope_cases(duration_scale: float = 1.0, qp_solver: str = "daqp",
+                        controllers: tuple[str, ...] = CONTROLLERS, overrides: list[str] | None = None,
+                        wall_time_limit: float = 600.0) -> list[dict[str, Any]]:
+    """The grid as case dicts for :func:`tiltrotor_drake.experiments.sweep.run_cases` (one per case and controller)."""
+    from tiltrotor_drake.experiments.scenarios import apply_overrides, scenario_from_dict
+
+    out = []
+    for i, case in enumerate(envelope_cases(duration_scale)):
+        for controller in controllers:
+            scenario = apply_overrides(dict(case["scenario"], name=f"envelope_{i:02d}_{controller}",
+                                            controller={"kind": controller, "qp_solver": qp_solver}), overrides)
+            scenario_from_dict(scenario)  # a bad grid fails before anything runs
+            out.append({"case_id": f"{i:02d}_{controller}", "sample": i, "controller": controller,
+                        "values": {"case": case["name"], "group": case["group"],
+                                   "rmse_limit": float(case["rmse_limit"])},
+                        "scenario": scenario, "wall_time_limit": wall_time_limit})
+    return out
+
+
+def summarize(frame: pd.DataFrame) -> pd.DataFrame:
+    """One row per case and controller: status, reason, RMSE, final error, max load swing, success."""
+    rows = []
+    for _, r in frame.sort_values("case_id").iterrows():
+        rmse = r.get("m:position_rmse_m", math.nan)
+        final = r.get("m:final_position_error_m", math.nan)
+        limit = r.get("in:rmse_limit", math.nan)
+        ok = r["status"] == "ok" and final <= FINAL_ERROR_M and (math.isnan(limit) or rmse <= limit)
+        rows.append({"case": r["in:case"], "group": r["in:group"], "controller": r["controller"],
+                     "status": r["status"], "reason": r.get("reason", ""), "position_rmse_m": rmse,
+                     "final_error_m": final, "max_load_swing_rad": r.get("m:max_load_swing_rad", math.nan),
+                     "input_violation_max": r.get("m:input_violation_max", math.nan), "success": bool(ok),
+                     "sample": int(r["sample"])})
+    return pd.DataFrame(rows)
+
+
+def success_matrix(table: pd.DataFrame) -> str:
+    """The Markdown success matrix: one row per case, one column per controller."""
+    lines = ["| case | " + " | ".join(LABELS[c] for c in CONTROLLERS) + " |", "|---|" + "---|" * len(CONTROLLERS)]
+    for _, group in table.sort_values("sample").groupby("sample", sort=True):
+        cells = []
+        for c in CONTROLLERS:
+            row = group[group["controller"] == c]
+            if not len(row):
+                cells.append("–")
+                continue
+            r = row.iloc[0]
+            if r["status"] != "ok":
+                cells.append(f"✗ {r['status']}")
+            else:
+                mark = "✓" if r["success"] else "✗"
+                cells.append(f"{mark} {r['position_rmse_m']:.3f} / {r['final_error_m']:.3f}")
+        lines.append(f"| {group.iloc[0]['case']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_report(table: pd.DataFrame, out_dir: pathlib.Path, note: str = "") -> pathlib.Path:
+    """envelope.md: the success matrix and the success count per controller."""
+    counts = ", ".join(f"{LABELS[c]} {int(table[table.controller == c].success.sum())}/{int((table.controller == c).sum())}"
+                       for c in CONTROLLERS if (table.controller == c).any())
+    text = ["# Flight envelope", "", note, "",
+            f"Cells: ✓/✗ position RMSE [m] / final error [m]. Success: the run completes, ends within "
+            f"{FINAL_ERROR_M} m of the reference and, when it starts on the reference, its position RMSE "
+            f"is below {RMSE_M} m ({STEP_RMSE_M} m with the 1 N step).", "", success_matrix(table), "", f"Successes: {counts}."]
+    path = out_dir / "envelope.md"
+    path.write_text("\n".join(text) + "\n")
+    return path
+
+
+def run_envelope(out_dir: str | pathlib.Path, jobs: int = 2, duration_scale: float = 1.0,
+                 overrides: list[str] | None = None, progress: bool = True,
+                 controllers: tuple[str, ...] = CONTROLLERS) -> pd.DataFrame:
+    """Run the grid on Dask into ``out_dir`` (resumable); write envelope.csv and envelope.md."""
+    from tiltrotor_drake.experiments.sweep import run_cases
+
+    out_dir = pathlib.Path(out_dir)
+    cases = make_envelope_cases(duration_scale, overrides=overrides, controllers=controllers)
+    frame = run_cases(cases, out_dir, "envelope", workers=jobs, progress=progress)
+    table = summarize(frame)
+    table.drop(columns="sample").to_csv(out_dir / "envelope.csv", index=False)
+    note = f"{len(cases) // len(controllers)} cases × {len(controllers)} controllers, DAQP QPs"
+    if duration_scale != 1.0:
+        note += f", every duration scaled by {duration_scale:g}"
+    if overrides:
+        note += f", overrides {overrides}"
+    write_report(table, out_dir, note + ".")
+    return table
+
+
+def cli_main(argv: list[str] | None = None) -> int:
+    """``tiltrotor envelope [--out DIR] [--jobs N] [--duration-scale S] [--set KEY=VALUE]``."""
+    parser = argparse.ArgumentParser(prog="tiltrotor envelope", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=None, help="output directory (default: a new temporary directory)")
+    parser.add_argument("--jobs", type=int, default=2, help="Dask worker processes (default 2)")
+    parser.add_argument("--duration-scale", type=float, default=1.0, help="scale every run's duration (quick looks)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a field of every case, e.g. --set controller.integral_limit=anti_windup")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    if args.jobs < 1:
+        print("tiltrotor envelope: --jobs must be >= 1", file=sys.stderr)
+        return 2
+    if not (math.isfinite(args.duration_scale) and args.duration_scale > 0):
+        print("tiltrotor envelope: --duration-scale must be positive", file=sys.stderr)
+        return 2
+    out = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix="tiltrotor_envelope_"))
+    t0 = time.perf_counter()
+    try:
+        table = run_envelope(out, args.jobs, args.duration_scale, args.overrides, not args.no_progress)
+    except ValueError as err:
+        print(f"tiltrotor envelope: {err}", file=sys.stderr)
+        return 2
+    print(success_matrix(table))
+    print(f"{len(table)} runs in {time.perf_counter() - t0:.0f} s; {int(table.success.sum())} succeed; "
+          f"wrote {out / 'envelope.csv'} and {out / 'envelope.md'}")
+    return 0
