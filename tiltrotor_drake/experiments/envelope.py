@@ -194,13 +194,16 @@ def run_envelope(out_dir: str | pathlib.Path, jobs: int = 2, duration_scale: flo
 
 def cli_main(argv: list[str] | None = None) -> int:
     """``tiltrotor envelope [--out DIR] [--jobs N] [--duration-scale S] [--set KEY=VALUE]``."""
-    parser = argparse.ArgumentParser(prog="tiltrotor envelope", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="tiltrotor envelope",
+        description="Fly a fixed grid of headings, initial errors and plants for LQR, I-SSMPC and NI-SSMPC "
+                    "on Dask; write envelope.csv (one row per case) and envelope.md (the success matrix).")
     parser.add_argument("--out", default=None, help="output directory (default: a new temporary directory)")
     parser.add_argument("--jobs", type=int, default=2, help="Dask worker processes (default 2)")
     parser.add_argument("--duration-scale", type=float, default=1.0, help="scale every run's duration (quick looks)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a field of every case, e.g. --set controller.integral_limit=anti_windup")
-    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar on stderr")
     args = parser.parse_args(argv)
     if args.jobs < 1:
         print("tiltrotor envelope: --jobs must be >= 1", file=sys.stderr)
