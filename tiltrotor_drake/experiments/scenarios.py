@@ -176,7 +176,8 @@ class PlantConfig:
 
 @dataclass
 class ActuatorLimits:
-    """Saturation of the simulated actuators (Section 4.3.4): thrust [N], servo torque [N·m]."""
+    """Actuator limits (Section 4.3.4): thrust [N], servo torque [N·m]. They are the MPC's input
+    bounds u_min, u_max and, with ``enabled``, the saturation between the controller and the plant."""
 
     thrust_min: float = 0.0
     thrust_max: float = 17.0

@@ -186,6 +186,7 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDe
             prediction=mpc.PredictionModel.TIME_VARYING if c.time_varying_prediction else mpc.PredictionModel.FROZEN,
             backend=scenario.qp_solver(),
             constraint_horizon=c.constraint_horizon,
+            **_input_settings(scenario),
             **_integral_settings(c),
         )
         system = MpcController(mpc.make_mpc(design.mpc_design(mpc_kind, terminal), settings),
@@ -193,6 +194,14 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDe
                                equilibrium=design.equilibrium)
     system.set_name("controller")
     return system
+
+
+def _input_settings(scenario: Scenario) -> dict[str, Any]:
+    """MpcSettings input bounds u_min, u_max: the scenario's actuator limits, so that the MPC plans
+    within what the saturation applies (also with ``actuators.enabled`` false: they are the vehicle's)."""
+    a = scenario.actuators
+    return {"input_lower": (a.thrust_min, a.thrust_min, -a.torque_max, -a.torque_max),
+            "input_upper": (a.thrust_max, a.thrust_max, a.torque_max, a.torque_max)}
 
 
 def _integral_settings(c) -> dict[str, Any]:
