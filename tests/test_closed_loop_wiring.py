@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from tiltrotor_drake.systems.closed_loop import InitialState, MakeClosedLoopDiagram, MakeDisturbanceSource
-from tiltrotor_drake.model.equilibrium import hover_equilibrium
-from tiltrotor_drake.model.params import INPUT_NAMES
 from tiltrotor_drake.experiments.scenarios import scenario_from_dict
 from tiltrotor_drake.experiments.simulate import run_scenario
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
+from tiltrotor_drake.model.params import INPUT_NAMES
+from tiltrotor_drake.systems.closed_loop import InitialState, MakeClosedLoopDiagram, MakeDisturbanceSource
 
 #: Bounds tight around hover (10.28 N per rotor, 0 N·m) so that every input saturates.
 TIGHT = {"thrust_min": 9.5, "thrust_max": 11.0, "torque_max": 0.05}

@@ -4,7 +4,7 @@ Column contract (``simulate.Results.frame``): ``time``; the 20 states by name
 (``x`` … ``gamma_2_dot``); the references ``<coordinate>_ref`` for the 10 coordinates
 (and ``<coordinate>_dot_ref``); the applied inputs ``f_r, f_l, tau_r, tau_l`` (after
 saturation) and the commanded ones ``<input>_cmd``; optional controller log columns
-``solve_time_s``, ``fallback_level``, ``qp_ok``.
+``solve_time_s``, ``fallback_level``, ``qp_status``.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from tiltrotor_drake.control.qp import QpStatus
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
 
 #: State box of Section 4.3.4 (Table 3 with its columns un-swapped), by coordinate name.
@@ -23,6 +24,10 @@ STATE_BOX: dict[str, tuple[float, float]] = {
     **{a: (-0.5236, 0.5236) for a in COORDINATE_NAMES[3:]},
     **{f"{c}_dot": (-3.0, 3.0) for c in COORDINATE_NAMES},
 }
+
+
+#: First QpStatus code of a failed solve (below it: OPTIMAL and INACCURATE, which Drake also reports as a success).
+_QP_FAILED = int(QpStatus.INFEASIBLE)
 
 
 @dataclass(frozen=True)
@@ -92,8 +97,9 @@ def solver_stats(frame: pd.DataFrame) -> dict[str, float]:
         out["fallback_steps"] = int((levels > 0).sum())
         for level in range(1, 4):
             out[f"fallback_level_{level}_steps"] = int((levels == level).sum())
-    if "qp_ok" in frame:
-        out["qp_failures"] = int((frame["qp_ok"].dropna().to_numpy() == 0).sum())
+    if "qp_status" in frame:  # the controller's log (control.qp.QpStatus): 0 optimal, 1 inaccurate, ≥ 2 failed
+        status = frame["qp_status"].dropna().to_numpy().astype(int)
+        out["qp_failures"] = int((status >= _QP_FAILED).sum())
     return out
 
 
