@@ -44,7 +44,11 @@ def test_zoh_and_translation_model_match_the_double_integrator():
     np.testing.assert_allclose(Phi, [[1.0, dt], [0.0, 1.0]], atol=1e-15)
     np.testing.assert_allclose(Gamma, [[dt**2 / 2], [dt]], atol=1e-15)
     F, Q = translation_model(dt, 2.0)
-    np.testing.assert_allclose(Q[0, 0], 2.0 * dt**3 / 3) and np.testing.assert_allclose(Q[0, 3], 2.0 * dt**2 / 2)
+    # white acceleration of PSD q on [p, v]: Q = q·[[dt³/3, dt²/2], [dt²/2, dt]] per axis. (The two checks were
+    # joined by `and`; assert_allclose returns None, so the cross term was never checked.)
+    block = 2.0 * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+    np.testing.assert_allclose(Q, np.kron(block, np.eye(3)), rtol=1e-14, atol=0)
+    np.testing.assert_array_equal(F, np.block([[np.eye(3), dt * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]]))
     x, P = kalman_predict(np.array([0, 0, 0, 1.0, 2.0, 3.0]), np.zeros((6, 6)), F, np.zeros(6), Q)
     np.testing.assert_allclose(x[:3], [dt, 2 * dt, 3 * dt])
 

@@ -7,7 +7,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tiltrotor_drake.experiments.metrics import compute_metrics
 from tiltrotor_drake.experiments.scenarios import chapter5_scenario, load_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import cli_main, run_scenario
 from tiltrotor_drake.model.equilibrium import hover_equilibrium
@@ -54,27 +53,37 @@ def test_initial_state_chapter5_and_equilibrium():
     assert x0[4] == pytest.approx(eq.theta) and x0[8] == pytest.approx(eq.gamma_1 + 0.1)
 
 
-def test_results_round_trip_and_metrics_recomputed(tmp_path):
+def test_results_round_trip_and_saved_metrics_match_the_saved_frame(tmp_path):
     results = run_scenario(chapter5_scenario("i_ssmpc", duration=1.5))
     paths = results.save(tmp_path, figures=True)
     loaded = pd.read_parquet(paths["parquet"])
     pd.testing.assert_frame_equal(loaded, results.frame)
     saved = json.loads(paths["metrics"].read_text())["metrics"]
-    recomputed = compute_metrics(loaded)
-    for key, value in saved.items():
-        assert recomputed[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
-    assert (tmp_path / "positions.png").exists() and "solve_time_s" in loaded
+    # metrics.json against the saved time series, computed here without the metrics module (it used to be
+    # compared with compute_metrics itself); equal up to the order of the floating-point sums
+    by_hand = {
+        "mse_x": np.mean((loaded["x"] - loaded["x_ref"]) ** 2),
+        "mse_gamma_2": np.mean((loaded["gamma_2"] - loaded["gamma_2_ref"]) ** 2),
+        "tv_tau_l": np.abs(np.diff(loaded["tau_l"])).sum(),
+        "max_load_swing_rad": np.hypot(loaded["gamma_1"] - loaded["gamma_1_ref"],
+                                       loaded["gamma_2"] - loaded["gamma_2_ref"]).max(),
+        "solve_time_median_s": np.median(loaded["solve_time_s"]),
+        "fallback_steps": int((loaded["fallback_level"] > 0).sum()),
+        "qp_failures": int((loaded["qp_status"] >= 2).sum()),  # QpStatus INFEASIBLE and worse
+        "duration_s": loaded["time"].iloc[-1] - loaded["time"].iloc[0],
+    }
+    for key, value in by_hand.items():
+        assert saved[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
+    assert saved["mse_x"] > 0 and saved["tv_tau_l"] > 0  # a run that moved
+    assert (tmp_path / "positions.png").exists()
     csv = pd.read_csv(paths["csv"])
     np.testing.assert_allclose(csv["x"].to_numpy(), results.frame["x"].to_numpy(), rtol=1e-12)
 
 
-def test_applied_inputs_respect_saturation_and_are_logged_at_ts():
+def test_inputs_are_logged_at_ts():
+    """(Saturation on every input is tested in test_closed_loop_wiring.py: this Chapter 5 run never saturates.)"""
     results = run_scenario(chapter5_scenario("lqr", duration=2.0))
-    f = results.frame
-    assert f["f_r"].min() >= 0.0 and f["f_r"].max() <= 17.0
-    assert np.allclose(np.diff(f["time"].to_numpy()), 0.012)
-    # the commanded input is what the controller asked; the applied one is its saturation
-    np.testing.assert_allclose(f["f_r"], f["f_r_cmd"].clip(0.0, 17.0))
+    np.testing.assert_allclose(np.diff(results.frame["time"].to_numpy()), 0.012, rtol=0, atol=1e-12)
 
 
 def test_divergence_stops_with_reason():
@@ -83,8 +92,9 @@ def test_divergence_stops_with_reason():
                                    "trajectory": {"hover": {"position": [0, 0, 1]}},
                                    "initial": {"position": [0, 0, 1], "at_equilibrium": True}})
     results = run_scenario(scenario)
-    assert results.status in ("diverged", "failed")
-    assert results.reason and results.simulated_time < 30.0
+    # it falls and is stopped by the 25 m position limit, not by an error (each limit: test_divergence.py)
+    assert results.status == "diverged" and results.reason.startswith("position"), (results.status, results.reason)
+    assert 1.0 < results.simulated_time < 30.0
 
 
 def test_wall_time_limit():
