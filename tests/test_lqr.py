@@ -147,7 +147,11 @@ def _closed_loop(disturbed: bool, duration: float = 100.0, controller: LqrContro
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("disturbed, bound", [(True, 0.01), (False, 1e-3)])
+# Disturbed: the Chapter 5 LQR run itself (circle, Table 4, q(0) = [3, 0, 1, …], 100 s), so its MSE must be no
+# worse than the dissertation's Table 6 LQR column (x, y, z); measured 6.0e-4, 7.8e-5, 4.0e-5 m². Undisturbed:
+# ~2–4× the measured 1.2e-7, 1.3e-5, 2.7e-9 m² (the old 1e-3 bound was 77× above the largest), so a loop that
+# tracks twice as badly fails.
+@pytest.mark.parametrize("disturbed, bound", [(True, (0.001327, 0.000267, 0.000043)), (False, (3e-7, 3e-5, 1e-8))])
 def test_lqr_tracks_the_circle_of_chapter_5(disturbed, bound, capsys):
     X, R, U = _closed_loop(disturbed)
     assert np.all(np.isfinite(X))
@@ -156,7 +160,7 @@ def test_lqr_tracks_the_circle_of_chapter_5(disturbed, bound, capsys):
     with capsys.disabled():
         print(f"\nLQR circle 100 s, disturbances={disturbed}: MSE x, y, z = {mse[:3]}, max |angle error| = "
               f"{np.abs(err[3:]).max():.3f} rad, u in [{U.min(axis=1)}, {U.max(axis=1)}]")
-    assert np.all(mse[:3] < bound)
+    assert np.all(mse[:3] < np.array(bound)), (mse[:3], bound)
     assert np.abs(err[3:]).max() < 0.5236  # bounded: all angles stay within ±30° of the reference
     assert np.all(np.abs(X[10:]).max(axis=1) < 3.0)  # Section 4.3.4 rate limits
     # the integral action removes the steady error of the constant disturbances by the end
@@ -168,5 +172,5 @@ def test_scheduled_lqr_tracks_the_circle():
     scheduled = LqrController(settings=LqrSettings(schedule=GainSchedule.REFERENCE_ACCELERATION, schedule_resolution=0.02))
     X, R, _ = _closed_loop(False, duration=30.0, controller=scheduled)
     mse = ((X[:3] - R[:3]) ** 2).mean(axis=1)
-    assert np.all(mse < 1e-3)
+    assert np.all(mse < np.array([1e-6, 1e-4, 3e-8])), mse  # ~2–3× the measured 3.4e-7, 4.3e-5, 9.2e-9 m²
     assert len(scheduled._memo) > 1  # the gain was really re-computed along the circle

@@ -77,7 +77,7 @@ def test_accelerations_equal_euler_lagrange(params: TiltrotorParams, count: int)
         expected = dynamics.state_derivative(x, u, params, d)
         np.testing.assert_allclose(xdot[:10], x[10:], rtol=1e-14, atol=1e-14)
         worst = max(worst, np.max(np.abs(xdot[10:] - expected[10:])) / np.max(np.abs(expected[10:])))
-    assert worst < 1e-8, worst
+    assert worst < 5e-14, worst  # measured ≤ 4.3e-15 relative over the four parameter sets: ~10× round-off
 
 
 def test_disturbance_defaults_to_zero(dut: TiltrotorMultibodyPlant) -> None:

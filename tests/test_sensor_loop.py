@@ -48,10 +48,10 @@ def test_ideal_sensors_estimator_and_link_reduce_to_the_full_state_loop(controll
     assert full.status == est.status == "ok"
     names = list(STATE_NAMES) + ["f_r", "f_l", "tau_r", "tau_l"]
     diff = np.abs(full.frame[names].to_numpy() - est.frame[names].to_numpy()).max()
-    assert diff <= 1e-6, diff
+    assert diff <= 1e-13, diff  # measured ≤ 1.3e-14 (round-off of the estimator's exact-measurement update)
     # The estimate equals the truth at every logged sample, and every packet got through.
     err = np.abs(est.frame[[f"{n}_est" for n in STATE_NAMES]].to_numpy() - est.frame[list(STATE_NAMES)].to_numpy())
-    assert err.max() <= 1e-9
+    assert err.max() <= 1e-15  # measured ≤ 1.4e-17: the exact measurements are imposed
     assert est.frame["link_sensors_timeouts"].iloc[-1] == 0 and est.frame["link_control_timeouts"].iloc[-1] == 0
     assert est.frame["link_sensors_sent"].iloc[-1] == est.frame["link_sensors_received"].iloc[-1] > 100
 
