@@ -27,7 +27,11 @@ def test_reproduce_short_horizon_writes_everything(tmp_path, capsys):
     assert "Table 5" in report and "Table 6" in report and "Qualitative claims" in report and "Diagnostics" in report
     assert (tmp_path / "figures" / "nominal_i_ssmpc_vs_lqr_positions.png").exists()
     out = capsys.readouterr().out
-    assert "claims reproduce" in out and ("[PASS]" in out or "[FAIL]" in out)
+    # the printed verdicts are the report's (a 2 s run proves no claim either way: the numbers are checked in
+    # test_chapter5_regression.py)
+    passed, failed = out.count("[PASS]"), out.count("[FAIL]")
+    assert passed + failed > 0 and f"{passed}/{passed + failed} claims reproduce" in out
+    assert f"{passed} of {passed + failed} claims reproduce." in report
 
 
 def test_claims_are_computed_from_the_numbers():

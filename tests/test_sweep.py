@@ -41,16 +41,15 @@ def test_two_workers_equal_one_worker(tmp_path):
 
 
 def test_failed_case_is_recorded_and_others_complete(tmp_path):
-    spec_dict = dict(SPEC, samples=2, controllers=["lqr"], distributions=[
-        {"path": "actuators.thrust_max", "low": 2.0, "high": 2.0},  # cannot hover
-    ])
-    spec_dict["duration"] = 4.0
-    spec, base = spec_from_dict(spec_dict)
-    good_spec, good_base = spec_from_dict(dict(SPEC, samples=1, controllers=["lqr"]))
+    """One case that cannot hover among good ones, in one sweep: it is a 'diverged' row, the others run to the end.
+    (It used to fail every case, so 'one failed case does not end the sweep' was untested.)"""
+    spec, base = spec_from_dict(dict(SPEC, samples=3, seed=55, controllers=["lqr"], duration=4.0, distributions=[
+        {"path": "actuators.thrust_max", "low": 1.0, "high": 17.0},  # seed 55: 14.3, 2.6 (falls), 13.0 N
+    ]))
     frame = run_sweep(spec, base, tmp_path, workers=1, progress=False)
-    assert set(frame["status"]) <= {"diverged", "failed"} and frame["reason"].str.len().min() > 0
-    good = run_sweep(good_spec, good_base, tmp_path / "good", workers=1, progress=False)
-    assert (good["status"] == "ok").all()
+    assert list(frame["status"]) == ["ok", "diverged", "ok"], list(frame["reason"])
+    assert frame.loc[1, "reason"].startswith("position") and frame.loc[1, "in:actuators.thrust_max"] < 3.0
+    assert frame.loc[[0, 2], "simulated_s"].tolist() == pytest.approx([4.0, 4.0])
 
 
 def test_resume_runs_only_missing_cases(tmp_path):
