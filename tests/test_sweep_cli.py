@@ -58,9 +58,11 @@ def test_run_case_turns_any_error_into_a_row():
 
 def _failing_spec(tmp_path: pathlib.Path) -> pathlib.Path:
     # seed 55 draws thrust_max = 14.32, 2.60, 13.01 N: sample 1 cannot carry the ~10.3 N per rotor of hover,
-    # falls (at ~7 m/s²) and is stopped 25 m below the reference after ~2.7 s; the two others hover.
+    # falls (at ~7 m/s²) and is stopped 25 m below the reference after ~2.7 s; the two others hover, from
+    # different load offsets (drawn after the thrust, so they do not change it) to rank them.
     spec = {"name": "one_bad", "controllers": ["lqr"], "samples": 3, "seed": 55, "duration": 4.0,
-            "base_scenario": HOVER, "distributions": [{"path": "actuators.thrust_max", "low": 1.0, "high": 17.0}]}
+            "base_scenario": HOVER, "distributions": [{"path": "actuators.thrust_max", "low": 1.0, "high": 17.0},
+                                                      {"path": "initial.load_offset", "low": -0.3, "high": 0.3, "size": 2}]}
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(spec))
     return path
@@ -98,8 +100,28 @@ def test_sweep_command_with_one_diverging_case_among_good_ones(tmp_path, capsys)
     assert "| 00001_lqr | diverged | position" in failed_section and "00000_lqr" not in failed_section
     assert f"`tiltrotor run {out / 'cases' / '00001_lqr.yaml'}`" in failed_section
     worst = summary.split("## Worst cases (position MSE)")[1]
-    order = ok.assign(p=ok[["m:mse_x", "m:mse_y", "m:mse_z"]].sum(axis=1)).sort_values("p", ascending=False)["case_id"]
+    ranked = ok.assign(p=ok[["m:mse_x", "m:mse_y", "m:mse_z"]].sum(axis=1)).sort_values("p", ascending=False)
+    assert ranked["p"].iloc[0] > 1.01 * ranked["p"].iloc[1]  # distinct, so the order below means something
+    order = ranked["case_id"]
     assert [line.split("|")[1].strip() for line in worst.strip().splitlines()[2:]] == list(order)
+
+
+def test_sweep_command_passes_the_scheduler_and_workers_on(tmp_path, monkeypatch):
+    """The command hands --scheduler / --workers to run_sweep (the real cluster: the test below)."""
+    from tiltrotor_drake.experiments import sweep
+
+    seen = {}
+
+    def fake_run_sweep(spec, base, out, workers=1, scheduler=None, progress=True, **kwargs):
+        seen.update(workers=workers, scheduler=scheduler, out=str(out))
+        return pd.DataFrame({"status": ["ok"]})
+
+    monkeypatch.setattr(sweep, "run_sweep", fake_run_sweep)
+    spec_path = tmp_path / "spec.yaml"
+    spec_path.write_text(yaml.safe_dump(DISTRIBUTED_SPEC))
+    assert sweep.cli_main([str(spec_path), "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:1",
+                           "--workers", "3", "--no-progress"]) == 0
+    assert seen == {"workers": 3, "scheduler": "tcp://127.0.0.1:1", "out": str(tmp_path / "o")}
 
 
 # ----------------------------------------------------------------------------- distributed

@@ -1,0 +1,267 @@
+"""A small mutation check of the layers between the math (issue 15).
+
+Each curated mutation in ``mutations.yaml`` names a file of the repository, an exact
+snippet of it, its replacement and the pytest node ids that must kill it. For each one
+the harness edits a *temporary copy* of the package (the working tree is never touched),
+runs those tests there with ``PYTHONPATH`` pointing at the copy, and records whether a
+test failed (killed) or all passed (survived). A snippet that no longer occurs exactly
+once is reported as ``missing``, so a refactor that moves the code makes the check fail
+loudly instead of silently testing nothing; re-target it by editing the YAML.
+
+Before any mutation the same tests run on the unmutated copy (the baseline): a test that
+already fails there cannot kill anything.
+
+``python -m tests.mutation.harness [--only ID ...] [--jobs N] [--list]`` prints the
+table (mutation → killing test) and exits non-zero unless every mutation was killed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import dataclasses
+import os
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+import yaml
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+MUTATIONS_YAML = pathlib.Path(__file__).with_name("mutations.yaml")
+#: What is copied next to the package: the tests (they import it), the scenario YAMLs
+#: they load, and pyproject.toml (pytest's markers and options).
+COPIED = ("tiltrotor_drake", "tests", "diagrams", "pyproject.toml")
+TIMEOUT_S = 240.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Mutation:
+    """One curated mutation: replace ``original`` by ``replacement`` in ``file``; ``tests`` must fail."""
+
+    id: str
+    file: str
+    original: str
+    replacement: str
+    tests: tuple[str, ...]
+    why: str = ""
+
+
+@dataclasses.dataclass
+class Outcome:
+    """``status``: killed, survived, missing (snippet not found once), error (collection/usage) or timeout."""
+
+    mutation: Mutation
+    status: str
+    killer: str = ""
+    seconds: float = 0.0
+    detail: str = ""
+
+
+def load_mutations(path: pathlib.Path = MUTATIONS_YAML) -> list[Mutation]:
+    """The mutations of ``path``; a malformed entry is a ValueError naming it."""
+    data = yaml.safe_load(path.read_text()) or []
+    out, seen = [], set()
+    for i, entry in enumerate(data):
+        where = f"{path.name}[{i}]"
+        missing = [k for k in ("id", "file", "original", "replacement", "tests") if k not in entry]
+        if missing:
+            raise ValueError(f"{where}: missing {', '.join(missing)}")
+        unknown = set(entry) - {f.name for f in dataclasses.fields(Mutation)}
+        if unknown:
+            raise ValueError(f"{where}: unknown keys {sorted(unknown)}")
+        if entry["id"] in seen:
+            raise ValueError(f"{where}.id: duplicate {entry['id']!r}")
+        if entry["original"] == entry["replacement"]:
+            raise ValueError(f"{where} ({entry['id']}): replacement equals original")
+        tests = entry["tests"]
+        if isinstance(tests, str) or not tests:
+            raise ValueError(f"{where}.tests: give a non-empty list of pytest node ids")
+        seen.add(entry["id"])
+        out.append(Mutation(entry["id"], entry["file"], entry["original"], entry["replacement"], tuple(tests),
+                            entry.get("why", "")))
+    return out
+
+
+def snippet_problems(root: pathlib.Path, mutations: list[Mutation]) -> dict[str, str]:
+    """Mutation id → why it cannot be applied to ``root`` (file missing, snippet found ≠ 1 time)."""
+    problems = {}
+    for m in mutations:
+        path = root / m.file
+        if not path.is_file():
+            problems[m.id] = f"{m.file}: no such file"
+            continue
+        count = path.read_text().count(m.original)
+        if count != 1:
+            problems[m.id] = f"{m.file}: original snippet found {count} times (expected once)"
+    return problems
+
+
+def test_files_missing(root: pathlib.Path, mutations: list[Mutation]) -> dict[str, str]:
+    """Mutation id → a named test file that does not exist."""
+    problems = {}
+    for m in mutations:
+        for node in m.tests:
+            if not (root / node.split("::")[0]).is_file():
+                problems[m.id] = f"test file of {node!r} not found"
+    return problems
+
+
+def make_copy(root: pathlib.Path, dest: pathlib.Path) -> pathlib.Path:
+    """Copy the package, tests, scenarios and pyproject.toml of ``root`` into ``dest`` (no .pyc files;
+    numba's cache files are kept so the compiled kernels are not rebuilt)."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in COPIED:
+        src = root / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns("*.pyc", ".pytest_cache"))
+        elif src.exists():
+            shutil.copy2(src, dest / name)
+    return dest
+
+
+def _env(copy_root: pathlib.Path) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(PYTHONPATH=str(copy_root), PYTHONDONTWRITEBYTECODE="1", MPLBACKEND="Agg", DRAKE_ALLOW_NETWORK="none",
+               OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    return env
+
+
+def check_import_location(copy_root: pathlib.Path) -> None:
+    """The copy, not the working tree nor the editable install, is what the tests import."""
+    code = "import tiltrotor_drake; print(tiltrotor_drake.__file__)"
+    out = subprocess.run([sys.executable, "-c", code], cwd=copy_root, env=_env(copy_root), capture_output=True,
+                         text=True, timeout=120, check=True).stdout.strip()
+    if not pathlib.Path(out).resolve().is_relative_to(copy_root.resolve()):
+        raise RuntimeError(f"the copy in {copy_root} imports tiltrotor_drake from {out}")
+
+
+def run_pytest(copy_root: pathlib.Path, tests: tuple[str, ...], timeout: float = TIMEOUT_S) -> tuple[int, str, float]:
+    """Run ``tests`` in the copy, stopping at the first failure; (return code, output, seconds); rc −1: timeout."""
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-rf", "--no-header", *tests]
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, cwd=copy_root, env=_env(copy_root), capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as err:
+        out = err.stdout.decode() if isinstance(err.stdout, bytes) else (err.stdout or "")
+        return -1, out, time.perf_counter() - t0
+    return proc.returncode, proc.stdout + proc.stderr, time.perf_counter() - t0
+
+
+def first_failure(output: str) -> str:
+    """The node id of the first failing test in pytest's ``-rf`` summary."""
+    match = re.search(r"^(?:FAILED|ERROR) (\S+)", output, flags=re.MULTILINE)
+    return match.group(1) if match else ""
+
+
+def apply(copy_root: pathlib.Path, m: Mutation) -> str:
+    """Write the mutated file into the copy; return the original text (to restore)."""
+    path = copy_root / m.file
+    text = path.read_text()
+    if text.count(m.original) != 1:
+        raise ValueError(f"{m.id}: original snippet found {text.count(m.original)} times in {m.file}")
+    path.write_text(text.replace(m.original, m.replacement, 1))
+    return text
+
+
+def run_mutation(copy_root: pathlib.Path, m: Mutation, timeout: float = TIMEOUT_S) -> Outcome:
+    """Apply ``m`` to the copy, run its tests, restore the file."""
+    path = copy_root / m.file
+    try:
+        text = apply(copy_root, m)
+    except ValueError as err:
+        return Outcome(m, "missing", detail=str(err))
+    try:
+        rc, output, seconds = run_pytest(copy_root, m.tests, timeout)
+    finally:
+        path.write_text(text)
+    if rc == 1:
+        return Outcome(m, "killed", first_failure(output) or "(failed)", seconds)
+    if rc == 0:
+        return Outcome(m, "survived", seconds=seconds)
+    if rc == -1:
+        return Outcome(m, "timeout", seconds=seconds, detail=f"no result within {timeout:g} s")
+    return Outcome(m, "error", seconds=seconds, detail=f"pytest exit code {rc}: " + output.strip().splitlines()[-1:][0]
+                   if output.strip() else f"pytest exit code {rc}")
+
+
+def run_all(mutations: list[Mutation], root: pathlib.Path = ROOT, jobs: int = 1, baseline: bool = True,
+            timeout: float = TIMEOUT_S, log=print) -> list[Outcome]:
+    """Run every mutation (``jobs`` copies in parallel); the baseline first unless ``baseline`` is False."""
+    problems = snippet_problems(root, mutations) | test_files_missing(root, mutations)
+    outcomes: dict[str, Outcome] = {i: Outcome(next(m for m in mutations if m.id == i), "missing", detail=d)
+                                    for i, d in problems.items()}
+    todo = [m for m in mutations if m.id not in problems]
+    with tempfile.TemporaryDirectory(prefix="tiltrotor-mutation-") as tmp:
+        copies = [make_copy(root, pathlib.Path(tmp) / f"copy{j}") for j in range(max(1, min(jobs, len(todo) or 1)))]
+        check_import_location(copies[0])
+        if baseline and todo:
+            union = tuple(dict.fromkeys(t for m in todo for t in m.tests))
+            rc, output, seconds = run_pytest(copies[0], union, timeout=max(timeout, 60.0 * len(union)))
+            log(f"baseline: {len(union)} test ids, exit code {rc}, {seconds:.1f} s")
+            if rc != 0:
+                raise RuntimeError("the unmutated copy fails its tests, nothing can be concluded:\n"
+                                   + "\n".join(output.strip().splitlines()[-15:]))
+        free = list(copies)
+
+        def worker(m: Mutation) -> Outcome:
+            copy_root = free.pop()
+            try:
+                return run_mutation(copy_root, m, timeout)
+            finally:
+                free.append(copy_root)
+
+        with concurrent.futures.ThreadPoolExecutor(max_workers=len(copies)) as pool:
+            for outcome in pool.map(worker, todo):
+                outcomes[outcome.mutation.id] = outcome
+                log(f"{outcome.mutation.id}: {outcome.status} {outcome.killer or outcome.detail} ({outcome.seconds:.1f} s)")
+    return [outcomes[m.id] for m in mutations]
+
+
+def markdown(outcomes: list[Outcome]) -> str:
+    """The mutation table (mutation → killing test) and the score."""
+    lines = ["| mutation | file | what it breaks | status | killed by |", "|---|---|---|---|---|"]
+    for o in outcomes:
+        lines.append(f"| `{o.mutation.id}` | {o.mutation.file} | {o.mutation.why} | {o.status} | "
+                     f"{('`' + o.killer + '`') if o.killer else o.detail} |")
+    killed = sum(o.status == "killed" for o in outcomes)
+    lines += ["", f"Mutation score: {killed}/{len(outcomes)} killed ({100.0 * killed / max(1, len(outcomes)):.0f} %)."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m tests.mutation.harness", description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="*", default=None, help="mutation ids to run (default: all)")
+    parser.add_argument("--jobs", type=int, default=1, help="copies run in parallel (default 1)")
+    parser.add_argument("--list", action="store_true", help="list the mutations and check their snippets, run nothing")
+    parser.add_argument("--no-baseline", action="store_true", help="skip the unmutated run of the tests")
+    parser.add_argument("--markdown", default=None, help="also write the table to this file")
+    args = parser.parse_args(argv)
+    mutations = load_mutations()
+    if args.only:
+        unknown = set(args.only) - {m.id for m in mutations}
+        if unknown:
+            print(f"unknown mutation ids: {sorted(unknown)}", file=sys.stderr)
+            return 2
+        mutations = [m for m in mutations if m.id in args.only]
+    if args.list:
+        problems = snippet_problems(ROOT, mutations) | test_files_missing(ROOT, mutations)
+        for m in mutations:
+            print(f"{m.id:32s} {m.file:40s} {problems.get(m.id, 'ok')}")
+        return 1 if problems else 0
+    t0 = time.perf_counter()
+    outcomes = run_all(mutations, jobs=args.jobs, baseline=not args.no_baseline)
+    text = markdown(outcomes)
+    print(text)
+    print(f"{time.perf_counter() - t0:.0f} s wall")
+    if args.markdown:
+        pathlib.Path(args.markdown).write_text(text)
+    return 0 if all(o.status == "killed" for o in outcomes) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,334 @@
+# Curated mutations of the layers between the math (issue 15); run by tests/mutation/harness.py.
+# Each: id, file (from the repository root), original (an exact snippet, found once), replacement,
+# tests (pytest node ids that must fail: keep them few and fast), why (the bug it stands for).
+# After a refactor, re-target an entry by editing file/original; a stale snippet fails the check.
+
+# ------------------------------------------------------------------ metrics
+- id: metrics-load-swing-gamma1-only
+  file: tiltrotor_drake/experiments/metrics.py
+  original: '"max_load_swing_rad": float(np.sqrt(e1**2 + e2**2).max(initial=0.0)),'
+  replacement: '"max_load_swing_rad": float(np.sqrt(e1**2).max(initial=0.0)),'
+  tests: [tests/test_metrics_frames.py]
+  why: load-swing metric uses γ₁ only
+- id: metrics-load-angle-gamma1-only
+  file: tiltrotor_drake/experiments/metrics.py
+  original: np.clip(np.cos(g1) * np.cos(g2), -1, 1)
+  replacement: np.clip(np.cos(g1), -1, 1)
+  tests: [tests/test_metrics_frames.py]
+  why: angle from the vertical ignores γ₂
+- id: metrics-fallback-steps-zero
+  file: tiltrotor_drake/experiments/metrics.py
+  original: out["fallback_steps"] = int((levels > 0).sum())
+  replacement: out["fallback_steps"] = 0
+  tests: [tests/test_metrics_frames.py]
+  why: fallback_steps forced to 0
+- id: metrics-fallback-level-3-dropped
+  file: tiltrotor_drake/experiments/metrics.py
+  original: 'for level in range(1, 4):'
+  replacement: 'for level in range(1, 3):'
+  tests: [tests/test_metrics_frames.py]
+  why: level-3 fallbacks (LQR) not counted
+- id: metrics-qp-failures-off-by-one
+  file: tiltrotor_drake/experiments/metrics.py
+  original: (status >= _QP_FAILED).sum()
+  replacement: (status > _QP_FAILED).sum()
+  tests: [tests/test_metrics_frames.py]
+  why: infeasible QPs not counted as failures
+- id: metrics-p95-is-p90
+  file: tiltrotor_drake/experiments/metrics.py
+  original: np.percentile(t, 95)
+  replacement: np.percentile(t, 90)
+  tests: [tests/test_metrics_frames.py]
+  why: wrong solve-time percentile
+- id: metrics-bounds-ignored
+  file: tiltrotor_drake/experiments/metrics.py
+  original: out.update(input_violations(frame, bounds))
+  replacement: out.update(input_violations(frame))
+  tests: [tests/test_metrics_frames.py]
+  why: violations always counted against 0–17 N, ±2 N·m
+- id: metrics-duration-from-zero
+  file: tiltrotor_drake/experiments/metrics.py
+  original: float(frame["time"].iloc[-1] - frame["time"].iloc[0])
+  replacement: float(frame["time"].iloc[-1])
+  tests: [tests/test_metrics_frames.py]
+  why: duration is the end time
+- id: metrics-state-violations-last-only
+  file: tiltrotor_drake/experiments/metrics.py
+  original: count += int((ex > 0).sum())
+  replacement: count = int((ex > 0).sum())
+  tests: [tests/test_metrics_frames.py]
+  why: state-box violations counted for the last state only
+- id: metrics-mse-without-reference
+  file: tiltrotor_drake/experiments/metrics.py
+  original: (frame[c].to_numpy() - frame[f"{c}_ref"].to_numpy()) ** 2
+  replacement: frame[c].to_numpy() ** 2
+  tests: [tests/test_metrics.py::test_mse_closed_forms]
+  why: MSE of the state instead of the error
+
+# ------------------------------------------------------------------ simulate (divergence monitor)
+- id: simulate-monitor-raises
+  file: tiltrotor_drake/experiments/simulate.py
+  original: |2-
+                stop.update(status="diverged", reason=f"position {dev:.1f} m from the reference at t = {t:.3f} s")
+                return EventStatus.ReachedTermination(diagram, stop["reason"])
+  replacement: |2-
+                stop.update(status="diverged", reason=f"position {dev:.1f} m from the reference at t = {t:.3f} s")
+                raise RuntimeError(stop["reason"])
+  tests: [tests/test_divergence.py::test_position_limit]
+  why: divergence monitor raises instead of reporting `diverged`
+- id: simulate-position-limit-30m
+  file: tiltrotor_drake/experiments/simulate.py
+  original: DIVERGED_POSITION_M = 25.0
+  replacement: DIVERGED_POSITION_M = 30.0
+  tests: [tests/test_divergence.py::test_position_limit]
+  why: position limit not the documented 25 m
+- id: simulate-angle-limit-3rad
+  file: tiltrotor_drake/experiments/simulate.py
+  original: DIVERGED_ANGLE_RAD = 2.5
+  replacement: DIVERGED_ANGLE_RAD = 3.0
+  tests: [tests/test_divergence.py::test_angle_limit]
+  why: angle limit not the documented 2.5 rad
+- id: simulate-load-angles-unmonitored
+  file: tiltrotor_drake/experiments/simulate.py
+  original: x[[3, 4, 6, 7, 8, 9]]
+  replacement: x[[3, 4, 6, 7]]
+  tests: [tests/test_divergence.py::test_angle_limit]
+  why: a load swinging over the top is not a divergence
+- id: simulate-altitude-unmonitored
+  file: tiltrotor_drake/experiments/simulate.py
+  original: dev = float(np.abs(x[:3] - ref).max())
+  replacement: dev = float(np.abs(x[:2] - ref[:2]).max())
+  tests: [tests/test_divergence.py::test_position_limit]
+  why: a falling vehicle is never stopped
+- id: simulate-metrics-default-bounds
+  file: tiltrotor_drake/experiments/simulate.py
+  original: compute_metrics(frame, input_bounds(scenario))
+  replacement: compute_metrics(frame)
+  tests: [tests/test_closed_loop_wiring.py::test_metrics_count_violations_against_the_scenario_bounds]
+  why: a run's violations ignore its actuator bounds
+- id: simulate-timeout-is-diverged
+  file: tiltrotor_drake/experiments/simulate.py
+  original: stop.update(status="timeout"
+  replacement: stop.update(status="diverged"
+  tests: [tests/test_simulate.py::test_wall_time_limit]
+  why: wall-clock stop reported as divergence
+
+# ------------------------------------------------------------------ closed-loop builder
+- id: closed-loop-torque-saturation-17
+  file: tiltrotor_drake/systems/closed_loop.py
+  original: |2-
+            lower = np.array([a.thrust_min, a.thrust_min, -a.torque_max, -a.torque_max])
+            upper = np.array([a.thrust_max, a.thrust_max, a.torque_max, a.torque_max])
+  replacement: |2-
+            lower = np.array([a.thrust_min, a.thrust_min, -a.thrust_max, -a.thrust_max])
+            upper = np.array([a.thrust_max, a.thrust_max, a.thrust_max, a.thrust_max])
+  tests: [tests/test_closed_loop_wiring.py::test_saturation_clips_every_input_at_the_scenario_bounds]
+  why: torque saturation at ±17 N·m instead of ±torque_max
+- id: closed-loop-mpc-default-input-bounds
+  file: tiltrotor_drake/systems/closed_loop.py
+  original: '            **_input_settings(scenario),'
+  replacement: ''
+  tests: [tests/test_closed_loop_wiring.py::test_mpc_plans_and_applies_inputs_within_the_scenario_bounds]
+  why: the defect of issue 15 (MPC plans with 0–17 N, ±2 N·m)
+- id: closed-loop-step-arguments-swapped
+  file: tiltrotor_drake/systems/closed_loop.py
+  original: DisturbanceStep(s.dof, s.time, s.value)
+  replacement: DisturbanceStep(s.dof, s.value, s.time)
+  tests: [tests/test_closed_loop_wiring.py::test_disturbance_source_follows_the_scenario]
+  why: step time and value swapped
+- id: closed-loop-gust-arguments-swapped
+  file: tiltrotor_drake/systems/closed_loop.py
+  original: WindGust(g.dof, g.start, g.duration, g.value)
+  replacement: WindGust(g.dof, g.start, g.value, g.duration)
+  tests: [tests/test_closed_loop_wiring.py::test_disturbance_source_follows_the_scenario]
+  why: gust duration and peak swapped
+- id: closed-loop-initial-velocity-ignored
+  file: tiltrotor_drake/systems/closed_loop.py
+  original: x0[10:13] = np.asarray(ini.velocity, dtype=float)
+  replacement: x0[10:13] = 0.0
+  tests: [tests/test_closed_loop_wiring.py::test_initial_state_takes_position_velocity_and_load_offset]
+  why: initial.velocity ignored
+
+# ------------------------------------------------------------------ scenarios
+- id: scenarios-cable-length-scale-ignored
+  file: tiltrotor_drake/experiments/scenarios.py
+  original: cable_length=params.cable_length * self.cable_length_scale,
+  replacement: cable_length=params.cable_length,
+  tests: [tests/test_uncertainty_scales.py]
+  why: cable_length_scale ignored
+- id: scenarios-m3-unscaled
+  file: tiltrotor_drake/experiments/scenarios.py
+  original: m3=params.m3 * self.mass_scale,
+  replacement: m3=params.m3,
+  tests: [tests/test_uncertainty_scales.py]
+  why: left rotor mass not scaled
+- id: scenarios-load-inertia-unscaled
+  file: tiltrotor_drake/experiments/scenarios.py
+  original: I4=s(params.I4, self.load_mass_scale),
+  replacement: I4=params.I4,
+  tests: [tests/test_uncertainty_scales.py]
+  why: load inertia not scaled with its mass
+- id: scenarios-inertia-scaled-by-mass
+  file: tiltrotor_drake/experiments/scenarios.py
+  original: I2=s(params.I2, self.inertia_scale),
+  replacement: I2=s(params.I2, self.mass_scale),
+  tests: [tests/test_uncertainty_scales.py]
+  why: a rotor inertia follows the mass scale
+
+# ------------------------------------------------------------------ sweep
+- id: sweep-status-forced-ok
+  file: tiltrotor_drake/experiments/sweep.py
+  original: 'row.update({"status": results.status, "reason": results.reason})'
+  replacement: 'row.update({"status": "ok", "reason": results.reason})'
+  tests: [tests/test_sweep_cli.py::test_sweep_command_with_one_diverging_case_among_good_ones]
+  why: a diverged case reported ok
+- id: sweep-one-seed-for-all-samples
+  file: tiltrotor_drake/experiments/sweep.py
+  original: scenario["seed"] = int(spec.seed * 100003 + sample)
+  replacement: scenario["seed"] = int(spec.seed)
+  tests: [tests/test_sweep_cli.py::test_cases_get_their_own_seed_and_values]
+  why: every sample draws the same sensor noise
+- id: sweep-list-inputs-collapsed
+  file: tiltrotor_drake/experiments/sweep.py
+  original: row[f"in:{path}[{i}]"] = v
+  replacement: row[f"in:{path}"] = v
+  tests: [tests/test_sweep_cli.py::test_run_case_turns_any_error_into_a_row]
+  why: list-valued inputs overwrite each other
+- id: sweep-case-errors-escape
+  file: tiltrotor_drake/experiments/sweep.py
+  original: 'except Exception as err:  # a broken case must not stop the sweep'
+  replacement: 'except RuntimeError as err:  # a broken case must not stop the sweep'
+  tests: [tests/test_sweep_cli.py::test_run_case_turns_any_error_into_a_row]
+  why: an invalid case raises on the worker instead of becoming a row
+- id: sweep-resume-reruns-everything
+  file: tiltrotor_drake/experiments/sweep.py
+  original: todo = [c for c in cases if c["case_id"] not in done]
+  replacement: todo = list(cases)
+  tests: [tests/test_sweep.py::test_resume_runs_only_missing_cases]
+  why: resuming recomputes finished cases
+- id: sweep-summary-counts-failures-as-ok
+  file: tiltrotor_drake/experiments/sweep.py
+  original: '        ok = group[group["status"] == "ok"]'
+  replacement: '        ok = group'
+  tests: [tests/test_sweep_cli.py::test_sweep_command_with_one_diverging_case_among_good_ones]
+  why: summary.md success rate always 100 %
+- id: sweep-summary-best-as-worst
+  file: tiltrotor_drake/experiments/sweep.py
+  original: sort_values("position_mse", ascending=False)
+  replacement: sort_values("position_mse", ascending=True)
+  tests: [tests/test_sweep_cli.py::test_sweep_command_with_one_diverging_case_among_good_ones]
+  why: summary.md lists the best cases as the worst
+- id: sweep-scheduler-ignored
+  file: tiltrotor_drake/experiments/sweep.py
+  original: scheduler=args.scheduler,
+  replacement: scheduler=None,
+  tests: [tests/test_sweep_cli.py::test_sweep_command_passes_the_scheduler_and_workers_on]
+  why: --scheduler silently runs a LocalCluster
+- id: sweep-same-draw-every-sample
+  file: tiltrotor_drake/experiments/sweep.py
+  original: rng = np.random.default_rng([spec.seed, sample])
+  replacement: rng = np.random.default_rng(spec.seed)
+  tests: [tests/test_sweep.py::test_same_seed_same_cases]
+  why: every sample draws the same values
+
+# ------------------------------------------------------------------ sensing, estimation, link wiring
+- id: sensor-loop-imu-stds-swapped
+  file: tiltrotor_drake/systems/sensor_loop.py
+  original: ImuModel(s.imu.rate_hz, s.imu.attitude_std, s.imu.gyro_std, s.imu.gyro_bias_std)
+  replacement: ImuModel(s.imu.rate_hz, s.imu.gyro_std, s.imu.attitude_std, s.imu.gyro_bias_std)
+  tests: [tests/test_closed_loop_wiring.py::test_sensor_models_take_every_scenario_field]
+  why: IMU attitude and gyro noise swapped
+- id: sensor-loop-sonar-quantization-variance
+  file: tiltrotor_drake/systems/sensor_loop.py
+  original: s.sonar.resolution**2 / 12.0
+  replacement: s.sonar.resolution**2 / 6.0
+  tests: [tests/test_closed_loop_wiring.py::test_estimator_is_tuned_to_the_scenario]
+  why: estimator's sonar variance not noise ⊕ uniform quantization
+- id: sensor-loop-walk-groups
+  file: tiltrotor_drake/systems/sensor_loop.py
+  original: '[e.disturbance_walk] * 3 + [e.angular_disturbance_walk] * 5'
+  replacement: '[e.disturbance_walk] * 5 + [e.angular_disturbance_walk] * 3'
+  tests: [tests/test_closed_loop_wiring.py::test_estimator_is_tuned_to_the_scenario]
+  why: force walk applied to φ, θ
+- id: sensor-loop-latency-jitter-swapped
+  file: tiltrotor_drake/systems/sensor_loop.py
+  original: latency=k.latency, jitter=k.jitter
+  replacement: latency=k.jitter, jitter=k.latency
+  tests: [tests/test_closed_loop_wiring.py::test_link_settings_take_every_scenario_field]
+  why: link latency and jitter swapped
+- id: estimation-translation-cross-term-x10
+  file: tiltrotor_drake/sensing/estimation.py
+  original: block = np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]) * q
+  replacement: block = np.array([[dt**3 / 3, 10 * dt**2 / 2], [10 * dt**2 / 2, dt]]) * q
+  tests: [tests/test_estimation.py::test_zoh_and_translation_model_match_the_double_integrator]
+  why: a cross term of the process noise × 10
+- id: estimation-walk-not-squared
+  file: tiltrotor_drake/sensing/estimation.py
+  original: np.asarray(disturbance_walk, dtype=float) ** 2 * np.ones(nq)
+  replacement: np.asarray(disturbance_walk, dtype=float) * np.ones(nq)
+  tests: [tests/test_estimator_noise.py]
+  why: random-walk intensity used as a variance
+- id: sensing-sonar-rate-channel
+  file: tiltrotor_drake/sensing/sensors.py
+  original: return x[[12]]
+  replacement: return x[[2]]
+  tests: [tests/test_sensor_models.py::test_exact_rate_is_the_derivative_of_the_value]
+  why: continuous sonar's rate channel reads z instead of ż
+- id: sensing-quantize-floor
+  file: tiltrotor_drake/sensing/sensors.py
+  original: np.round(v / resolution) * resolution
+  replacement: np.floor(v / resolution) * resolution
+  tests: [tests/test_sensor_models.py::test_quantize_rounds_to_the_nearest_step]
+  why: quantization biased by half a step
+- id: sensing-noise-streams-shared
+  file: tiltrotor_drake/sensing/sensors.py
+  original: '[int(seed) & 0xFFFFFFFF, kind.value, int(sample) & 0xFFFFFFFFFFFF]'
+  replacement: '[int(seed) & 0xFFFFFFFF, int(sample) & 0xFFFFFFFFFFFF]'
+  tests: [tests/test_sensor_models.py::test_each_sensor_has_its_own_noise_stream]
+  why: all sensors draw the same noise stream
+
+# ------------------------------------------------------------------ disturbances
+- id: disturbances-step-on-after-its-time
+  file: tiltrotor_drake/systems/disturbances.py
+  original: 'if t >= s.time:'
+  replacement: 'if t > s.time:'
+  tests: [tests/test_closed_loop_wiring.py::test_disturbance_source_follows_the_scenario]
+  why: a step is off at its switch time
+- id: disturbances-steps-do-not-add
+  file: tiltrotor_drake/systems/disturbances.py
+  original: out[s.index] += s.value
+  replacement: out[s.index] = s.value
+  tests: [tests/test_closed_loop_wiring.py::test_disturbance_source_follows_the_scenario]
+  why: Table 4 steps on one coordinate do not accumulate
+
+# ------------------------------------------------------------------ MPC wrapper
+- id: mpc-wrapper-extrapolation-off-by-one
+  file: tiltrotor_drake/systems/mpc_controller.py
+  original: tau = sample_time * np.arange(1, horizon + 1)[:, None]
+  replacement: tau = sample_time * np.arange(0, horizon)[:, None]
+  tests: [tests/test_reference_extrapolation.py]
+  why: extrapolate_reference off by one sample
+- id: mpc-wrapper-yaw-not-extrapolated
+  file: tiltrotor_drake/systems/mpc_controller.py
+  original: out[:, 5] += x_r[15] * tau[:, 0]
+  replacement: out[:, 5] += 0.0 * tau[:, 0]
+  tests: [tests/test_reference_extrapolation.py::test_constant_acceleration_is_extrapolated_exactly]
+  why: ψ held over the horizon
+- id: mpc-wrapper-trajectory-off-by-one
+  file: tiltrotor_drake/systems/mpc_controller.py
+  original: for s in samples[1:]])
+  replacement: for s in samples[:-1]])
+  tests: [tests/test_reference_extrapolation.py::test_controller_samples_the_trajectory_at_k_plus_i]
+  why: the sampled horizon reference starts at k instead of k+1
+- id: mpc-wrapper-previous-input-forgotten
+  file: tiltrotor_drake/systems/mpc_controller.py
+  original: new_memory[4:8] = step.u_error
+  replacement: new_memory[4:8] = 0.0
+  tests: ["tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[i_ssmpc-nominal]"]
+  why: I-SSMPC forgets ũ(k−1)
+- id: mpc-wrapper-integral-frozen
+  file: tiltrotor_drake/systems/mpc_controller.py
+  original: new_memory[0:4] = self.mpc.next_integral(x_error, step.u_error)
+  replacement: new_memory[0:4] = xi
+  tests: ["tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[ni_ssmpc-nominal]"]
+  why: the integral states never integrate

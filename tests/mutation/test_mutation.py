@@ -1,0 +1,62 @@
+"""The mutation check in CI (issue 15): every curated mutation of the wiring layers is killed by its tests.
+
+The full run (`test_every_mutation_is_killed`) takes a few minutes; `python -m tests.mutation.harness`
+runs it by hand and prints the table.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+import pytest
+
+from tests.mutation import harness
+
+MUTATIONS = harness.load_mutations()
+#: The layers issue 15 asks the mutations to cover, by the package folder or module they live in.
+LAYERS = ("experiments/metrics.py", "experiments/scenarios.py", "systems/closed_loop.py", "experiments/simulate.py",
+          "experiments/sweep.py", "sensing/", "systems/mpc_controller.py")
+
+
+def test_every_mutation_still_applies_to_the_code():
+    """A snippet moved or rewritten by a refactor fails here, at once, instead of silently testing nothing."""
+    assert len(MUTATIONS) >= 25
+    problems = harness.snippet_problems(harness.ROOT, MUTATIONS) | harness.test_files_missing(harness.ROOT, MUTATIONS)
+    assert not problems, "re-target these entries of tests/mutation/mutations.yaml: " + repr(problems)
+    for layer in LAYERS:
+        assert any(layer in m.file for m in MUTATIONS), f"no mutation in {layer}"
+
+
+def test_malformed_entries_are_rejected(tmp_path):
+    path = tmp_path / "m.yaml"
+    path.write_text("- {id: a, file: f.py, original: x, replacement: x, tests: [t.py]}\n")
+    with pytest.raises(ValueError, match="replacement equals original"):
+        harness.load_mutations(path)
+    path.write_text("- {id: a, file: f.py, original: x, replacement: y, tests: t.py}\n")
+    with pytest.raises(ValueError, match="tests"):
+        harness.load_mutations(path)
+
+
+@pytest.mark.slow
+def test_harness_reports_survivors_and_stale_snippets():
+    """The harness itself: a harmless edit survives, a stale snippet is 'missing', a real bug is killed."""
+    base = next(m for m in MUTATIONS if m.id == "metrics-mse-without-reference")
+    harmless = dataclasses.replace(base, id="harmless", replacement=base.original + " + 0.0")  # same values
+    stale = dataclasses.replace(base, id="stale", original=base.original + " + 1.0")
+    outcomes = {o.mutation.id: o for o in harness.run_all([base, harmless, stale], baseline=False, log=lambda _: None)}
+    assert outcomes[base.id].status == "killed" and "test_mse_closed_forms" in outcomes[base.id].killer
+    assert outcomes["harmless"].status == "survived"
+    assert outcomes["stale"].status == "missing"
+    assert (harness.ROOT / base.file).read_text().count(base.original) == 1  # the working tree is untouched
+
+
+@pytest.mark.slow
+def test_every_mutation_is_killed(capsys):
+    outcomes = harness.run_all(MUTATIONS, jobs=2, log=lambda _: None)  # two copies: the 2 cores of CI
+    table = harness.markdown(outcomes)
+    with capsys.disabled():
+        print("\n" + table)
+    survivors = [f"{o.mutation.id}: {o.status} {o.detail}" for o in outcomes if o.status != "killed"]
+    assert not survivors, "\n".join(survivors)
+    assert pathlib.Path(harness.ROOT / "tiltrotor_drake").is_dir()
