@@ -20,10 +20,13 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import dataclasses
+import json
 import os
 import pathlib
 import re
+import select
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -37,6 +40,39 @@ MUTATIONS_YAML = pathlib.Path(__file__).with_name("mutations.yaml")
 #: they load, and pyproject.toml (pytest's markers and options).
 COPIED = ("tiltrotor_drake", "tests", "diagrams", "pyproject.toml")
 TIMEOUT_S = 240.0
+#: Third-party modules a fork server imports once, so that each test run only imports tiltrotor_drake
+#: (from the copy, fresh: the server never imports it) and the tests; importing these is most of a
+#: short pytest run's time.
+PRELOAD = ("numpy", "scipy.linalg", "scipy.sparse", "scipy.optimize", "pandas", "pyarrow.parquet", "yaml", "numba",
+           "matplotlib.pyplot", "pytest", "pydrake.systems.framework", "pydrake.systems.analysis",
+           "pydrake.systems.primitives", "pydrake.systems.scalar_conversion", "pydrake.multibody.plant",
+           "pydrake.multibody.tree", "pydrake.geometry", "pydrake.math", "pydrake.solvers", "pydrake.common.yaml",
+           "pydrake.autodiffutils")
+_SERVER = r"""
+import importlib, json, os, sys
+for name in sys.argv[1:]:
+    try:
+        importlib.import_module(name)
+    except Exception:
+        pass
+assert not any(m == "tiltrotor_drake" or m.startswith(("tiltrotor_drake.", "tests")) for m in sys.modules)
+print("ready", flush=True)
+for line in sys.stdin:
+    request = json.loads(line)
+    pid = os.fork()
+    if pid == 0:
+        fd = os.open(request["log"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        import pytest
+        code = pytest.main(request["args"])
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(int(code))
+    print(json.dumps({"pid": pid}), flush=True)
+    _, status = os.waitpid(pid, 0)
+    print(json.dumps({"rc": os.waitstatus_to_exitcode(status)}), flush=True)
+"""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,10 +176,63 @@ def check_import_location(copy_root: pathlib.Path) -> None:
         raise RuntimeError(f"the copy in {copy_root} imports tiltrotor_drake from {out}")
 
 
+PYTEST_ARGS = ("-x", "-q", "-p", "no:cacheprovider", "-rf", "--no-header")
+
+
+class ForkServer:
+    """A process in the copy that has imported :data:`PRELOAD` and forks one child per pytest run."""
+
+    def __init__(self, copy_root: pathlib.Path) -> None:
+        self.copy_root = copy_root
+        self.proc = subprocess.Popen([sys.executable, "-c", _SERVER, *PRELOAD], cwd=copy_root, env=_env(copy_root),
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        if self._read(600.0) != "ready":
+            self.close()
+            raise RuntimeError("the mutation fork server did not start")
+        self._runs = 0
+
+    def _read(self, timeout: float) -> str | None:
+        ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
+        return self.proc.stdout.readline().strip() if ready else None
+
+    def run(self, tests: tuple[str, ...], timeout: float) -> tuple[int, str]:
+        self._runs += 1
+        log = self.copy_root.parent / f"{self.copy_root.name}-run{self._runs}.log"
+        self.proc.stdin.write(json.dumps({"args": [*PYTEST_ARGS, *tests], "log": str(log)}) + "\n")
+        self.proc.stdin.flush()
+        pid = json.loads(self._read(60.0))["pid"]
+        reply = self._read(timeout)
+        timed_out = reply is None
+        if timed_out:
+            os.kill(pid, signal.SIGKILL)
+            reply = self._read(60.0)
+        rc = json.loads(reply)["rc"]
+        return (-1 if timed_out else rc), log.read_text() if log.exists() else ""
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.stdin.close()
+            try:
+                self.proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=10)
+
+
+_SERVERS: dict[pathlib.Path, ForkServer] = {}
+
+
 def run_pytest(copy_root: pathlib.Path, tests: tuple[str, ...], timeout: float = TIMEOUT_S) -> tuple[int, str, float]:
-    """Run ``tests`` in the copy, stopping at the first failure; (return code, output, seconds); rc −1: timeout."""
-    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-rf", "--no-header", *tests]
+    """Run ``tests`` in the copy, stopping at the first failure; (return code, output, seconds); rc −1: timeout.
+
+    Through the copy's fork server when one is running (:func:`run_all` starts them), else in a new interpreter.
+    """
     t0 = time.perf_counter()
+    server = _SERVERS.get(copy_root)
+    if server is not None:
+        rc, output = server.run(tests, timeout)
+        return rc, output, time.perf_counter() - t0
+    cmd = [sys.executable, "-m", "pytest", *PYTEST_ARGS, *tests]
     try:
         proc = subprocess.run(cmd, cwd=copy_root, env=_env(copy_root), capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired as err:
@@ -190,8 +279,9 @@ def run_mutation(copy_root: pathlib.Path, m: Mutation, timeout: float = TIMEOUT_
 
 
 def run_all(mutations: list[Mutation], root: pathlib.Path = ROOT, jobs: int = 1, baseline: bool = True,
-            timeout: float = TIMEOUT_S, log=print) -> list[Outcome]:
-    """Run every mutation (``jobs`` copies in parallel); the baseline first unless ``baseline`` is False."""
+            timeout: float = TIMEOUT_S, log=print, fork: bool = hasattr(os, "fork")) -> list[Outcome]:
+    """Run every mutation (``jobs`` copies in parallel); the baseline first unless ``baseline`` is False.
+    ``fork``: run the tests through a fork server per copy (POSIX; saves re-importing Drake for each run)."""
     problems = snippet_problems(root, mutations) | test_files_missing(root, mutations)
     outcomes: dict[str, Outcome] = {i: Outcome(next(m for m in mutations if m.id == i), "missing", detail=d)
                                     for i, d in problems.items()}
@@ -199,27 +289,42 @@ def run_all(mutations: list[Mutation], root: pathlib.Path = ROOT, jobs: int = 1,
     with tempfile.TemporaryDirectory(prefix="tiltrotor-mutation-") as tmp:
         copies = [make_copy(root, pathlib.Path(tmp) / f"copy{j}") for j in range(max(1, min(jobs, len(todo) or 1)))]
         check_import_location(copies[0])
-        if baseline and todo:
-            union = tuple(dict.fromkeys(t for m in todo for t in m.tests))
-            rc, output, seconds = run_pytest(copies[0], union, timeout=max(timeout, 60.0 * len(union)))
-            log(f"baseline: {len(union)} test ids, exit code {rc}, {seconds:.1f} s")
-            if rc != 0:
-                raise RuntimeError("the unmutated copy fails its tests, nothing can be concluded:\n"
-                                   + "\n".join(output.strip().splitlines()[-15:]))
-        free = list(copies)
-
-        def worker(m: Mutation) -> Outcome:
-            copy_root = free.pop()
-            try:
-                return run_mutation(copy_root, m, timeout)
-            finally:
-                free.append(copy_root)
-
-        with concurrent.futures.ThreadPoolExecutor(max_workers=len(copies)) as pool:
-            for outcome in pool.map(worker, todo):
-                outcomes[outcome.mutation.id] = outcome
-                log(f"{outcome.mutation.id}: {outcome.status} {outcome.killer or outcome.detail} ({outcome.seconds:.1f} s)")
+        if fork:
+            for copy_root in copies:
+                _SERVERS[copy_root] = ForkServer(copy_root)
+        try:
+            _run_copies(copies, todo, outcomes, baseline, timeout, log)
+        finally:
+            for copy_root in copies:
+                server = _SERVERS.pop(copy_root, None)
+                if server is not None:
+                    server.close()
     return [outcomes[m.id] for m in mutations]
+
+
+def _run_copies(copies: list[pathlib.Path], todo: list[Mutation], outcomes: dict[str, Outcome], baseline: bool,
+                timeout: float, log) -> None:
+    """The baseline on the first copy, then the mutations spread over the copies."""
+    if baseline and todo:
+        union = tuple(dict.fromkeys(t for m in todo for t in m.tests))
+        rc, output, seconds = run_pytest(copies[0], union, timeout=max(timeout, 60.0 * len(union)))
+        log(f"baseline: {len(union)} test ids, exit code {rc}, {seconds:.1f} s")
+        if rc != 0:
+            raise RuntimeError("the unmutated copy fails its tests, nothing can be concluded:\n"
+                               + "\n".join(output.strip().splitlines()[-15:]))
+    free = list(copies)
+
+    def worker(m: Mutation) -> Outcome:
+        copy_root = free.pop()
+        try:
+            return run_mutation(copy_root, m, timeout)
+        finally:
+            free.append(copy_root)
+
+    with concurrent.futures.ThreadPoolExecutor(max_workers=len(copies)) as pool:
+        for outcome in pool.map(worker, todo):
+            outcomes[outcome.mutation.id] = outcome
+            log(f"{outcome.mutation.id}: {outcome.status} {outcome.killer or outcome.detail} ({outcome.seconds:.1f} s)")
 
 
 def markdown(outcomes: list[Outcome]) -> str:
