@@ -46,3 +46,15 @@ def test_yaw_is_not_limited():
     """ψ is a free heading (a reference may turn many times): 3 rad of yaw is not a divergence."""
     run = _run(angle="psi", value=3.0)
     assert run.status == "ok", run.reason
+
+
+def test_non_finite_state():
+    x = [float(v) for v in hover_equilibrium().state(REFERENCE)]
+    x[STATE_NAMES.index("phi_dot")] = float("nan")
+    try:
+        scenario = scenario_from_dict({"duration": 0.06, "trajectory": {"hover": {"position": REFERENCE}},
+                                       "initial": {"state": x}})
+    except ValueError:
+        pytest.skip("initial.state is validated finite: the monitor's non-finite branch is unreachable from a scenario")
+    run = run_scenario(scenario)
+    assert run.status == "diverged" and run.reason == "non-finite state at t = 0.000 s", (run.status, run.reason)

@@ -332,3 +332,11 @@
   replacement: new_memory[0:4] = xi
   tests: ["tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[ni_ssmpc-nominal]"]
   why: the integral states never integrate
+
+# ------------------------------------------------------------------ added after the first full run
+- id: simulate-non-finite-unchecked
+  file: tiltrotor_drake/experiments/simulate.py
+  original: 'if not np.all(np.isfinite(x)):'
+  replacement: 'if False:'
+  tests: [tests/test_divergence.py::test_non_finite_state]
+  why: a NaN state is left to crash the plant (status failed) instead of stopping as diverged
