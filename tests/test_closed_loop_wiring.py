@@ -16,16 +16,17 @@ from tiltrotor_drake.systems.closed_loop import InitialState, MakeClosedLoopDiag
 TIGHT = {"thrust_min": 9.5, "thrust_max": 11.0, "torque_max": 0.05}
 LOWER = np.array([9.5, 9.5, -0.05, -0.05])
 UPPER = np.array([11.0, 11.0, 0.05, 0.05])
-#: A hover with an offset start and two opposite z steps: the loop asks for more and less than the bounds.
+#: A hover with an offset start and two opposite z steps (4 N down at 0.4 s, then 10 N up from 1.2 s): the loop
+#: asks for more and for less than the bounds on every input.
 HARD_HOVER = {
     "actuators": TIGHT, "trajectory": {"hover": {"position": [0, 0, 1]}},
     "initial": {"position": [0.4, -0.3, 0.8], "at_equilibrium": True, "load_offset": [0.1, -0.1]},
-    "disturbances": {"steps": [{"dof": "z", "value": -3.0, "time": 0.6}, {"dof": "z", "value": 6.0, "time": 1.0}]},
+    "disturbances": {"steps": [{"dof": "z", "value": -4.0, "time": 0.4}, {"dof": "z", "value": 14.0, "time": 1.2}]},
 }
 
 
 def _scenario(**changes):
-    data = {"duration": 1.5, **HARD_HOVER}
+    data = {"duration": 2.4, **HARD_HOVER}
     data.update(changes)
     return scenario_from_dict(data)
 
