@@ -85,6 +85,16 @@ class Mutation:
     replacement: str
     tests: tuple[str, ...]
     why: str = ""
+    #: (original, replacement) pairs for other known versions of the code (e.g. a branch not merged yet);
+    #: the first pair whose original occurs exactly once is applied.
+    alternatives: tuple[tuple[str, str], ...] = ()
+
+    def choose(self, text: str) -> tuple[str, str] | None:
+        """The (original, replacement) pair that applies to ``text``, or None."""
+        for original, replacement in ((self.original, self.replacement), *self.alternatives):
+            if text.count(original) == 1:
+                return original, replacement
+        return None
 
 
 @dataclasses.dataclass
@@ -117,9 +127,14 @@ def load_mutations(path: pathlib.Path = MUTATIONS_YAML) -> list[Mutation]:
         tests = entry["tests"]
         if isinstance(tests, str) or not tests:
             raise ValueError(f"{where}.tests: give a non-empty list of pytest node ids")
+        alternatives = []
+        for j, alt in enumerate(entry.get("alternatives", [])):
+            if set(alt) != {"original", "replacement"} or alt["original"] == alt["replacement"]:
+                raise ValueError(f"{where}.alternatives[{j}]: give a different original and replacement")
+            alternatives.append((alt["original"], alt["replacement"]))
         seen.add(entry["id"])
         out.append(Mutation(entry["id"], entry["file"], entry["original"], entry["replacement"], tuple(tests),
-                            entry.get("why", "")))
+                            entry.get("why", ""), tuple(alternatives)))
     return out
 
 
@@ -131,9 +146,10 @@ def snippet_problems(root: pathlib.Path, mutations: list[Mutation]) -> dict[str,
         if not path.is_file():
             problems[m.id] = f"{m.file}: no such file"
             continue
-        count = path.read_text().count(m.original)
-        if count != 1:
-            problems[m.id] = f"{m.file}: original snippet found {count} times (expected once)"
+        if m.choose(path.read_text()) is None:
+            count = path.read_text().count(m.original)
+            problems[m.id] = (f"{m.file}: original snippet found {count} times (expected once)"
+                              + (f", and none of its {len(m.alternatives)} alternatives once" if m.alternatives else ""))
     return problems
 
 
@@ -251,9 +267,10 @@ def apply(copy_root: pathlib.Path, m: Mutation) -> str:
     """Write the mutated file into the copy; return the original text (to restore)."""
     path = copy_root / m.file
     text = path.read_text()
-    if text.count(m.original) != 1:
+    pair = m.choose(text)
+    if pair is None:
         raise ValueError(f"{m.id}: original snippet found {text.count(m.original)} times in {m.file}")
-    path.write_text(text.replace(m.original, m.replacement, 1))
+    path.write_text(text.replace(pair[0], pair[1], 1))
     return text
 
 

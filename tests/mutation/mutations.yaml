@@ -94,12 +94,17 @@
   replacement: x[[3, 4, 6, 7]]
   tests: [tests/test_divergence.py::test_angle_limit]
   why: a load swinging over the top is not a divergence
+  alternatives:  # the speed branch (monitor every 0.1 s)
+    - {original: "_MONITORED_ANGLES = (3, 4, 6, 7, 8, 9)", replacement: "_MONITORED_ANGLES = (3, 4, 6, 7)"}
 - id: simulate-altitude-unmonitored
   file: tiltrotor_drake/experiments/simulate.py
   original: dev = float(np.abs(x[:3] - ref).max())
   replacement: dev = float(np.abs(x[:2] - ref[:2]).max())
   tests: [tests/test_divergence.py::test_position_limit]
   why: a falling vehicle is never stopped
+  alternatives:  # the speed branch
+    - original: dev = max(abs(float(x[0] - ref[0])), abs(float(x[1] - ref[1])), abs(float(x[2] - ref[2])))
+      replacement: dev = max(abs(float(x[0] - ref[0])), abs(float(x[1] - ref[1])))
 - id: simulate-metrics-default-bounds
   file: tiltrotor_drake/experiments/simulate.py
   original: compute_metrics(frame, input_bounds(scenario))
@@ -320,6 +325,8 @@
   replacement: for s in samples[:-1]])
   tests: [tests/test_reference_extrapolation.py::test_controller_samples_the_trajectory_at_k_plus_i]
   why: the sampled horizon reference starts at k instead of k+1
+  alternatives:  # the speed branch (a window of samples k…k+N shifted by one)
+    - {original: "return states[1:].copy(), accs[:-1].copy()", replacement: "return states[:-1].copy(), accs[:-1].copy()"}
 - id: mpc-wrapper-previous-input-forgotten
   file: tiltrotor_drake/systems/mpc_controller.py
   original: new_memory[4:8] = step.u_error
@@ -332,6 +339,9 @@
   replacement: new_memory[0:4] = xi
   tests: ["tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[ni_ssmpc-nominal]"]
   why: the integral states never integrate
+  alternatives:  # the envelope branch (integrals in the heading frame)
+    - original: new_memory[0:4] = heading.integral_to_world(self.mpc.next_integral(x_error, step.u_error), psi_r)
+      replacement: new_memory[0:4] = xi
 
 # ------------------------------------------------------------------ added after the first full run
 - id: simulate-non-finite-unchecked
@@ -340,3 +350,5 @@
   replacement: 'if False:'
   tests: [tests/test_divergence.py::test_non_finite_state]
   why: a NaN state is left to crash the plant (status failed) instead of stopping as diverged
+  alternatives:  # the speed branch
+    - {original: "if not math.isfinite(float(x.sum())):", replacement: "if False:"}
