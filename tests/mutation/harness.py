@@ -1,0 +1,389 @@
+"""A small mutation check of the layers between the math (issue 15).
+
+Each curated mutation in ``mutations.yaml`` names a file of the repository, an exact
+snippet of it, its replacement and the pytest node ids that must kill it. For each one
+the harness edits a *temporary copy* of the package (the working tree is never touched),
+runs those tests there with ``PYTHONPATH`` pointing at the copy, and records whether a
+test failed (killed) or all passed (survived). A snippet that no longer occurs exactly
+once is reported as ``missing``, so a refactor that moves the code makes the check fail
+loudly instead of silently testing nothing; re-target it by editing the YAML.
+
+Before any mutation the same tests run on the unmutated copy (the baseline): a test that
+already fails there cannot kill anything.
+
+``python -m tests.mutation.harness [--only ID ...] [--jobs N] [--list]`` prints the
+table (mutation → killing test) and exits non-zero unless every mutation was killed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import dataclasses
+import json
+import os
+import pathlib
+import re
+import select
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import yaml
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+MUTATIONS_YAML = pathlib.Path(__file__).with_name("mutations.yaml")
+#: What is copied next to the package: the tests (they import it), the scenario YAMLs
+#: they load, and pyproject.toml (pytest's markers and options).
+COPIED = ("tiltrotor_drake", "tests", "diagrams", "pyproject.toml")
+TIMEOUT_S = 240.0
+#: Third-party modules a fork server imports once, so that each test run only imports tiltrotor_drake
+#: (from the copy, fresh: the server never imports it) and the tests; importing these is most of a
+#: short pytest run's time.
+PRELOAD = ("numpy", "scipy.linalg", "scipy.sparse", "scipy.optimize", "pandas", "pyarrow.parquet", "yaml", "numba",
+           "matplotlib.pyplot", "pytest", "pydrake.systems.framework", "pydrake.systems.analysis",
+           "pydrake.systems.primitives", "pydrake.systems.scalar_conversion", "pydrake.multibody.plant",
+           "pydrake.multibody.tree", "pydrake.geometry", "pydrake.math", "pydrake.solvers", "pydrake.common.yaml",
+           "pydrake.autodiffutils")
+_SERVER = r"""
+import importlib, json, os, sys
+for name in sys.argv[1:]:
+    try:
+        importlib.import_module(name)
+    except Exception:
+        pass
+assert not any(m == "tiltrotor_drake" or m.startswith(("tiltrotor_drake.", "tests")) for m in sys.modules)
+print("ready", flush=True)
+for line in sys.stdin:
+    request = json.loads(line)
+    pid = os.fork()
+    if pid == 0:
+        fd = os.open(request["log"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        import pytest
+        code = pytest.main(request["args"])
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(int(code))
+    print(json.dumps({"pid": pid}), flush=True)
+    _, status = os.waitpid(pid, 0)
+    print(json.dumps({"rc": os.waitstatus_to_exitcode(status)}), flush=True)
+"""
+
+
+@dataclasses.dataclass(frozen=True)
+class Mutation:
+    """One curated mutation: replace ``original`` by ``replacement`` in ``file``; ``tests`` must fail."""
+
+    id: str
+    file: str
+    original: str
+    replacement: str
+    tests: tuple[str, ...]
+    why: str = ""
+    #: (original, replacement) pairs for other known versions of the code (e.g. a branch not merged yet);
+    #: the first pair whose original occurs exactly once is applied.
+    alternatives: tuple[tuple[str, str], ...] = ()
+
+    def choose(self, text: str) -> tuple[str, str] | None:
+        """The (original, replacement) pair that applies to ``text``, or None."""
+        for original, replacement in ((self.original, self.replacement), *self.alternatives):
+            if text.count(original) == 1:
+                return original, replacement
+        return None
+
+
+@dataclasses.dataclass
+class Outcome:
+    """``status``: killed, survived, missing (snippet not found once), error (collection/usage) or timeout."""
+
+    mutation: Mutation
+    status: str
+    killer: str = ""
+    seconds: float = 0.0
+    detail: str = ""
+
+
+def load_mutations(path: pathlib.Path = MUTATIONS_YAML) -> list[Mutation]:
+    """The mutations of ``path``; a malformed entry is a ValueError naming it."""
+    data = yaml.safe_load(path.read_text()) or []
+    out, seen = [], set()
+    for i, entry in enumerate(data):
+        where = f"{path.name}[{i}]"
+        missing = [k for k in ("id", "file", "original", "replacement", "tests") if k not in entry]
+        if missing:
+            raise ValueError(f"{where}: missing {', '.join(missing)}")
+        unknown = set(entry) - {f.name for f in dataclasses.fields(Mutation)}
+        if unknown:
+            raise ValueError(f"{where}: unknown keys {sorted(unknown)}")
+        if entry["id"] in seen:
+            raise ValueError(f"{where}.id: duplicate {entry['id']!r}")
+        if entry["original"] == entry["replacement"]:
+            raise ValueError(f"{where} ({entry['id']}): replacement equals original")
+        tests = entry["tests"]
+        if isinstance(tests, str) or not tests:
+            raise ValueError(f"{where}.tests: give a non-empty list of pytest node ids")
+        alternatives = []
+        for j, alt in enumerate(entry.get("alternatives", [])):
+            if set(alt) != {"original", "replacement"} or alt["original"] == alt["replacement"]:
+                raise ValueError(f"{where}.alternatives[{j}]: give a different original and replacement")
+            alternatives.append((alt["original"], alt["replacement"]))
+        seen.add(entry["id"])
+        out.append(Mutation(entry["id"], entry["file"], entry["original"], entry["replacement"], tuple(tests),
+                            entry.get("why", ""), tuple(alternatives)))
+    return out
+
+
+def snippet_problems(root: pathlib.Path, mutations: list[Mutation]) -> dict[str, str]:
+    """Mutation id → why it cannot be applied to ``root`` (file missing, snippet found ≠ 1 time)."""
+    problems = {}
+    for m in mutations:
+        path = root / m.file
+        if not path.is_file():
+            problems[m.id] = f"{m.file}: no such file"
+            continue
+        if m.choose(path.read_text()) is None:
+            count = path.read_text().count(m.original)
+            problems[m.id] = (f"{m.file}: original snippet found {count} times (expected once)"
+                              + (f", and none of its {len(m.alternatives)} alternatives once" if m.alternatives else ""))
+    return problems
+
+
+def test_files_missing(root: pathlib.Path, mutations: list[Mutation]) -> dict[str, str]:
+    """Mutation id → a named test file that does not exist."""
+    problems = {}
+    for m in mutations:
+        for node in m.tests:
+            if not (root / node.split("::")[0]).is_file():
+                problems[m.id] = f"test file of {node!r} not found"
+    return problems
+
+
+def make_copy(root: pathlib.Path, dest: pathlib.Path) -> pathlib.Path:
+    """Copy the package, tests, scenarios and pyproject.toml of ``root`` into ``dest`` (no .pyc files;
+    numba's cache files are kept so the compiled kernels are not rebuilt)."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in COPIED:
+        src = root / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns("*.pyc", ".pytest_cache"))
+        elif src.exists():
+            shutil.copy2(src, dest / name)
+    return dest
+
+
+def _env(copy_root: pathlib.Path) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(PYTHONPATH=str(copy_root), PYTHONDONTWRITEBYTECODE="1", MPLBACKEND="Agg", DRAKE_ALLOW_NETWORK="none",
+               OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    return env
+
+
+def check_import_location(copy_root: pathlib.Path) -> None:
+    """The copy, not the working tree nor the editable install, is what the tests import."""
+    code = "import tiltrotor_drake; print(tiltrotor_drake.__file__)"
+    out = subprocess.run([sys.executable, "-c", code], cwd=copy_root, env=_env(copy_root), capture_output=True,
+                         text=True, timeout=120, check=True).stdout.strip()
+    if not pathlib.Path(out).resolve().is_relative_to(copy_root.resolve()):
+        raise RuntimeError(f"the copy in {copy_root} imports tiltrotor_drake from {out}")
+
+
+PYTEST_ARGS = ("-x", "-q", "-p", "no:cacheprovider", "-rf", "--no-header")
+
+
+class ForkServer:
+    """A process in the copy that has imported :data:`PRELOAD` and forks one child per pytest run."""
+
+    def __init__(self, copy_root: pathlib.Path) -> None:
+        self.copy_root = copy_root
+        self.proc = subprocess.Popen([sys.executable, "-c", _SERVER, *PRELOAD], cwd=copy_root, env=_env(copy_root),
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        if self._read(600.0) != "ready":
+            self.close()
+            raise RuntimeError("the mutation fork server did not start")
+        self._runs = 0
+
+    def _read(self, timeout: float) -> str | None:
+        ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
+        return self.proc.stdout.readline().strip() if ready else None
+
+    def run(self, tests: tuple[str, ...], timeout: float) -> tuple[int, str]:
+        self._runs += 1
+        log = self.copy_root.parent / f"{self.copy_root.name}-run{self._runs}.log"
+        self.proc.stdin.write(json.dumps({"args": [*PYTEST_ARGS, *tests], "log": str(log)}) + "\n")
+        self.proc.stdin.flush()
+        pid = json.loads(self._read(60.0))["pid"]
+        reply = self._read(timeout)
+        timed_out = reply is None
+        if timed_out:
+            os.kill(pid, signal.SIGKILL)
+            reply = self._read(60.0)
+        rc = json.loads(reply)["rc"]
+        return (-1 if timed_out else rc), log.read_text() if log.exists() else ""
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.stdin.close()
+            try:
+                self.proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=10)
+
+
+_SERVERS: dict[pathlib.Path, ForkServer] = {}
+
+
+def run_pytest(copy_root: pathlib.Path, tests: tuple[str, ...], timeout: float = TIMEOUT_S) -> tuple[int, str, float]:
+    """Run ``tests`` in the copy, stopping at the first failure; (return code, output, seconds); rc −1: timeout.
+
+    Through the copy's fork server when one is running (:func:`run_all` starts them), else in a new interpreter.
+    """
+    t0 = time.perf_counter()
+    server = _SERVERS.get(copy_root)
+    if server is not None:
+        rc, output = server.run(tests, timeout)
+        return rc, output, time.perf_counter() - t0
+    cmd = [sys.executable, "-m", "pytest", *PYTEST_ARGS, *tests]
+    try:
+        proc = subprocess.run(cmd, cwd=copy_root, env=_env(copy_root), capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as err:
+        out = err.stdout.decode() if isinstance(err.stdout, bytes) else (err.stdout or "")
+        return -1, out, time.perf_counter() - t0
+    return proc.returncode, proc.stdout + proc.stderr, time.perf_counter() - t0
+
+
+def first_failure(output: str) -> str:
+    """The node id of the first failing test in pytest's ``-rf`` summary."""
+    match = re.search(r"^(?:FAILED|ERROR) (\S+)", output, flags=re.MULTILINE)
+    return match.group(1) if match else ""
+
+
+def apply(copy_root: pathlib.Path, m: Mutation) -> str:
+    """Write the mutated file into the copy; return the original text (to restore)."""
+    path = copy_root / m.file
+    text = path.read_text()
+    pair = m.choose(text)
+    if pair is None:
+        raise ValueError(f"{m.id}: original snippet found {text.count(m.original)} times in {m.file}")
+    path.write_text(text.replace(pair[0], pair[1], 1))
+    return text
+
+
+def run_mutation(copy_root: pathlib.Path, m: Mutation, timeout: float = TIMEOUT_S) -> Outcome:
+    """Apply ``m`` to the copy, run its tests, restore the file."""
+    path = copy_root / m.file
+    try:
+        text = apply(copy_root, m)
+    except ValueError as err:
+        return Outcome(m, "missing", detail=str(err))
+    try:
+        rc, output, seconds = run_pytest(copy_root, m.tests, timeout)
+    finally:
+        path.write_text(text)
+    if rc == 1:
+        return Outcome(m, "killed", first_failure(output) or "(failed)", seconds)
+    if rc == 0:
+        return Outcome(m, "survived", seconds=seconds)
+    if rc == -1:
+        return Outcome(m, "timeout", seconds=seconds, detail=f"no result within {timeout:g} s")
+    return Outcome(m, "error", seconds=seconds, detail=f"pytest exit code {rc}: " + output.strip().splitlines()[-1:][0]
+                   if output.strip() else f"pytest exit code {rc}")
+
+
+def run_all(mutations: list[Mutation], root: pathlib.Path = ROOT, jobs: int = 1, baseline: bool = True,
+            timeout: float = TIMEOUT_S, log=print, fork: bool = hasattr(os, "fork")) -> list[Outcome]:
+    """Run every mutation (``jobs`` copies in parallel); the baseline first unless ``baseline`` is False.
+    ``fork``: run the tests through a fork server per copy (POSIX; saves re-importing Drake for each run)."""
+    problems = snippet_problems(root, mutations) | test_files_missing(root, mutations)
+    outcomes: dict[str, Outcome] = {i: Outcome(next(m for m in mutations if m.id == i), "missing", detail=d)
+                                    for i, d in problems.items()}
+    todo = [m for m in mutations if m.id not in problems]
+    with tempfile.TemporaryDirectory(prefix="tiltrotor-mutation-") as tmp:
+        copies = [make_copy(root, pathlib.Path(tmp) / f"copy{j}") for j in range(max(1, min(jobs, len(todo) or 1)))]
+        check_import_location(copies[0])
+        if fork:
+            for copy_root in copies:
+                _SERVERS[copy_root] = ForkServer(copy_root)
+        try:
+            _run_copies(copies, todo, outcomes, baseline, timeout, log)
+        finally:
+            for copy_root in copies:
+                server = _SERVERS.pop(copy_root, None)
+                if server is not None:
+                    server.close()
+    return [outcomes[m.id] for m in mutations]
+
+
+def _run_copies(copies: list[pathlib.Path], todo: list[Mutation], outcomes: dict[str, Outcome], baseline: bool,
+                timeout: float, log) -> None:
+    """The baseline on the first copy, then the mutations spread over the copies."""
+    if baseline and todo:
+        union = tuple(dict.fromkeys(t for m in todo for t in m.tests))
+        rc, output, seconds = run_pytest(copies[0], union, timeout=max(timeout, 60.0 * len(union)))
+        log(f"baseline: {len(union)} test ids, exit code {rc}, {seconds:.1f} s")
+        if rc != 0:
+            raise RuntimeError("the unmutated copy fails its tests, nothing can be concluded:\n"
+                               + "\n".join(output.strip().splitlines()[-15:]))
+    free = list(copies)
+
+    def worker(m: Mutation) -> Outcome:
+        copy_root = free.pop()
+        try:
+            return run_mutation(copy_root, m, timeout)
+        finally:
+            free.append(copy_root)
+
+    with concurrent.futures.ThreadPoolExecutor(max_workers=len(copies)) as pool:
+        for outcome in pool.map(worker, todo):
+            outcomes[outcome.mutation.id] = outcome
+            log(f"{outcome.mutation.id}: {outcome.status} {outcome.killer or outcome.detail} ({outcome.seconds:.1f} s)")
+
+
+def markdown(outcomes: list[Outcome]) -> str:
+    """The mutation table (mutation → killing test) and the score."""
+    lines = ["| mutation | file | what it breaks | status | killed by |", "|---|---|---|---|---|"]
+    for o in outcomes:
+        lines.append(f"| `{o.mutation.id}` | {o.mutation.file} | {o.mutation.why} | {o.status} | "
+                     f"{('`' + o.killer + '`') if o.killer else o.detail} |")
+    killed = sum(o.status == "killed" for o in outcomes)
+    lines += ["", f"Mutation score: {killed}/{len(outcomes)} killed ({100.0 * killed / max(1, len(outcomes)):.0f} %)."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m tests.mutation.harness", description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="*", default=None, help="mutation ids to run (default: all)")
+    parser.add_argument("--jobs", type=int, default=1, help="copies run in parallel (default 1)")
+    parser.add_argument("--list", action="store_true", help="list the mutations and check their snippets, run nothing")
+    parser.add_argument("--no-baseline", action="store_true", help="skip the unmutated run of the tests")
+    parser.add_argument("--markdown", default=None, help="also write the table to this file")
+    args = parser.parse_args(argv)
+    mutations = load_mutations()
+    if args.only:
+        unknown = set(args.only) - {m.id for m in mutations}
+        if unknown:
+            print(f"unknown mutation ids: {sorted(unknown)}", file=sys.stderr)
+            return 2
+        mutations = [m for m in mutations if m.id in args.only]
+    if args.list:
+        problems = snippet_problems(ROOT, mutations) | test_files_missing(ROOT, mutations)
+        for m in mutations:
+            print(f"{m.id:32s} {m.file:40s} {problems.get(m.id, 'ok')}")
+        return 1 if problems else 0
+    t0 = time.perf_counter()
+    outcomes = run_all(mutations, jobs=args.jobs, baseline=not args.no_baseline)
+    text = markdown(outcomes)
+    print(text)
+    print(f"{time.perf_counter() - t0:.0f} s wall")
+    if args.markdown:
+        pathlib.Path(args.markdown).write_text(text)
+    return 0 if all(o.status == "killed" for o in outcomes) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
