@@ -39,6 +39,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tiltrotor_drake.control.fast_qp import FastQp
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
@@ -508,10 +509,23 @@ class _SsMpc:
             self._E = np.tile(np.diag(width), (n_state_samples, 1))  # ((N+T)·nc, nc), constant
             self._soft = make_qp_solver(settings.backend, self.nz + self._nx_c,
                                         self._input_rows + 2 * n_state_samples * self._nx_c, True, settings.qp)
+        self._fast = self._make_fast_qp()
+
+    def _make_fast_qp(self) -> FastQp:
+        """The hard QP's buffers and kernels (:mod:`.fast_qp`), sized once for this controller."""
+        s = self.settings
+        mode = 0 if not s.input_constraints else (2 if self._input_rows else 1)
+        return FastQp(self.design, self.N, self.M, N_ERROR, self._nx_c, self._T, self._time_varying, mode,
+                      self._input_row_matrix() if mode == 2 else None, self._Wu, self._x_lo, self._x_hi,
+                      self._u_lo, self._u_hi)
 
     # ------------------------------------------------------------------ per-controller hooks
     def _num_input_rows(self) -> int:
         return 0
+
+    def _input_row_matrix(self) -> NDArray[np.float64] | None:
+        """The constant rows of (4.19) on the decision vector (I-SSMPC with M > 1 only)."""
+        return None
 
     def _initial_state(self, x_error: NDArray[np.float64], u_error_prev: NDArray[np.float64] | None
                        ) -> NDArray[np.float64]:
@@ -701,16 +715,45 @@ class _SsMpc:
         return xi
 
     # ------------------------------------------------------------------ one sample
+    def _fast_inputs(self, x_error, u_ref, x_ref, acceleration, u_error_prev):
+        """The sample's vectors as float arrays, shapes checked like :meth:`qp_data` (no copies)."""
+        x_error = np.asarray(x_error, dtype=float)
+        if x_error.shape != (N_ERROR,):
+            raise ValueError(f"x_error must have {N_ERROR} entries, got shape {x_error.shape}")
+        u_ref = np.asarray(u_ref, dtype=float)
+        if u_ref.shape != (self.m,) and u_ref.shape != (self.M, self.m):
+            u_ref = _stack(u_ref, self.M, self.m, "u_ref")
+        x_ref = np.asarray(x_ref, dtype=float)
+        if x_ref.shape != (N_PHYSICAL,) and x_ref.shape != (self.N, N_PHYSICAL):
+            x_ref = _stack(x_ref, self.N, N_PHYSICAL, "x_ref")
+        acc = np.asarray(acceleration, dtype=float)
+        if acc.shape != (3,) and acc.shape != (self.N, 3):
+            if self._time_varying:
+                _stack(acc, self.N, 3, "acceleration")
+            raise ValueError(f"acceleration must have shape (3,) or ({self.N}, 3), got {acc.shape}")
+        return x_error, u_ref, x_ref, acc
+
     def _solve(self, x_error, u_ref, x_ref, acceleration, u_error_prev, plan: Plan | None) -> MpcStep:
         t0 = time.perf_counter()
-        data, P, f, c = self.qp_data(x_error, u_ref, x_ref, acceleration, u_error_prev)
-        x_error = np.asarray(x_error, dtype=float)
-        u_ref0 = np.asarray(u_ref, dtype=float)
-        u_ref0 = u_ref0 if u_ref0.ndim == 1 else u_ref0[0]
-        name = type(self).__name__
-        hard = self._hard.solve(data)
+        x_error, u_ref, x_ref, acc = self._fast_inputs(x_error, u_ref, x_ref, acceleration, u_error_prev)
+        fast = self._fast
+        c = fast.build(x_error, u_error_prev, u_ref, x_ref, acc)
+        u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
+        solve_fast = getattr(self._hard, "solve_fast", None)  # DAQP (a test may swap the solver)
+        if solve_fast is not None:
+            hard = solve_fast(fast)
+        else:
+            hard = self._hard.solve(fast.data)
+            if hard.success:
+                fast.check(hard.z, 0.0, 0.0)  # the predicted states P·z + f
         if hard.success:
-            return self._accept(FallbackLevel.HARD_QP, hard, None, data, P, f, c, hard.z, u_ref0, u_error_prev, t0)
+            moves = hard.z.reshape(self.M, self.m)
+            u_err = self._u_error_from_move(moves[0], u_error_prev)
+            return MpcStep(u_ref0 + u_err, u_err, FallbackLevel.HARD_QP, Plan(moves, 0), hard, None,
+                           fast.pred.reshape(self.N, self.n).copy(), hard.objective + c,
+                           time.perf_counter() - t0, hard.max_violation)
+        data, P, f = fast.data, fast.P, fast.f
+        name = type(self).__name__
         _log.info("%s: %s failed (%s: %s); trying %s", name, FallbackLevel.HARD_QP.name, hard.status.name,
                   hard.detail, FallbackLevel.SOFT_QP.name)
         soft = None
@@ -814,9 +857,12 @@ class IncrementalMpc(_SsMpc):
 
     def __init__(self, design: MpcDesign, settings: MpcSettings | None = None) -> None:
         super().__init__(design, settings)
-        # T_m of (3.19): block lower-triangular matrix of identities (M·4 × M·4).
+        self._Tm = self._input_row_matrix()
+
+    def _input_row_matrix(self) -> NDArray[np.float64]:
+        """T_m of (3.19): block lower-triangular matrix of identities (M·4 × M·4)."""
         Tm = np.tril(np.ones((self.M, self.M)))
-        self._Tm = (Tm[:, None, :, None] * np.eye(self.m)[None, :, None, :]).reshape(self.nz, self.nz)
+        return (Tm[:, None, :, None] * np.eye(self.m)[None, :, None, :]).reshape(self.nz, self.nz)
 
     def _num_input_rows(self) -> int:
         # (4.19): simple bounds when M = 1 (T_m = I), general rows otherwise.

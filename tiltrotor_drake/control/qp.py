@@ -29,7 +29,7 @@ from __future__ import annotations
 import enum
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import daqp
@@ -202,6 +202,14 @@ class QpSolverSettings:
         28-state I-SSMPC QPs, hence the default 1e-8.
     osqp_tol : float
         OSQP's eps_abs and eps_rel.
+    try_unconstrained : bool
+        DAQP fast path only: first test the unconstrained minimizer z* = −H⁻¹g; when it
+        meets every bound and row exactly it is the QP's solution (zero multipliers satisfy
+        the KKT conditions of a strictly convex QP) and DAQP is not called (the result
+        then reports 0 iterations and says so in ``detail``).
+    warm_start : bool
+        DAQP: start from the active set of the previous solve of the same size (the sign
+        of its multipliers picks the bound), retrying cold if DAQP rejects that start.
     """
 
     feasibility_tol: float = 1e-6
@@ -209,6 +217,8 @@ class QpSolverSettings:
     iteration_limit: int = 10_000
     clarabel_tol: float = 1e-8
     osqp_tol: float = 1e-9
+    try_unconstrained: bool = True
+    warm_start: bool = True
 
     def __post_init__(self) -> None:
         for name in ("feasibility_tol", "active_tol", "clarabel_tol", "osqp_tol"):
@@ -217,6 +227,9 @@ class QpSolverSettings:
                 raise ValueError(f"QpSolverSettings.{name} must be a positive number, got {v!r}")
         if not isinstance(self.iteration_limit, int) or self.iteration_limit < 1:
             raise ValueError(f"QpSolverSettings.iteration_limit must be a positive integer, got {self.iteration_limit!r}")
+        for name in ("try_unconstrained", "warm_start"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"QpSolverSettings.{name} must be a bool, got {getattr(self, name)!r}")
 
 
 def stacked_bounds(data: QpData) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -311,16 +324,43 @@ _DAQP_STATUS: dict[int, tuple[QpStatus, str]] = {
 }
 
 
-@dataclass
 class DaqpQpSolver:
     """DAQP on the dense QP (the fast path).
 
-    Simple bounds are passed as DAQP's leading bounds; general rows follow. The
-    previous active set warm-starts the next solve of the same structure.
+    Simple bounds are passed as DAQP's leading bounds; general rows follow. With
+    ``settings.warm_start`` the active set of the previous solve of the same size (from
+    the signs of its multipliers) is DAQP's initial working set (its ``sense`` flags);
+    if DAQP rejects it, the QP is solved again from the empty set.
     """
 
-    settings: QpSolverSettings = field(default_factory=QpSolverSettings)
     backend: QpBackend = QpBackend.DAQP
+
+    def __init__(self, settings: QpSolverSettings | None = None) -> None:
+        self.settings = settings if settings is not None else QpSolverSettings()
+        self._sense: NDArray[np.int32] | None = None  # working set of the last solve
+
+    def _daqp(self, H, g, C, upper_d, lower_d):
+        """(x, fval, exitflag, iterations) with the warm start and its cold retry."""
+        m = upper_d.shape[0]
+        sense = self._sense if self.settings.warm_start and self._sense is not None \
+            and self._sense.shape[0] == m else None
+        cold = np.zeros(m, dtype=np.int32)
+        x, fval, exitflag, info = daqp.solve(H, g, C, upper_d, lower_d, cold if sense is None else sense,
+                                             iter_limit=self.settings.iteration_limit)
+        iterations = int(info.get("iterations", 0))
+        if sense is not None and exitflag < 0 and np.any(sense):
+            x, fval, exitflag, info = daqp.solve(H, g, C, upper_d, lower_d, cold,
+                                                 iter_limit=self.settings.iteration_limit)
+            iterations += int(info.get("iterations", 0))
+        if exitflag >= 1:
+            lam = info["lam"]
+            # DAQP's flags: 1 active, 2 at the lower bound (a negative multiplier).
+            cold[lam > 0] = 1
+            cold[lam < 0] = 3
+            self._sense = cold
+        else:
+            self._sense = None
+        return x, fval, exitflag, iterations
 
     def solve(self, data: QpData) -> QpResult:
         """Solve ``data`` and check the result."""
@@ -331,20 +371,52 @@ class DaqpQpSolver:
         # DAQP wants finite numbers; ±1e30 is its "no bound".
         upper_d = np.minimum(upper, 1e30)
         lower_d = np.maximum(lower, -1e30)
-        sense = np.zeros(upper.shape[0], dtype=np.int32)
         t0 = time.perf_counter()
         try:
-            x, _fval, exitflag, info = daqp.solve(
-                H, g, C, upper_d, lower_d, sense, iter_limit=self.settings.iteration_limit
-            )
+            x, _fval, exitflag, iterations = self._daqp(H, g, C, upper_d, lower_d)
         except Exception as err:  # noqa: BLE001 — any solver crash is a failed solve, reported
             elapsed = time.perf_counter() - t0
             return _finish(data, np.full(data.n_var, np.nan), QpStatus.NUMERICAL_ERROR, self.backend, 0, elapsed,
                            f"daqp raised {type(err).__name__}: {err}", self.settings)
         elapsed = time.perf_counter() - t0
         status, detail = _DAQP_STATUS.get(int(exitflag), (QpStatus.NUMERICAL_ERROR, f"exitflag {exitflag}"))
-        return _finish(data, x, status, self.backend, int(info.get("iterations", 0)), elapsed,
+        return _finish(data, x, status, self.backend, iterations, elapsed,
                        f"daqp: {detail}", self.settings, (lower, upper), float(_fval))
+
+    def solve_fast(self, fast) -> QpResult:
+        """Solve the QP held in a :class:`~tiltrotor_drake.control.fast_qp.FastQp`'s buffers.
+
+        Same checks as :meth:`solve` (numba kernels on the buffers); the predicted states
+        P·z + f are left in ``fast.pred``.
+        """
+        s = self.settings
+        t0 = time.perf_counter()
+        if s.try_unconstrained:
+            ok, objective, n_active, violation = fast.solve_unconstrained(s.feasibility_tol, s.active_tol)
+            if ok:
+                self._sense = None
+                return QpResult(fast.z.copy(), QpStatus.OPTIMAL, self.backend, 0, time.perf_counter() - t0,
+                                objective, n_active, violation, _UNCONSTRAINED)
+        try:
+            x, fval, exitflag, iterations = self._daqp(fast.H, fast.g, fast.C, fast.bu, fast.bl)
+        except Exception as err:  # noqa: BLE001 — any solver crash is a failed solve, reported
+            return _finish(fast.data, np.full(fast.nz, np.nan), QpStatus.NUMERICAL_ERROR, self.backend, 0,
+                           time.perf_counter() - t0, f"daqp raised {type(err).__name__}: {err}", s)
+        elapsed = time.perf_counter() - t0
+        status, detail = _DAQP_STATUS.get(int(exitflag), (QpStatus.NUMERICAL_ERROR, f"exitflag {exitflag}"))
+        detail = "daqp: " + detail
+        if x.shape != (fast.nz,):
+            x = np.full(fast.nz, np.nan)
+            status = QpStatus.NUMERICAL_ERROR if status is QpStatus.OPTIMAL else status
+        violation, n_active, feasible = fast.check(x, s.feasibility_tol, s.active_tol)
+        if status is QpStatus.OPTIMAL and not feasible:
+            status = QpStatus.CHECK_FAILED
+            detail = f"{detail}; primal violation {violation:.3g} above tolerance"
+        objective = float(fval) if math.isfinite(violation) else math.nan
+        return QpResult(x, status, self.backend, iterations, elapsed, objective, n_active, violation, detail)
+
+
+_UNCONSTRAINED = "unconstrained minimizer meets every constraint (DAQP not called)"
 
 
 #: Clarabel status strings (Drake's ClarabelSolverDetails.status).
