@@ -211,7 +211,7 @@ def MakeDisturbanceSource(scenario: Scenario) -> DisturbanceSource | None:
         return None
     steps = [DisturbanceStep(s.dof, s.time, s.value) for s in d.steps]
     gusts = [WindGust(g.dof, g.start, g.duration, g.value) for g in d.gusts]
-    source = DisturbanceSource(steps, gusts)
+    source = DisturbanceSource(steps, gusts, event_driven=True)  # steps switch at their times, exactly
     source.set_name("disturbances")
     return source
 

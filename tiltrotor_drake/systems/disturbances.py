@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -102,6 +103,10 @@ class WindGust:
         return 0.5 * self.peak * (1.0 - math.cos(2.0 * math.pi * s))
 
 
+#: Period of the once-only switch events (their offset is the switch time) [s]: never again.
+_ONCE = 1e12
+
+
 class DisturbanceSource(LeafSystem):
     """Accumulating steps (Table 4) plus (1 − cos) wind gusts on the generalized coordinates.
 
@@ -116,15 +121,25 @@ class DisturbanceSource(LeafSystem):
 
     State
     -----
-    None (a function of time).
+    None (a function of time), or with ``event_driven`` a discrete state (10) holding
+    the steps' sum, set by an event at each switch time.
 
     Parameters
     ----------
     steps : sequence of :class:`DisturbanceStep`.
     gusts : sequence of :class:`WindGust`.
+    event_driven : bool
+        Switch the steps by discrete events at their known times instead of evaluating a
+        function of time. The integrator then ends a step exactly at each switch and never
+        samples the new value inside the step before it (a function of time is seen by the
+        last stage of that step, an error of order ΔF·h that a fixed-step integrator does
+        not control). The steps-only output is then the state itself (no Python per
+        evaluation). A context whose time is set by hand holds the value of its last
+        event (the initialization event sets it from the time).
     """
 
-    def __init__(self, steps: Sequence[DisturbanceStep] = (), gusts: Sequence[WindGust] = ()) -> None:
+    def __init__(self, steps: Sequence[DisturbanceStep] = (), gusts: Sequence[WindGust] = (),
+                 event_driven: bool = False) -> None:
         super().__init__()
         self.steps, self.gusts = tuple(steps), tuple(gusts)
         for s in self.steps:
@@ -133,22 +148,58 @@ class DisturbanceSource(LeafSystem):
         for g in self.gusts:
             if not isinstance(g, WindGust):
                 raise ValueError(f"gusts must be WindGust objects, got {type(g).__name__}")
-        self._output = self.DeclareVectorOutputPort(
-            name="disturbance", size=dynamics.NQ, calc=self._calc, prerequisites_of_calc={self.time_ticket()}
-        )
+        if not isinstance(event_driven, bool):
+            raise ValueError(f"event_driven must be a bool, got {event_driven!r}")
+        self.event_driven = event_driven
+        # The steps' sum is piecewise constant: one row per switch time (same sums as step_disturbance).
+        self._switch_times = sorted({s.time for s in self.steps})
+        self._table = np.array([np.zeros(dynamics.NQ)] + [step_disturbance(self.steps, t) for t in self._switch_times])
+        self._table.setflags(write=False)
+        if not event_driven:
+            self._output = self.DeclareVectorOutputPort(
+                name="disturbance", size=dynamics.NQ, calc=self._calc, prerequisites_of_calc={self.time_ticket()}
+            )
+            return
+        self._state = self.DeclareDiscreteState(self._table[bisect.bisect_right(self._switch_times, 0.0)].copy())
+        self.DeclareInitializationDiscreteUpdateEvent(self._switch)
+        for t in self._switch_times:
+            if t > 0.0:
+                self.DeclarePeriodicDiscreteUpdateEvent(period_sec=_ONCE, offset_sec=t, update=self._switch)
+        if not self.gusts:
+            self._output = self.DeclareStateOutputPort("disturbance", self._state)
+        else:
+            self._output = self.DeclareVectorOutputPort(
+                name="disturbance", size=dynamics.NQ, calc=self._calc_state_and_gusts,
+                prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(self._state)},
+            )
 
     def get_disturbance_output_port(self):
         return self._output
 
+    def steps_at(self, t: float) -> NDArray[np.float64]:
+        """The steps' sum at time ``t`` [s] (= :func:`step_disturbance`, by table look-up)."""
+        return self._table[bisect.bisect_right(self._switch_times, t)].copy()
+
     def disturbance(self, t: float) -> NDArray[np.float64]:
         """F_ext(t) (10)."""
-        out = step_disturbance(self.steps, t)
+        out = self.steps_at(t)
         for g in self.gusts:
             out[g.index] += g.value(t)
         return out
 
     def _calc(self, context, output: BasicVector) -> None:
         output.SetFromVector(self.disturbance(context.get_time()))
+
+    def _switch(self, context, discrete_state) -> None:
+        discrete_state.get_mutable_vector(self._state).SetFromVector(
+            self._table[bisect.bisect_right(self._switch_times, context.get_time())])
+
+    def _calc_state_and_gusts(self, context, output: BasicVector) -> None:
+        out = np.array(context.get_discrete_state(self._state).get_value())
+        t = context.get_time()
+        for g in self.gusts:
+            out[g.index] += g.value(t)
+        output.SetFromVector(out)
 
 
 class StepDisturbanceSource(DisturbanceSource):
