@@ -706,12 +706,17 @@ class _SsMpc:
         is x̃(k) (24) including ξ(k), ``u_error`` the applied ũ(k) (4). With
         ``IntegralLimit.ANTI_WINDUP`` the result is clipped to the integral-state bounds.
         """
-        A0 = self.design.A_basis[0]
-        B24 = self.design.B[:N_ERROR] if self.n == N_ERROR else A0[:N_ERROR, N_ERROR:]
-        rows = slice(N_PHYSICAL, N_ERROR)
-        xi = A0[rows, :N_ERROR] @ np.asarray(x_error, dtype=float) + B24[rows] @ np.asarray(u_error, dtype=float)
+        rows = getattr(self, "_integral_rows", None)
+        if rows is None:  # the integral rows of A_z(0) and B_z, sliced once
+            A0 = self.design.A_basis[0]
+            B24 = self.design.B[:N_ERROR] if self.n == N_ERROR else A0[:N_ERROR, N_ERROR:]
+            r = slice(N_PHYSICAL, N_ERROR)
+            rows = self._integral_rows = (np.ascontiguousarray(A0[r, :N_ERROR]), np.ascontiguousarray(B24[r]),
+                                          self._x_lo[N_PHYSICAL:].copy(), self._x_hi[N_PHYSICAL:].copy())
+        A, B, lo, hi = rows
+        xi = A @ np.asarray(x_error, dtype=float) + B @ np.asarray(u_error, dtype=float)
         if self._clamp_integral:
-            xi = np.clip(xi, self._x_lo[N_PHYSICAL:], self._x_hi[N_PHYSICAL:])
+            np.minimum(np.maximum(xi, lo, out=xi), hi, out=xi)
         return xi
 
     # ------------------------------------------------------------------ one sample

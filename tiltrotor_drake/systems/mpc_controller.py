@@ -7,6 +7,8 @@ discrete state, and holds the input between samples.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
@@ -117,6 +119,7 @@ class MpcController(LeafSystem):
         if trajectory is not None and equilibrium is None:
             equilibrium = hover_equilibrium()
         self._equilibrium = equilibrium
+        self._horizon_cache: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         self.set_name("i_ssmpc" if self._incremental else "ni_ssmpc")
         self._state_port = self.DeclareVectorInputPort(name="state", size=N_PHYSICAL)
         self._reference_port = self.DeclareVectorInputPort(name="reference", size=REFERENCE_SIZE)
@@ -164,9 +167,27 @@ class MpcController(LeafSystem):
     def _horizon_reference(self, t: float, x_r: NDArray[np.float64], a_r: NDArray[np.float64]):
         if self._trajectory is None:
             return extrapolate_reference(x_r, a_r, self._ts, self._N), a_r
-        samples = [self._trajectory.evaluate(t + i * self._ts) for i in range(self._N + 1)]
-        x_ref = np.array([reference_state(s, self._equilibrium) for s in samples[1:]])
-        acc = np.array([s.acceleration for s in samples[:-1]])
+        # x_r(k+i), a_r(k+i) are functions of the sample index alone when t is on the sample grid:
+        # consecutive samples share N of their N + 1 trajectory evaluations, so each is evaluated once.
+        k = round(t / self._ts)
+        on_grid = abs(t - k * self._ts) <= 1e-9 * max(1.0, abs(t))
+        cache = self._horizon_cache
+        cache.pop(k - 1, None)  # a forward simulation never asks for it again
+        if len(cache) > 4 * (self._N + 1):  # time jumped (a new run): start afresh
+            cache.clear()
+        x_ref = np.empty((self._N, N_PHYSICAL))
+        acc = np.empty((self._N, 3))
+        for i in range(self._N + 1):
+            entry = cache.get(k + i) if on_grid else None
+            if entry is None:
+                sample = self._trajectory.evaluate(t + i * self._ts)
+                entry = (reference_state(sample, self._equilibrium), np.asarray(sample.acceleration, dtype=float))
+                if on_grid:
+                    cache[k + i] = entry
+            if i > 0:
+                x_ref[i - 1] = entry[0]
+            if i < self._N:
+                acc[i] = entry[1]
         return x_ref, acc
 
     # ---------------------------------------------------------------- the sample
@@ -198,6 +219,6 @@ class MpcController(LeafSystem):
         discrete_state.get_mutable_vector(self._memory_index).SetFromVector(new_memory)
         discrete_state.get_mutable_vector(self._log_index).SetFromVector(step.log_vector())
         positions = x_ref[:, 0:3] + step.predicted_states[:, 0:3]
-        if not np.all(np.isfinite(positions)):
+        if not math.isfinite(positions.sum()):
             positions = x_ref[:, 0:3]
         discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(positions.reshape(-1))

@@ -48,6 +48,50 @@ def reference_vector(
     return out
 
 
+class _FastReference:
+    """:func:`reference_vector` with the constant work done once (same numbers to rounding).
+
+    u_r = B(q_r)⁺·(M(q_r)·q̈_r + (C(q_r, q̇_r) + μ)·q̇_r + G(q_r)) (2.61) needs the model
+    terms at every time (C·q̇ changes with the velocity) but B(q_r) only changes with the
+    reference angles (ψ_r; the others are the equilibrium's): its pseudo-inverse is
+    cached per angle set. The numba kernel is called directly with the parameter vector
+    computed once.
+    """
+
+    _CACHE_SIZE = 64
+
+    def __init__(self, trajectory: Trajectory, params: TiltrotorParams, equilibrium: Equilibrium) -> None:
+        from tiltrotor_drake.model import _generated_model_float
+
+        self._kernel = _generated_model_float.model_terms
+        self.trajectory, self.equilibrium = trajectory, equilibrium
+        self._p = np.asarray(params.as_vector(), dtype=float)
+        self._mu = np.asarray(params.friction, dtype=float)
+        self._pinv: dict[bytes, NDArray[np.float64]] = {}
+        self._qdd = np.zeros(dynamics.NQ)
+
+    def vector(self, t: float) -> NDArray[np.float64]:
+        sample = self.trajectory.evaluate(t)
+        out = np.empty(REFERENCE_SIZE)
+        x_r = reference_state(sample, self.equilibrium)
+        out[REFERENCE_STATE] = x_r
+        q_r, qd_r = x_r[: dynamics.NQ], x_r[dynamics.NQ:]
+        M, Cqd, G, B = self._kernel(q_r, qd_r, self._p)
+        qdd = self._qdd
+        qdd[0:3] = sample.acceleration
+        qdd[5] = sample.yaw_acceleration
+        rhs = M @ qdd + Cqd + self._mu * qd_r + G
+        key = q_r[3:].tobytes()
+        pinv = self._pinv.get(key)
+        if pinv is None:
+            if len(self._pinv) >= self._CACHE_SIZE:
+                self._pinv.clear()
+            pinv = self._pinv[key] = np.linalg.pinv(B)
+        out[REFERENCE_INPUT] = pinv @ rhs
+        out[REFERENCE_ACCELERATION] = sample.acceleration
+        return out
+
+
 def split_reference(reference: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """(x_sr, u_r, acceleration) from a ``reference`` vector; ``ValueError`` on a wrong size."""
     r = np.asarray(reference, dtype=float)
@@ -97,6 +141,7 @@ class ReferenceSource(LeafSystem):
         self.trajectory = trajectory
         self.params = params if params is not None else TiltrotorParams()
         self.equilibrium = equilibrium if equilibrium is not None else hover_equilibrium(self.params)
+        self._fast = _FastReference(trajectory, self.params, self.equilibrium)
         self._reference = self.DeclareVectorOutputPort(
             name="reference", size=REFERENCE_SIZE, calc=self._calc_reference, prerequisites_of_calc={self.time_ticket()}
         )
@@ -115,7 +160,7 @@ class ReferenceSource(LeafSystem):
         return self._reference
 
     def _vector(self, context) -> NDArray[np.float64]:
-        return reference_vector(self.trajectory, context.get_time(), self.params, self.equilibrium)
+        return self._fast.vector(context.get_time())
 
     def _calc_reference(self, context, output: BasicVector) -> None:
         output.SetFromVector(self._vector(context))
