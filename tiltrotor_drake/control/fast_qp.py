@@ -117,7 +117,7 @@ def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — on
     for r in range(nx, n):
         x0[r] = u_prev[r - nx]
     # A_z(a_j) on the sparsity pattern of the basis
-    a2 = acc.reshape((-1, 3))
+    a2 = acc
     for j in range(nA):
         jj = min(j, a2.shape[0] - 1)
         a0, a1, aa2 = a2[jj, 0], a2[jj, 1], a2[jj, 2]
@@ -208,7 +208,7 @@ def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — on
             H[a, b] = v
             H[b, a] = v
     # input constraints (4.18)/(4.19)
-    u2 = u_ref.reshape((-1, m))
+    u2 = u_ref
     if mode == 1:  # simple bounds on z
         for j in range(M):
             jj = min(j, u2.shape[0] - 1)
@@ -224,7 +224,7 @@ def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — on
                 rhi[j * m + c] = (u_hi[c] - u2[jj, c]) - u_prev[c]
     # state rows (4.20) and the constraint-horizon tail x̂(k+N+j) = Φʲ·x̂(k+N), Φ = A + B·K_t
     if nc > 0:
-        xr = x_ref.reshape((-1, 20))
+        xr = x_ref
         for i in range(N):
             ii = min(i, xr.shape[0] - 1)
             for r in range(nc):
@@ -447,9 +447,14 @@ class FastQp:
         self._zero = np.zeros(4)
 
     def build(self, x_error, u_prev, u_ref, x_ref, acceleration) -> float:
-        """Fill the buffers for one sample; returns the constant c of J = ½zᵀHz + gᵀz + c."""
-        return _build(self.ci, self.cf, self.wk, x_error, self._zero if u_prev is None else u_prev, u_ref, x_ref,
-                      acceleration)
+        """Fill the buffers for one sample; returns the constant c of J = ½zᵀHz + gᵀz + c.
+
+        float arrays: x̃(k) (24), ũ(k−1) (4) or None, u_r (4) or (M, 4), x_r (20) or (N, 20),
+        a_r (3) or (N, 3); a held (1-D) value applies to every sample of the horizon.
+        """
+        # Held (1-D) references as one-row 2-D views: one compiled signature for every caller.
+        return _build(self.ci, self.cf, self.wk, x_error, self._zero if u_prev is None else u_prev,
+                      u_ref.reshape(-1, 4), x_ref.reshape(-1, 20), acceleration.reshape(-1, 3))
 
     def solve_unconstrained(self, feasibility_tol: float, active_tol: float) -> tuple[bool, float, int, float]:
         """(ok, objective, n_active, violation) of z* = −H⁻¹g (in :attr:`z`, predictions in :attr:`pred`)."""

@@ -169,9 +169,19 @@ class UncertaintyConfig:
 
 @dataclass
 class PlantConfig:
-    """The simulated plant: ``model`` is ``euler_lagrange`` (default) or ``multibody`` (the SDF twin)."""
+    """The simulated plant: ``model`` is ``euler_lagrange`` (default) or ``multibody`` (the SDF twin).
+
+    ``integrator``: Drake's integration scheme (``runge_kutta3``, ``runge_kutta2``,
+    ``runge_kutta5``, …). ``fixed_step`` [s]: run it with this fixed step, which must divide
+    the controller's sample time; ``null``: error-controlled at ``accuracy``, steps ≤
+    ``max_step`` [s].
+    """
 
     model: str = "euler_lagrange"
+    integrator: str = "runge_kutta3"
+    fixed_step: float | None = None
+    accuracy: float = 1e-4
+    max_step: float = 0.1
 
 
 @dataclass
@@ -453,6 +463,20 @@ class Scenario:
         """Update period [s] of the estimator."""
         return 1.0 / self.estimation.rate_hz
 
+    def _validate_integrator(self) -> None:
+        from pydrake.systems.analysis import GetIntegrationSchemes
+
+        p = self.plant
+        schemes = GetIntegrationSchemes()
+        _check(p.integrator in schemes, "plant.integrator", f"must be one of {', '.join(schemes)}, got {p.integrator!r}")
+        if p.fixed_step is not None:
+            ratio = self.controller.sample_time / p.fixed_step if p.fixed_step > 0 else math.nan
+            _check(math.isfinite(p.fixed_step) and p.fixed_step > 0 and abs(ratio - round(ratio)) < 1e-9 and ratio >= 1,
+                   "plant.fixed_step", f"must divide the controller's sample time ({self.controller.sample_time} s), "
+                   f"got {p.fixed_step}")
+        _check(math.isfinite(p.accuracy) and 0 < p.accuracy < 1, "plant.accuracy", f"must be in (0, 1), got {p.accuracy}")
+        _check(math.isfinite(p.max_step) and p.max_step > 0, "plant.max_step", f"must be positive, got {p.max_step}")
+
     def _validate_sensors(self) -> None:
         for group in ("imu", "sonar", "position", "encoders", "camera"):
             config = getattr(self.sensors, group)
@@ -511,6 +535,7 @@ class Scenario:
         self.qp_solver()
         c = self.controller
         _check(math.isfinite(c.sample_time) and c.sample_time > 0, "controller.sample_time", f"must be positive, got {c.sample_time}")
+        self._validate_integrator()
         _check(c.horizon >= 1, "controller.horizon", f"must be >= 1, got {c.horizon}")
         M = self.control_horizon()
         _check(1 <= M <= c.horizon, "controller.control_horizon", f"must be in [1, horizon={c.horizon}], got {M}")

@@ -16,9 +16,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
 import pandas as pd
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 from tqdm import tqdm
 
@@ -32,6 +31,10 @@ from tiltrotor_drake.systems.meshcat_scene import StartMeshcatIfAvailable
 #: or an angle exceeds DIVERGED_ANGLE_RAD: far outside anything the controllers can recover.
 DIVERGED_POSITION_M = 25.0
 DIVERGED_ANGLE_RAD = 2.5
+#: Simulated time between two checks of the divergence monitor [s].
+MONITOR_PERIOD_S = 0.1
+#: φ, θ, α_r, α_l, γ₁, γ₂ (ψ may wind up freely).
+_MONITORED_ANGLES = (3, 4, 6, 7, 8, 9)
 
 
 @dataclass
@@ -91,6 +94,19 @@ def input_bounds(scenario: Scenario) -> InputBounds:
     return InputBounds(a.thrust_min, a.thrust_max, a.torque_max)
 
 
+def configure_integrator(simulator: Simulator, scenario: Scenario) -> None:
+    """Set ``simulator``'s integrator from ``scenario.plant`` (scheme, fixed step or accuracy)."""
+    p = scenario.plant
+    if p.integrator != "runge_kutta3" or p.fixed_step is not None:  # else keep the Simulator's own RK3
+        ResetIntegratorFromFlags(simulator, p.integrator, p.fixed_step if p.fixed_step is not None else p.max_step)
+    integrator = simulator.get_mutable_integrator()
+    integrator.set_maximum_step_size(p.fixed_step if p.fixed_step is not None else p.max_step)
+    if p.fixed_step is not None:
+        integrator.set_fixed_step_mode(True)
+    else:
+        integrator.set_target_accuracy(p.accuracy)
+
+
 def run_scenario(
     scenario: Scenario,
     meshcat=None,
@@ -109,6 +125,7 @@ def run_scenario(
     loop = MakeClosedLoopDiagram(scenario, meshcat=meshcat)
     diagram = loop.diagram
     simulator = Simulator(diagram)
+    configure_integrator(simulator, scenario)
     root = simulator.get_mutable_context()
     SetInitialConditions(scenario, loop, root)
     plant = loop.plant
@@ -116,25 +133,35 @@ def run_scenario(
     stop = {"status": "ok", "reason": ""}
     t_start = time.perf_counter()
 
+    # The monitor runs after every integrator step; its checks run every MONITOR_PERIOD_S of
+    # simulated time (the thresholds are far outside anything recoverable, and the plant's
+    # NaN guard stops a blow-up at once).
+    next_check = [-math.inf]
+    succeeded = EventStatus.Succeeded()
+    state_port = plant.get_state_output_port()
+
     def monitor(context):
         t = context.get_time()
-        x = plant.get_state_output_port().Eval(plant.GetMyContextFromRoot(context))
-        if not np.all(np.isfinite(x)):
+        if t < next_check[0]:
+            return succeeded
+        next_check[0] = t + MONITOR_PERIOD_S
+        x = state_port.Eval(plant.GetMyContextFromRoot(context))
+        if not math.isfinite(float(x.sum())):
             stop.update(status="diverged", reason=f"non-finite state at t = {t:.3f} s")
             return EventStatus.ReachedTermination(diagram, stop["reason"])
         ref = reference.evaluate(t).position
-        dev = float(np.abs(x[:3] - ref).max())
+        dev = max(abs(float(x[0] - ref[0])), abs(float(x[1] - ref[1])), abs(float(x[2] - ref[2])))
         if dev > DIVERGED_POSITION_M:
             stop.update(status="diverged", reason=f"position {dev:.1f} m from the reference at t = {t:.3f} s")
             return EventStatus.ReachedTermination(diagram, stop["reason"])
-        ang = float(np.abs(x[[3, 4, 6, 7, 8, 9]]).max())
+        ang = max(abs(float(x[i])) for i in _MONITORED_ANGLES)
         if ang > DIVERGED_ANGLE_RAD:
             stop.update(status="diverged", reason=f"angle {ang:.2f} rad at t = {t:.3f} s")
             return EventStatus.ReachedTermination(diagram, stop["reason"])
         if wall_time_limit is not None and time.perf_counter() - t_start > wall_time_limit:
             stop.update(status="timeout", reason=f"wall-clock limit {wall_time_limit:g} s reached at t = {t:.3f} s")
             return EventStatus.ReachedTermination(diagram, stop["reason"])
-        return EventStatus.Succeeded()
+        return succeeded
 
     simulator.set_monitor(monitor)
     scene = loop.scene
