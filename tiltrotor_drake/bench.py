@@ -15,6 +15,7 @@ import tempfile
 import time
 from collections.abc import Callable
 
+import daqp
 import numpy as np
 from numpy.typing import NDArray
 from pydrake.systems.analysis import Simulator
@@ -32,7 +33,7 @@ from tiltrotor_drake.control.mpc import (
     build_design,
     make_mpc,
 )
-from tiltrotor_drake.control.qp import QpBackend
+from tiltrotor_drake.control.qp import QpBackend, stacked_bounds
 from tiltrotor_drake.control.terminal_cost import (
     CACHE_ENV,
     SdpBackend,
@@ -44,12 +45,12 @@ from tiltrotor_drake.control.terminal_cost import (
     solve_terminal_cost,
 )
 from tiltrotor_drake.experiments.scenarios import chapter5_scenario
+from tiltrotor_drake.experiments.simulate import run_scenario
 from tiltrotor_drake.experiments.sweep import run_sweep, spec_from_dict
 from tiltrotor_drake.model import _generated_model
 from tiltrotor_drake.model.equilibrium import hover_equilibrium
 from tiltrotor_drake.model.params import TiltrotorParams
 from tiltrotor_drake.model.trajectories import Circle
-from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram, SetInitialConditions
 from tiltrotor_drake.systems.controllers import LqrControllerSystem
 from tiltrotor_drake.systems.multibody import DissertationToMultibodyState, TiltrotorMultibodyPlant
 from tiltrotor_drake.systems.plant import TiltrotorPlant
@@ -107,66 +108,192 @@ def bench_plant(quick: bool = False) -> dict[str, float]:
     return out
 
 
-def bench_mpc(quick: bool = False) -> dict[str, float]:
-    """MPC step (build + solve) per controller and backend, and Chapter 5 closed-loop wall times.
+#: Targets of issue 14 printed beside the measurements: the MPC step's median as a multiple
+#: of the raw DAQP solve of the same QPs, its p95 [µs], the 100 s NI-SSMPC loop [s].
+MPC_STEP_RATIO_TARGET = 2.5
+MPC_STEP_P95_TARGET_US = 45.0
+CLOSED_LOOP_TARGET_S = 1.0
 
-    Step timings solve a sequence of samples recorded along the circle (errors of a few cm
-    and mrad, as in closed loop) and report the median and 95th percentile [µs]. The
-    closed loops are the 100 s Chapter 5 scenario with the Table 4 disturbances on
-    ``TiltrotorPlant`` (2 s when ``quick``), on the DAQP and Clarabel paths; their MSE of
-    x, y, z [m²] is reported too.
-    """
-    params = TiltrotorParams()
+
+def _mpc_samples(n_samples: int, params: TiltrotorParams) -> list[tuple]:
+    """(x̃, ũ(k−1), u_r, x_r, a_r) along the circle: two in three with closed-loop-sized errors
+    (2 cm, 20 mrad), one in three with 0.3 m position errors (most of these hit a bound)."""
     eq = hover_equilibrium(params)
     trajectory = Circle()
     rng = np.random.default_rng(0)
-    n_samples = 300 if quick else 3000
     samples = []
     for k in range(n_samples):
         x_r, u_r, a_r = split_reference(reference_vector(trajectory, 0.012 * k, params, eq))
         x_error = np.concatenate([0.02 * rng.standard_normal(N_PHYSICAL), 0.01 * rng.standard_normal(4)])
+        if k % 3 == 2:
+            x_error[:3] = 0.3 * rng.standard_normal(3)
         samples.append((x_error, 0.05 * rng.standard_normal(N_INPUT), u_r, x_r, a_r))
+    return samples
+
+
+def _raw_daqp_us(data) -> float:
+    """Wall time [µs] of ``daqp.solve`` alone on ``data`` (arrays prepared beforehand, cold start)."""
+    lower, upper = stacked_bounds(data)
+    H, g, C = np.ascontiguousarray(data.H), np.ascontiguousarray(data.g), np.ascontiguousarray(data.C)
+    bu, bl = np.minimum(upper, 1e30), np.maximum(lower, -1e30)
+    sense = np.zeros(bu.shape[0], dtype=np.int32)
+    t0 = time.perf_counter()
+    daqp.solve(H, g, C, bu, bl, sense)
+    return (time.perf_counter() - t0) * 1e6
+
+
+def bench_mpc(quick: bool = False) -> dict[str, float]:
+    """MPC step (build + solve) per controller and backend, the raw DAQP solve of the same QPs,
+    and Chapter 5 closed-loop wall times.
+
+    Step timings solve a sequence of samples along the circle (:func:`_mpc_samples`; a
+    third of them constrained) and report the median and 95th percentile [µs]. On the
+    DAQP path every step is followed by ``daqp.solve`` alone on the same hard QP (built
+    by the reference numpy path, untimed), so ``*_raw_daqp_median_us`` and the ratio
+    ``*_ratio_to_raw_daqp`` come from the same run; ``*_constrained_*`` restrict both to
+    the samples whose hard QP had an active constraint. The closed loops are the 100 s
+    Chapter 5 scenario with the Table 4 disturbances on ``TiltrotorPlant`` (2 s when
+    ``quick``), on the DAQP and Clarabel paths, through ``run_scenario``; their MSE of
+    x, y, z [m²] is reported too, and :func:`closed_loop_shares` for NI-SSMPC on DAQP.
+    """
+    params = TiltrotorParams()
+    n_samples = 300 if quick else 3000
+    samples = _mpc_samples(n_samples, params)
     out: dict[str, float] = {}
     for kind in ControllerKind:
         design = build_design(kind, params)
         for backend in QpBackend:
             base = IncrementalMpcSettings() if kind is ControllerKind.INCREMENTAL else NonIncrementalMpcSettings()
             mpc = make_mpc(design, base.replace(backend=backend))
-            times = []
+            times, raw, constrained = [], [], []
             for x_error, u_prev, u_r, x_r, a_r in samples[: (n_samples if backend is QpBackend.DAQP else n_samples // 3)]:
                 t0 = time.perf_counter()
                 if kind is ControllerKind.INCREMENTAL:
-                    mpc.solve(x_error, u_prev, u_r, x_r, a_r)
+                    step = mpc.solve(x_error, u_prev, u_r, x_r, a_r)
                 else:
-                    mpc.solve(x_error, u_r, x_r, a_r)
+                    step = mpc.solve(x_error, u_r, x_r, a_r)
                 times.append((time.perf_counter() - t0) * 1e6)
+                if backend is QpBackend.DAQP:
+                    up = u_prev if kind is ControllerKind.INCREMENTAL else None
+                    raw.append(_raw_daqp_us(mpc.qp_data(x_error, u_r, x_r, a_r, up)[0]))
+                    constrained.append(step.hard.n_active > 0)
             times = times[5:]  # warm-up
             key = f"mpc_step_{kind.value}_{backend.value}"
             out[f"{key}_median_us"] = statistics.median(times)
             out[f"{key}_p95_us"] = float(np.percentile(times, 95))
-
-
+            if backend is QpBackend.DAQP:
+                raw, mask = np.array(raw[5:]), np.array(constrained[5:])
+                steps = np.array(times)
+                out[f"{key}_raw_daqp_median_us"] = float(np.median(raw))
+                out[f"{key}_ratio_to_raw_daqp"] = out[f"{key}_median_us"] / out[f"{key}_raw_daqp_median_us"]
+                out[f"{key}_constrained_fraction"] = float(mask.mean())
+                if mask.any():
+                    out[f"{key}_constrained_median_us"] = float(np.median(steps[mask]))
+                    out[f"{key}_constrained_raw_daqp_median_us"] = float(np.median(raw[mask]))
+                    out[f"{key}_constrained_ratio_to_raw_daqp"] = (out[f"{key}_constrained_median_us"]
+                                                                   / out[f"{key}_constrained_raw_daqp_median_us"])
+                out[f"{key}_ratio_target"] = MPC_STEP_RATIO_TARGET
+                out[f"{key}_p95_target_us"] = MPC_STEP_P95_TARGET_US
     duration = 2.0 if quick else 100.0
     for kind in ControllerKind:
         for backend in (QpBackend.DAQP, QpBackend.CLARABEL):
             name = "i_ssmpc" if kind is ControllerKind.INCREMENTAL else "ni_ssmpc"
             scenario = chapter5_scenario(name, duration=duration)
             scenario.controller.qp_solver = backend.value
-            loop = MakeClosedLoopDiagram(scenario)
-            sim = Simulator(loop.diagram)
-            ctx = sim.get_mutable_context()
-            SetInitialConditions(scenario, loop, ctx)
-            t0 = time.perf_counter()
-            sim.AdvanceTo(duration)
+            result = run_scenario(scenario)
             key = f"closed_loop_{kind.value}_{backend.value}"
-            out[f"{key}_wall_s"] = time.perf_counter() - t0
-            frame = loop.frame(ctx)
+            out[f"{key}_wall_s"] = result.wall_time
+            frame = result.frame
             for axis in "xyz":
                 out[f"{key}_mse_{axis}"] = float(np.mean((frame[axis] - frame[f"{axis}_ref"]) ** 2))
             out[f"{key}_step_median_us"] = float(np.median(frame["solve_time_s"]) * 1e6)
             out[f"{key}_fallback_fraction"] = float(np.mean(frame["fallback_level"] > 0))
     out["closed_loop_duration_s"] = duration
+    out["closed_loop_nonincremental_daqp_target_s"] = CLOSED_LOOP_TARGET_S * duration / 100.0
+    out["closed_loop_nonincremental_daqp_ratio_to_target"] = (out["closed_loop_nonincremental_daqp_wall_s"]
+                                                              / out["closed_loop_nonincremental_daqp_target_s"])
+    out.update({f"closed_loop_share_{k}": v for k, v in closed_loop_shares(duration).items()})
     return out
+
+
+class _ExclusiveTimers:
+    """Exclusive wall time per name of wrapped callables (a callee's time is not its caller's)."""
+
+    def __init__(self) -> None:
+        self.totals: dict[str, float] = {}
+        self.calls: dict[str, int] = {}
+        self._stack: list[float] = []  # time spent in callees, per open frame
+
+    def wrap(self, name: str, fn: Callable) -> Callable:
+        self.totals.setdefault(name, 0.0)
+        self.calls.setdefault(name, 0)
+
+        def timed(*args, **kwargs):
+            self._stack.append(0.0)
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                elapsed = time.perf_counter() - t0
+                inner = self._stack.pop()
+                self.totals[name] += elapsed - inner
+                self.calls[name] += 1
+                if self._stack:
+                    self._stack[-1] += elapsed
+
+        return timed
+
+
+def closed_loop_shares(duration: float = 100.0) -> dict[str, float]:
+    """Where the NI-SSMPC Chapter 5 loop on DAQP spends its wall time (fractions, and ``wall_s``).
+
+    Exclusive timers wrap, before the diagram is built: the raw ``daqp.solve`` calls, the
+    rest of the MPC math (``_SsMpc._solve``), the rest of the controller's periodic update,
+    the reference source, the disturbance source's Python output (none when its steps are
+    events), the divergence monitor and the plant's ``DoCalcTimeDerivatives``; ``other``
+    is the rest (Drake's integrator and framework, loggers). The timers themselves cost
+    ≈ 0.5 µs per call, so this run is slower than the plain one.
+    """
+    import tiltrotor_drake.control.qp as qp_module
+    import tiltrotor_drake.experiments.simulate as simulate_module
+    from tiltrotor_drake.control.mpc import _SsMpc
+    from tiltrotor_drake.systems.disturbances import DisturbanceSource
+    from tiltrotor_drake.systems.mpc_controller import MpcController
+    from tiltrotor_drake.systems.reference import ReferenceSource
+
+    timers = _ExclusiveTimers()
+    patches = [
+        (qp_module.daqp, "solve", "qp_solve_raw_daqp"),
+        (_SsMpc, "_solve", "mpc_rest"),
+        (MpcController, "_update", "controller_update_rest"),
+        (ReferenceSource, "_calc_reference", "reference_source"),
+        (DisturbanceSource, "_calc", "disturbance_source"),
+        (DisturbanceSource, "_calc_state_and_gusts", "disturbance_source"),
+        (TiltrotorPlant, "DoCalcTimeDerivatives", "plant_derivative"),
+    ]
+    saved = [(owner, attr, getattr(owner, attr)) for owner, attr, _ in patches]
+    original_set_monitor = Simulator.set_monitor
+
+    def set_monitor(simulator, monitor):
+        return original_set_monitor(simulator, timers.wrap("divergence_monitor", monitor))
+
+    try:
+        for owner, attr, name in patches:
+            setattr(owner, attr, timers.wrap(name, getattr(owner, attr)))
+        Simulator.set_monitor = set_monitor
+        scenario = chapter5_scenario("ni_ssmpc", duration=duration)
+        scenario.controller.qp_solver = "daqp"
+        result = simulate_module.run_scenario(scenario)
+    finally:
+        for owner, attr, fn in saved:
+            setattr(owner, attr, fn)
+        Simulator.set_monitor = original_set_monitor
+    wall = result.wall_time
+    shares = {name: total / wall for name, total in timers.totals.items()}
+    shares["other"] = max(0.0, 1.0 - sum(shares.values()))
+    shares["wall_s"] = wall
+    shares.update({f"calls_{name}": float(n) for name, n in timers.calls.items()})
+    return shares
 
 
 def bench_lqr(quick: bool = False, steps: int = 2000) -> dict[str, float]:
