@@ -174,13 +174,15 @@ class PlantConfig:
     ``integrator``: Drake's integration scheme (``runge_kutta3``, ``runge_kutta2``,
     ``runge_kutta5``, …). ``fixed_step`` [s]: run it with this fixed step, which must divide
     the controller's sample time; ``null``: error-controlled at ``accuracy``, steps ≤
-    ``max_step`` [s].
+    ``max_step`` [s]. The default RK3 at 1e-3 stays within 6.5e-7 m of RK3 at 1e-6 on the
+    100 s Chapter 5 runs with 28 % fewer derivatives than at 1e-4; a fixed step needs
+    t_s/2 (RK3) or RK5 at t_s for 1e-6 m, i.e. more derivatives (README, Benchmarks).
     """
 
     model: str = "euler_lagrange"
     integrator: str = "runge_kutta3"
     fixed_step: float | None = None
-    accuracy: float = 1e-4
+    accuracy: float = 1e-3
     max_step: float = 0.1
 
 

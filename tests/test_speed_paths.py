@@ -1,0 +1,339 @@
+"""The fast paths of issue 14 against independent computations.
+
+- the numba QP build (control/fast_qp.py) against the numpy reference path ``qp_data``;
+- the MPC step (shortcut, warm-started DAQP) against cold DAQP and Clarabel on the same QPs;
+- a closed loop through the fast path against one through the reference path;
+- the event-driven disturbance steps against the closed-form integral of a step;
+- the reference source's cached B⁺ against lstsq, the horizon cache against direct evaluation;
+- the integrator option: validation, and fixed-step / error-controlled runs against a tight one.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Integrator
+
+from tiltrotor_drake.control.mpc import (
+    ControllerKind,
+    FallbackLevel,
+    IncrementalMpcSettings,
+    MpcStep,
+    NonIncrementalMpc,
+    NonIncrementalMpcSettings,
+    Plan,
+    build_design,
+    make_mpc,
+)
+from tiltrotor_drake.control.qp import DaqpQpSolver, QpBackend, QpSolverSettings, make_qp_solver
+from tiltrotor_drake.experiments.scenarios import chapter5_scenario, scenario_from_dict
+from tiltrotor_drake.experiments.simulate import run_scenario
+from tiltrotor_drake.model.equilibrium import hover_equilibrium, reference_state
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.trajectories import Circle, Helix
+from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram, MakeNominalDesign, SetInitialConditions
+from tiltrotor_drake.systems.disturbances import TABLE_4, DisturbanceSource, DisturbanceStep, step_disturbance
+from tiltrotor_drake.systems.mpc_controller import MpcController
+from tiltrotor_drake.systems.reference import _FastReference, reference_vector, split_reference
+
+INC, NONINC = ControllerKind.INCREMENTAL, ControllerKind.NONINCREMENTAL
+COLD = QpSolverSettings(try_unconstrained=False, warm_start=False)
+
+
+@pytest.fixture(scope="module")
+def designs():
+    return {kind: build_design(kind) for kind in ControllerKind}
+
+
+def _samples(n: int, constrained_every: int = 2, seed: int = 5):
+    """Samples along the circle; every ``constrained_every``-th with 0.3 m position errors."""
+    params = TiltrotorParams()
+    eq = hover_equilibrium(params)
+    trajectory = Circle()
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        x_r, u_r, a_r = split_reference(reference_vector(trajectory, 0.25 * k, params, eq))
+        x_error = np.concatenate([0.02 * rng.standard_normal(20), 0.01 * rng.standard_normal(4)])
+        if k % constrained_every == 1:
+            x_error[:3] = 0.3 * rng.standard_normal(3)
+        acc_tv = a_r + 0.05 * rng.standard_normal((5, 3))
+        x_ref = x_r + 0.01 * rng.standard_normal((5, 20))
+        out.append((x_error, 0.05 * rng.standard_normal(4), u_r, x_r, x_ref, a_r, acc_tv))
+    return out
+
+
+CASES = [
+    ("NI frozen", NONINC, {}),
+    ("NI time-varying", NONINC, {"prediction": "time_varying"}),
+    ("NI constraint horizon", NONINC, {"constraint_horizon": 4}),
+    ("NI integral rows", NONINC, {"integral_limit": "qp_rows"}),
+    ("NI M=3 no input box", NONINC, {"control_horizon": 3, "input_constraints": False}),
+    ("I frozen", INC, {}),
+    ("I M=3 time-varying tail", INC, {"control_horizon": 3, "prediction": "time_varying", "constraint_horizon": 2}),
+]
+
+
+def _mpc(designs, kind, kw, backend="daqp", qp=None):
+    base = IncrementalMpcSettings if kind is INC else NonIncrementalMpcSettings
+    extra = {"qp": qp} if qp is not None else {}
+    return make_mpc(designs[kind], base(backend=backend, **kw, **extra))
+
+
+def _args(kind, kw, sample):
+    x_error, u_prev, u_r, x_r, x_ref, a_r, acc_tv = sample
+    acc = acc_tv if kw.get("prediction") == "time_varying" else a_r
+    return x_error, u_r, x_ref, acc, (u_prev if kind is INC else None)
+
+
+@pytest.mark.parametrize("name, kind, kw", CASES, ids=[c[0] for c in CASES])
+def test_fast_build_equals_the_numpy_reference_path(designs, name, kind, kw):
+    mpc = _mpc(designs, kind, kw)
+    fast = mpc._fast
+    for sample in _samples(12):
+        x_error, u_r, x_ref, acc, u_prev = _args(kind, kw, sample)
+        data, P, f, c = mpc.qp_data(x_error, u_r, x_ref, acc, u_prev)
+        x_e, u_r2, x_ref2, acc2 = mpc._fast_inputs(x_error, u_r, x_ref, acc, u_prev)
+        c_fast = fast.build(x_e, u_prev, u_r2, x_ref2, acc2)
+        scale = max(1.0, float(np.abs(data.H).max()))
+        np.testing.assert_allclose(fast.H, data.H, rtol=1e-12, atol=1e-12 * scale)
+        np.testing.assert_allclose(fast.g, data.g, rtol=1e-11, atol=1e-11 * max(1.0, float(np.abs(data.g).max())))
+        assert c_fast == pytest.approx(c, rel=1e-11, abs=1e-12)
+        np.testing.assert_allclose(fast.P, P, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(fast.f, f, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(fast.C, data.C, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(fast.data.c_lower, data.c_lower, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(fast.data.c_upper, data.c_upper, rtol=1e-12, atol=1e-12)
+        assert (fast.data.z_lower is None) == (data.z_lower is None)
+        if data.z_lower is not None:
+            np.testing.assert_allclose(fast.data.z_lower, data.z_lower, rtol=1e-13, atol=1e-13)
+            np.testing.assert_allclose(fast.data.z_upper, data.z_upper, rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("name, kind, kw", CASES, ids=[c[0] for c in CASES])
+def test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel(designs, name, kind, kw):
+    logging.disable(logging.WARNING)
+    try:
+        mpc = _mpc(designs, kind, kw)
+        cold = DaqpQpSolver(COLD)
+        clarabel = None
+        shortcut = solved = 0
+        for sample in _samples(16):
+            x_error, u_r, x_ref, acc, u_prev = _args(kind, kw, sample)
+            data, P, f, c = mpc.qp_data(x_error, u_r, x_ref, acc, u_prev)
+            ref = cold.solve(data)
+            step = mpc._solve(x_error, u_r, x_ref, acc, u_prev, None)
+            assert step.hard.status is ref.status
+            if not ref.success:
+                continue
+            solved += 1
+            np.testing.assert_allclose(step.hard.z, ref.z, atol=1e-9)
+            assert step.hard.objective == pytest.approx(ref.objective, rel=1e-9, abs=1e-9)
+            assert step.hard.n_active == ref.n_active
+            assert step.hard.max_violation == pytest.approx(ref.max_violation, abs=1e-9)
+            assert step.cost == pytest.approx(ref.objective + c, rel=1e-9, abs=1e-9)
+            np.testing.assert_allclose(step.predicted_states, (P @ ref.z + f).reshape(mpc.N, mpc.n), atol=1e-9)
+            if step.hard.iterations == 0:  # the shortcut: only when nothing is active, and then z = −H⁻¹g
+                shortcut += 1
+                assert ref.n_active == 0
+                np.testing.assert_allclose(step.hard.z, -np.linalg.solve(data.H, data.g), atol=1e-9)
+            if clarabel is None:
+                clarabel = make_qp_solver(QpBackend.CLARABEL, data.n_var, data.n_rows, data.has_bounds)
+            other = clarabel.solve(data)
+            if other.success:
+                np.testing.assert_allclose(step.hard.z, other.z, atol=2e-4 * max(1.0, float(np.abs(other.z).max())))
+        assert solved >= 4
+        assert shortcut >= 1 and shortcut < solved  # both paths ran (unconstrained and constrained samples)
+    finally:
+        logging.disable(logging.NOTSET)
+
+
+def test_warm_start_flags_the_active_set_and_reuses_it(designs):
+    mpc = _mpc(designs, NONINC, {})
+    samples = _samples(20)
+    warm = DaqpQpSolver(QpSolverSettings(try_unconstrained=False, warm_start=True))
+    cold = DaqpQpSolver(COLD)
+    checked = 0
+    for sample in samples:
+        x_error, u_r, x_ref, acc, _ = _args(NONINC, {}, sample)
+        data = mpc.qp_data(x_error, u_r, x_ref, acc)[0]
+        a, b = cold.solve(data), warm.solve(data)
+        if not a.success:
+            continue
+        np.testing.assert_allclose(b.z, a.z, atol=1e-9)
+        if a.n_active:  # the same QP again starts from its own optimal working set: at most one iteration
+            assert np.count_nonzero(warm._sense) == a.n_active
+            again = warm.solve(data)
+            np.testing.assert_allclose(again.z, a.z, atol=1e-9)
+            assert again.iterations <= 1 < a.iterations
+            checked += 1
+    assert checked >= 2
+
+
+class _ReferencePathMpc(NonIncrementalMpc):
+    """The step as it was before the fast path: the numpy ``qp_data`` and a cold DAQP solve."""
+
+    def _solve(self, x_error, u_ref, x_ref, acceleration, u_error_prev, plan):
+        t0 = time.perf_counter()
+        data, P, f, c = self.qp_data(x_error, u_ref, x_ref, acceleration, u_error_prev)
+        hard = self._cold.solve(data)
+        assert hard.success
+        u_ref0 = np.asarray(u_ref, dtype=float)
+        u_ref0 = u_ref0 if u_ref0.ndim == 1 else u_ref0[0]
+        moves = hard.z.reshape(self.M, self.m)
+        return MpcStep(u_ref0 + moves[0], moves[0].copy(), FallbackLevel.HARD_QP, Plan(moves.copy(), 0), hard, None,
+                       (P @ hard.z + f).reshape(self.N, self.n), hard.objective + c, time.perf_counter() - t0,
+                       hard.max_violation)
+
+
+def test_closed_loop_through_the_fast_path_equals_the_reference_path():
+    scenario = chapter5_scenario("ni_ssmpc", duration=1.5)
+    scenario.controller.qp_solver = "daqp"
+    scenario.initial.position = [3.4, 0.0, 0.7]  # off the reference: the thrust bounds bind at first
+    design = MakeNominalDesign(scenario)
+    trajectory = scenario.trajectory.build()
+    mpc_design = build_design(NONINC, design.params, model=design.error_model)
+    settings = NonIncrementalMpcSettings(backend="daqp")
+    frames = []
+    for mpc in (make_mpc(mpc_design, settings), _ReferencePathMpc(mpc_design, settings)):
+        mpc._cold = DaqpQpSolver(COLD)
+        controller = MpcController(mpc, initial_input=design.equilibrium.u, trajectory=trajectory,
+                                   equilibrium=design.equilibrium)
+        loop = MakeClosedLoopDiagram(scenario, design=design, controller=controller, trajectory=trajectory)
+        simulator = Simulator(loop.diagram)
+        root = simulator.get_mutable_context()
+        SetInitialConditions(scenario, loop, root)
+        simulator.AdvanceTo(scenario.duration)
+        frames.append(loop.frame(root))
+    fast, ref = frames
+    assert len(fast) == len(ref) > 100
+    assert (fast["qp_active_constraints"] > 0).any()  # constrained samples included
+    for column in fast.columns:
+        if column in ("solve_time_s", "qp_iterations"):  # wall time; the shortcut reports 0 iterations
+            continue
+        np.testing.assert_allclose(fast[column], ref[column], atol=1e-9, rtol=0, err_msg=column)
+
+
+# ----------------------------------------------------------------------------- disturbances
+def test_event_driven_steps_integrate_exactly_where_a_time_function_does_not():
+    """∫F dt of a step at T = 0.0123 s (inside a step of a fixed-step RK2) is value·(t − T)."""
+    steps = [DisturbanceStep("x", 0.0123, 2.0), DisturbanceStep("x", 0.05, -0.5), DisturbanceStep("psi", 0.0, 0.3)]
+    errors = {}
+    for event_driven in (False, True):
+        builder = DiagramBuilder()
+        source = builder.AddSystem(DisturbanceSource(steps, event_driven=event_driven))
+        integral = builder.AddSystem(Integrator(10))
+        builder.Connect(source.get_output_port(), integral.get_input_port())
+        simulator = Simulator(builder.Build())
+        ResetIntegratorFromFlags(simulator, "runge_kutta2", 0.01)
+        simulator.get_mutable_integrator().set_fixed_step_mode(True)
+        t_end = 0.1
+        simulator.AdvanceTo(t_end)
+        x = integral.get_output_port().Eval(integral.GetMyContextFromRoot(simulator.get_context()))
+        exact = 2.0 * (t_end - 0.0123) - 0.5 * (t_end - 0.05)
+        errors[event_driven] = abs(x[0] - exact)
+        assert x[5] == pytest.approx(0.3 * t_end, abs=1e-12)
+    assert errors[True] < 1e-12
+    assert errors[False] > 1e-4  # the last stage of the step before T sees the new value
+
+
+def test_event_driven_source_holds_the_left_limit_until_its_event():
+    src = DisturbanceSource(TABLE_4, event_driven=True)
+    simulator = Simulator(src)
+    context = simulator.get_mutable_context()
+    for t in (0.0, 14.9, 15.0, 15.001, 24.99, 25.2, 100.0):
+        simulator.AdvanceTo(t)
+        expected = step_disturbance(TABLE_4, t if t not in (15.0,) else 14.999)
+        np.testing.assert_array_equal(src.get_output_port().Eval(context), expected)
+    plain = DisturbanceSource(TABLE_4)
+    ctx = plain.CreateDefaultContext()
+    for t in np.linspace(-1.0, 101.0, 409):
+        ctx.SetTime(t)
+        np.testing.assert_array_equal(plain.get_output_port().Eval(ctx), step_disturbance(TABLE_4, t))
+    with pytest.raises(ValueError, match="event_driven"):
+        DisturbanceSource(TABLE_4, event_driven=1)
+
+
+# ----------------------------------------------------------------------------- reference
+@pytest.mark.parametrize("trajectory", [Circle(), Helix(face_velocity=True)], ids=["circle", "helix_yaw"])
+def test_fast_reference_equals_lstsq(trajectory):
+    params = TiltrotorParams()
+    eq = hover_equilibrium(params)
+    fast = _FastReference(trajectory, params, eq)
+    for t in np.linspace(0.0, 60.0, 97):
+        np.testing.assert_allclose(fast.vector(t), reference_vector(trajectory, t, params, eq), rtol=1e-12, atol=1e-12)
+
+
+def test_horizon_cache_equals_direct_evaluation(designs):
+    trajectory = Circle()
+    eq = hover_equilibrium()
+    controller = MpcController(make_mpc(designs[NONINC], NonIncrementalMpcSettings(backend="daqp")),
+                               trajectory=trajectory, equilibrium=eq)
+    ts, N = 0.012, 5
+    for t in [k * ts for k in range(40)] + [0.0071, 1.0003, 0.012 * 7]:
+        x_ref, acc = controller._horizon_reference(t, None, None)
+        direct = [trajectory.evaluate(t + i * ts) for i in range(N + 1)]
+        np.testing.assert_allclose(x_ref, [reference_state(s, eq) for s in direct[1:]], atol=1e-12)
+        np.testing.assert_allclose(acc, [s.acceleration for s in direct[:-1]], atol=1e-14)
+
+
+# ----------------------------------------------------------------------------- integrator option
+@pytest.mark.parametrize("plant, field", [
+    ({"integrator": "rk4"}, "plant.integrator"),
+    ({"fixed_step": 0.005}, "plant.fixed_step"),
+    ({"fixed_step": -0.006}, "plant.fixed_step"),
+    ({"accuracy": 0.0}, "plant.accuracy"),
+    ({"max_step": 0.0}, "plant.max_step"),
+])
+def test_integrator_option_bad_values_name_the_field(plant, field):
+    with pytest.raises(ValueError, match=field.replace(".", r"\.")):
+        scenario_from_dict({"controller": {"kind": "ni_ssmpc"}, "plant": plant})
+
+
+def _short_run(plant: dict) -> np.ndarray:
+    scenario = scenario_from_dict({
+        "duration": 2.0, "controller": {"kind": "ni_ssmpc", "qp_solver": "daqp"},
+        "trajectory": {"circle": {}}, "initial": {"position": [3.0, 0.0, 1.0]},
+        "disturbances": {"steps": [{"dof": "x", "value": 1.0, "time": 0.5}, {"dof": "z", "value": 2.0, "time": 1.01}]},
+        "plant": plant,
+    })
+    result = run_scenario(scenario)
+    assert result.status == "ok"
+    return result.frame[["x", "y", "z"]].to_numpy()
+
+
+@pytest.mark.slow
+def test_fixed_step_and_default_accuracy_within_a_micrometre_of_a_tight_run():
+    tight = _short_run({"accuracy": 1e-7})
+    default = _short_run({})
+    fixed = _short_run({"fixed_step": 0.006})
+    coarse = _short_run({"fixed_step": 0.012, "integrator": "runge_kutta2"})
+    assert np.abs(default - tight).max() < 1e-6
+    assert np.abs(fixed - tight).max() < 1e-6
+    assert np.abs(coarse - tight).max() > 1e-6  # the check can fail: RK2 at t_s does not hold it
+
+
+def test_shortcut_refuses_a_minimizer_outside_a_bound_or_row_by_a_hair(designs):
+    mpc = _mpc(designs, NONINC, {})
+    fast = mpc._fast
+    x_error, u_r, x_ref, acc, _ = _args(NONINC, {}, _samples(1)[0])
+    fast.build(*mpc._fast_inputs(x_error, u_r, x_ref, acc, None)[:1], None,
+               *mpc._fast_inputs(x_error, u_r, x_ref, acc, None)[1:])
+    z_star = -np.linalg.solve(fast.H, fast.g)
+    ok, objective, _, violation = fast.solve_unconstrained(1e-6, 1e-6)
+    assert ok and violation == 0.0
+    np.testing.assert_allclose(fast.z, z_star, atol=1e-12)
+    assert objective == pytest.approx(0.5 * z_star @ fast.H @ z_star + fast.g @ z_star, rel=1e-12)
+    upper = fast.views["zhi"]
+    saved = upper[0]
+    upper[0] = z_star[0] - 1e-9  # the box now excludes z* by 1 nm-equivalent
+    assert not fast.solve_unconstrained(1e-6, 1e-6)[0]
+    upper[0] = saved
+    row = int(np.argmin(fast.views["rhi"] - fast.C @ z_star))
+    fast.views["rhi"][row] = fast.C[row] @ z_star - 1e-9
+    assert not fast.solve_unconstrained(1e-6, 1e-6)[0]
