@@ -33,7 +33,7 @@ from tiltrotor_drake.control.mpc import (
     build_design,
     make_mpc,
 )
-from tiltrotor_drake.control.qp import QpBackend, stacked_bounds
+from tiltrotor_drake.control.qp import DaqpQpSolver, QpBackend, QpSolverSettings, stacked_bounds
 from tiltrotor_drake.control.terminal_cost import (
     CACHE_ENV,
     SdpBackend,
@@ -165,7 +165,8 @@ def bench_mpc(quick: bool = False) -> dict[str, float]:
         for backend in QpBackend:
             base = IncrementalMpcSettings() if kind is ControllerKind.INCREMENTAL else NonIncrementalMpcSettings()
             mpc = make_mpc(design, base.replace(backend=backend))
-            times, raw, constrained = [], [], []
+            times, raw, constrained, numpy_path = [], [], [], []
+            cold = DaqpQpSolver(QpSolverSettings(try_unconstrained=False, warm_start=False))
             for x_error, u_prev, u_r, x_r, a_r in samples[: (n_samples if backend is QpBackend.DAQP else n_samples // 3)]:
                 t0 = time.perf_counter()
                 if kind is ControllerKind.INCREMENTAL:
@@ -175,7 +176,11 @@ def bench_mpc(quick: bool = False) -> dict[str, float]:
                 times.append((time.perf_counter() - t0) * 1e6)
                 if backend is QpBackend.DAQP:
                     up = u_prev if kind is ControllerKind.INCREMENTAL else None
-                    raw.append(_raw_daqp_us(mpc.qp_data(x_error, u_r, x_r, a_r, up)[0]))
+                    t0 = time.perf_counter()  # the step as it was: numpy build, cold DAQP, generic checks
+                    data = mpc.qp_data(x_error, u_r, x_r, a_r, up)[0]
+                    cold.solve(data)
+                    numpy_path.append((time.perf_counter() - t0) * 1e6)
+                    raw.append(_raw_daqp_us(data))
                     constrained.append(step.hard.n_active > 0)
             times = times[5:]  # warm-up
             key = f"mpc_step_{kind.value}_{backend.value}"
@@ -185,6 +190,8 @@ def bench_mpc(quick: bool = False) -> dict[str, float]:
                 raw, mask = np.array(raw[5:]), np.array(constrained[5:])
                 steps = np.array(times)
                 out[f"{key}_raw_daqp_median_us"] = float(np.median(raw))
+                out[f"{key}_numpy_path_median_us"] = float(np.median(numpy_path[5:]))
+                out[f"{key}_speedup_over_numpy_path"] = out[f"{key}_numpy_path_median_us"] / out[f"{key}_median_us"]
                 out[f"{key}_ratio_to_raw_daqp"] = out[f"{key}_median_us"] / out[f"{key}_raw_daqp_median_us"]
                 out[f"{key}_constrained_fraction"] = float(mask.mean())
                 if mask.any():
@@ -499,6 +506,42 @@ def bench_sweep(quick: bool = False, cases: int = 20, duration: float = 20.0, co
         out[f"sweep_{workers}_workers_ok"] = float((frame["status"] == "ok").sum())
     out["sweep_parallel_efficiency"] = out["sweep_2_workers_cases_per_min"] / (2.0 * out["sweep_1_workers_cases_per_min"])
     return out
+
+
+#: Sweep throughput target of issue 14: 3 × the 121 NI-SSMPC 20 s cases per minute on 2 workers.
+SWEEP_TARGET_CASES_PER_MIN = 3 * 121.0
+
+
+def targets(section: str, values: dict) -> dict[str, tuple[str, float]]:
+    """Issue-14 targets of a section's figures: key → ("<=" or ">=", target value)."""
+    out: dict[str, tuple[str, float]] = {}
+    if section == "mpc":
+        for kind in ("incremental", "nonincremental"):
+            key = f"mpc_step_{kind}_daqp"
+            out[f"{key}_ratio_to_raw_daqp"] = ("<=", MPC_STEP_RATIO_TARGET)
+            out[f"{key}_constrained_ratio_to_raw_daqp"] = ("<=", MPC_STEP_RATIO_TARGET)
+            out[f"{key}_p95_us"] = ("<=", MPC_STEP_P95_TARGET_US)
+        if "closed_loop_nonincremental_daqp_target_s" in values:
+            out["closed_loop_nonincremental_daqp_wall_s"] = ("<=", values["closed_loop_nonincremental_daqp_target_s"])
+    if section == "sweep":
+        out["sweep_2_workers_cases_per_min"] = (">=", SWEEP_TARGET_CASES_PER_MIN)
+    return out
+
+
+def format_results(results: dict[str, dict]) -> str:
+    """The text ``tiltrotor bench`` prints: every figure, and beside a target the target and the ratio."""
+    lines = []
+    for section, values in results.items():
+        lines.append(f"[{section}]")
+        goals = targets(section, values)
+        for key, value in values.items():
+            shown = f"{value:.4g}" if isinstance(value, float) else str(value)
+            if key in goals and isinstance(value, float):
+                sense, goal = goals[key]
+                met = value <= goal if sense == "<=" else value >= goal
+                shown += f"   (target {sense} {goal:.4g}: ratio {value / goal:.2f}, {'met' if met else 'NOT met'})"
+            lines.append(f"  {key:48s} {shown}")
+    return "\n".join(lines)
 
 
 #: (section name, "module:function") run by ``tiltrotor bench``; each returns a dict.

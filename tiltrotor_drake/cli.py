@@ -32,17 +32,13 @@ def _cmd_equilibrium(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from tiltrotor_drake.bench import run_benchmarks  # on use: imports every layer
+    from tiltrotor_drake.bench import format_results, run_benchmarks  # on use: imports every layer
 
     results = run_benchmarks(args.section or None, quick=args.quick)
     if args.json:
         print(json.dumps(results, indent=2, default=float))
         return 0
-    for section, values in results.items():
-        print(f"[{section}]")
-        for key, value in values.items():
-            shown = f"{value:.4g}" if isinstance(value, float) else str(value)
-            print(f"  {key:40s} {shown}")
+    print(format_results(results))
     return 0
 
 
