@@ -73,7 +73,10 @@ class QpBackend(enum.Enum):
     @property
     def code(self) -> int:
         """A small integer for vector logs (0 DAQP, 1 Clarabel, 2 OSQP)."""
-        return list(QpBackend).index(self)
+        return _BACKEND_CODES[self]
+
+
+_BACKEND_CODES: dict[QpBackend, int] = {b: i for i, b in enumerate(QpBackend)}
 
 
 class QpStatus(enum.IntEnum):

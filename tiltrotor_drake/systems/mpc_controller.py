@@ -119,7 +119,10 @@ class MpcController(LeafSystem):
         if trajectory is not None and equilibrium is None:
             equilibrium = hover_equilibrium()
         self._equilibrium = equilibrium
-        self._horizon_cache: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+        # Reference over the horizon: samples k…k+N of the last call.
+        self._horizon_states = np.zeros((mpc.N + 1, N_PHYSICAL))
+        self._horizon_accs = np.zeros((mpc.N + 1, 3))
+        self._horizon_k = -2
         self.set_name("i_ssmpc" if self._incremental else "ni_ssmpc")
         self._state_port = self.DeclareVectorInputPort(name="state", size=N_PHYSICAL)
         self._reference_port = self.DeclareVectorInputPort(name="reference", size=REFERENCE_SIZE)
@@ -168,27 +171,26 @@ class MpcController(LeafSystem):
         if self._trajectory is None:
             return extrapolate_reference(x_r, a_r, self._ts, self._N), a_r
         # x_r(k+i), a_r(k+i) are functions of the sample index alone when t is on the sample grid:
-        # consecutive samples share N of their N + 1 trajectory evaluations, so each is evaluated once.
-        k = round(t / self._ts)
-        on_grid = abs(t - k * self._ts) <= 1e-9 * max(1.0, abs(t))
-        cache = self._horizon_cache
-        cache.pop(k - 1, None)  # a forward simulation never asks for it again
-        if len(cache) > 4 * (self._N + 1):  # time jumped (a new run): start afresh
-            cache.clear()
-        x_ref = np.empty((self._N, N_PHYSICAL))
-        acc = np.empty((self._N, 3))
-        for i in range(self._N + 1):
-            entry = cache.get(k + i) if on_grid else None
-            if entry is None:
-                sample = self._trajectory.evaluate(t + i * self._ts)
-                entry = (reference_state(sample, self._equilibrium), np.asarray(sample.acceleration, dtype=float))
-                if on_grid:
-                    cache[k + i] = entry
-            if i > 0:
-                x_ref[i - 1] = entry[0]
-            if i < self._N:
-                acc[i] = entry[1]
-        return x_ref, acc
+        # consecutive samples share N of their N + 1 trajectory evaluations, so the window of
+        # samples k…k+N is shifted by one and only sample k+N is evaluated.
+        ts, N = self._ts, self._N
+        k = round(t / ts)
+        on_grid = abs(t - k * ts) <= 1e-9 * max(1.0, abs(t))
+        states, accs = self._horizon_states, self._horizon_accs
+        if on_grid and k == self._horizon_k + 1:
+            states[:-1] = states[1:]
+            accs[:-1] = accs[1:]
+            fresh = (N,)
+        elif on_grid and k == self._horizon_k:
+            fresh = ()
+        else:
+            fresh = range(N + 1)
+        for i in fresh:
+            sample = self._trajectory.evaluate(t + i * ts)
+            states[i] = reference_state(sample, self._equilibrium)
+            accs[i] = sample.acceleration
+        self._horizon_k = k if on_grid else -2
+        return states[1:].copy(), accs[:-1].copy()
 
     # ---------------------------------------------------------------- the sample
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:

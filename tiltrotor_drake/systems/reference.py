@@ -69,13 +69,18 @@ class _FastReference:
         self._mu = np.asarray(params.friction, dtype=float)
         self._pinv: dict[bytes, NDArray[np.float64]] = {}
         self._qdd = np.zeros(dynamics.NQ)
+        self._rest = equilibrium.state((0.0, 0.0, 0.0))  # the equilibrium angles, at rest
 
     def vector(self, t: float) -> NDArray[np.float64]:
         sample = self.trajectory.evaluate(t)
         out = np.empty(REFERENCE_SIZE)
-        x_r = reference_state(sample, self.equilibrium)
-        out[REFERENCE_STATE] = x_r
-        q_r, qd_r = x_r[: dynamics.NQ], x_r[dynamics.NQ:]
+        x_r = out[REFERENCE_STATE]  # reference_state (2.60), written in place
+        x_r[:] = self._rest
+        x_r[0:3] = sample.position
+        x_r[5] = sample.yaw
+        x_r[10:13] = sample.velocity
+        x_r[15] = sample.yaw_rate
+        q_r, qd_r = x_r[: dynamics.NQ].copy(), x_r[dynamics.NQ:].copy()
         M, Cqd, G, B = self._kernel(q_r, qd_r, self._p)
         qdd = self._qdd
         qdd[0:3] = sample.acceleration
