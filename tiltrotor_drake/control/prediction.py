@@ -18,8 +18,9 @@ Two variants of A over the horizon:
   (4.25–4.27): ``A`` has shape (N, n, n), ``A[j]`` = A(k+j).
 
 The matrices are built from N matrix products (one per horizon step, each a batched
-``numpy.matmul``), without Kronecker products and without Python loops over entries:
-they are rebuilt at every 12 ms sample.
+``numpy.matmul``), without Kronecker products and without Python loops over entries.
+The MPC's per-sample build runs the same recursions in one numba kernel
+(:mod:`.fast_qp`); these functions are the reference it is tested against.
 
 Units follow the model: P maps the moves' units (N, N·m or their increments) to the
 state units; Q is dimensionless (state to state).
