@@ -7,6 +7,8 @@ discrete state, and holds the input between samples.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
@@ -128,6 +130,10 @@ class MpcController(LeafSystem):
         if trajectory is not None and equilibrium is None:
             equilibrium = hover_equilibrium()
         self._equilibrium = equilibrium
+        # Reference over the horizon: samples k…k+N of the last call.
+        self._horizon_states = np.zeros((mpc.N + 1, N_PHYSICAL))
+        self._horizon_accs = np.zeros((mpc.N + 1, 3))
+        self._horizon_k = -2
         self.set_name("i_ssmpc" if self._incremental else "ni_ssmpc")
         self._state_port = self.DeclareVectorInputPort(name="state", size=N_PHYSICAL)
         self._reference_port = self.DeclareVectorInputPort(name="reference", size=REFERENCE_SIZE)
@@ -175,10 +181,27 @@ class MpcController(LeafSystem):
     def _horizon_reference(self, t: float, x_r: NDArray[np.float64], a_r: NDArray[np.float64]):
         if self._trajectory is None:
             return extrapolate_reference(x_r, a_r, self._ts, self._N), a_r
-        samples = [self._trajectory.evaluate(t + i * self._ts) for i in range(self._N + 1)]
-        x_ref = np.array([reference_state(s, self._equilibrium) for s in samples[1:]])
-        acc = np.array([s.acceleration for s in samples[:-1]])
-        return x_ref, acc
+        # x_r(k+i), a_r(k+i) are functions of the sample index alone when t is on the sample grid:
+        # consecutive samples share N of their N + 1 trajectory evaluations, so the window of
+        # samples k…k+N is shifted by one and only sample k+N is evaluated.
+        ts, N = self._ts, self._N
+        k = round(t / ts)
+        on_grid = abs(t - k * ts) <= 1e-9 * max(1.0, abs(t))
+        states, accs = self._horizon_states, self._horizon_accs
+        if on_grid and k == self._horizon_k + 1:
+            states[:-1] = states[1:]
+            accs[:-1] = accs[1:]
+            fresh = (N,)
+        elif on_grid and k == self._horizon_k:
+            fresh = ()
+        else:
+            fresh = range(N + 1)
+        for i in fresh:
+            sample = self._trajectory.evaluate(t + i * ts)
+            states[i] = reference_state(sample, self._equilibrium)
+            accs[i] = sample.acceleration
+        self._horizon_k = k if on_grid else -2
+        return states[1:].copy(), accs[:-1].copy()
 
     # ---------------------------------------------------------------- the sample
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
@@ -223,6 +246,6 @@ class MpcController(LeafSystem):
         discrete_state.get_mutable_vector(self._memory_index).SetFromVector(new_memory)
         discrete_state.get_mutable_vector(self._log_index).SetFromVector(step.log_vector())
         positions = heading.rotate_xy(x_ref[:, 0:3] + step.predicted_states[:, 0:3], psi_r)
-        if not np.all(np.isfinite(positions)):
+        if not math.isfinite(positions.sum()):
             positions = x_ref_world[:, 0:3]
         discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(positions.reshape(-1))
