@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pathlib
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -9,7 +11,14 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Saturation
 
 from tiltrotor_drake.control.linearization import SAMPLE_TIME, Weights, default_weights
-from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrSettings, discrete_lqr
+from tiltrotor_drake.control.lqr import (
+    GainSchedule,
+    LqrController,
+    LqrGain,
+    LqrSettings,
+    appendix_a2_gain,
+    discrete_lqr,
+)
 from tiltrotor_drake.model.equilibrium import hover_equilibrium
 from tiltrotor_drake.model.params import TiltrotorParams
 from tiltrotor_drake.model.trajectories import Circle
@@ -174,3 +183,54 @@ def test_scheduled_lqr_tracks_the_circle():
     mse = ((X[:3] - R[:3]) ** 2).mean(axis=1)
     assert np.all(mse < np.array([1e-6, 1e-4, 3e-8])), mse  # ~2–3× the measured 3.4e-7, 4.3e-5, 9.2e-9 m²
     assert len(scheduled._memo) > 1  # the gain was really re-computed along the circle
+
+
+# ----------------------------------------------------------------------------- Appendix A.2's gain
+_SEED_TEXT = pathlib.Path("/work/shared/seed/000_593de3a3e1318e29.txt")
+
+
+def _printed_a2_from_text(text: str) -> np.ndarray:
+    """(A.3) as printed in the seed text: the 24 rows of the array after "K e^{T}"."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if "K e^{T}" in line and "begin{array}" in line)
+    rows = [line.replace(r"\tag{A.3}", "").replace("\\\\", "").split("&") for line in lines[start + 1 : start + 25]]
+    return np.array([[float(v) for v in row] for row in rows])
+
+
+@pytest.mark.skipif(not _SEED_TEXT.exists(), reason="the dissertation's text is not available here")
+def test_appendix_a2_data_is_the_printed_matrix():
+    printed = _printed_a2_from_text(_SEED_TEXT.read_text())
+    assert printed.shape == (24, 4)
+    np.testing.assert_array_equal(appendix_a2_gain(), printed.T / 1000.0)
+
+
+def test_appendix_a2_gain_stabilizes_the_model_with_the_plus_sign_only():
+    # The dissertation applies ũ = +K_e·x̃: A_z + B_z·K_A2 must be Schur on the hover model, A_z − B_z·K_A2 not.
+    K = appendix_a2_gain()
+    assert K.shape == (4, 24)
+    A, B = LqrController().model.model(np.zeros(3))
+    plus = np.max(np.abs(np.linalg.eigvals(A + B @ K)))
+    minus = np.max(np.abs(np.linalg.eigvals(A - B @ K)))
+    assert plus < 0.995 and minus > 1.5, (plus, minus)
+
+
+def test_lqr_controller_with_the_appendix_a2_gain():
+    a2 = LqrController(settings=LqrSettings(gain=LqrGain.APPENDIX_A2))
+    x = np.linspace(-0.02, 0.03, 24)
+    np.testing.assert_allclose(a2.compute(x), appendix_a2_gain() @ x)  # ũ = +K_A2·x̃
+    # P_hover is its cost-to-go for the weights: x̃ᵀPx̃ equals the summed stage costs along the closed loop.
+    A, B = a2.model.model(np.zeros(3))
+    w = default_weights()
+    Q, R = w.state_weight(), w.input_weight()
+    z, cost = x.copy(), 0.0
+    for _ in range(20000):
+        u = a2.compute(z)
+        cost += z @ Q @ z + u @ R @ u
+        z = A @ z + B @ u
+    assert cost == pytest.approx(x @ a2.P_hover @ x, rel=1e-6)
+    with pytest.raises(ValueError, match="schedule"):
+        LqrSettings(gain=LqrGain.APPENDIX_A2, schedule=GainSchedule.REFERENCE_ACCELERATION)
+    with pytest.raises(ValueError, match="sample_time"):
+        LqrSettings(gain=LqrGain.APPENDIX_A2, sample_time=0.01)
+    with pytest.raises(ValueError, match="gain"):
+        LqrSettings(gain="appendix_a2")

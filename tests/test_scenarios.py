@@ -59,6 +59,10 @@ def test_uncertainty_scales_only_the_plant():
         ({"controller": {"integral_bound": 0.0}}, r"^controller\.integral_bound"),
         ({"controller": {"terminal_cost": "big"}}, r"^controller\.terminal_cost"),
         ({"controller": {"constraint_horizon": -1}}, r"^controller\.constraint_horizon"),
+        ({"controller": {"gain": "dlqr"}}, r"^controller\.gain: must be 'riccati' or 'appendix_a2'"),
+        ({"controller": {"kind": "ni_ssmpc", "gain": "appendix_a2"}}, r"^controller\.gain: appendix_a2 is an LQR gain"),
+        ({"controller": {"gain": "appendix_a2", "lqr_scheduled": True}}, r"^controller\.gain: .*lqr_scheduled"),
+        ({"controller": {"gain": "appendix_a2", "sample_time": 0.01}}, r"^controller\.gain: .*0\.012"),
     ],
 )
 def test_bad_scenarios_give_one_line_errors(data, message):

@@ -36,10 +36,12 @@ def test_every_yaml_loads_and_runs_short(path):
 
 
 def test_chapter5_yaml_equals_embedded_default():
-    for controller in ("lqr", "i_ssmpc", "ni_ssmpc"):
+    for name, controller, gain in (("lqr", "lqr", "riccati"), ("lqr_a2", "lqr", "appendix_a2"),
+                                   ("i_ssmpc", "i_ssmpc", "riccati"), ("ni_ssmpc", "ni_ssmpc", "riccati")):
         for case, k in (("nominal", 0.0), ("plus30", 0.3), ("minus30", -0.3)):
-            from_file = load_scenario(pathlib.Path(__file__).parent.parent / "diagrams" / f"ch5_{controller}_{case}.yaml")
-            embedded = chapter5_scenario(controller, k)
+            from_file = load_scenario(pathlib.Path(__file__).parent.parent / "diagrams" / f"ch5_{name}_{case}.yaml")
+            embedded = chapter5_scenario(controller, k, gain=gain)
+            assert from_file.name == embedded.name.replace("+30%", "plus30").replace("-30%", "minus30")
             for field in ("duration", "controller", "trajectory", "initial", "disturbances", "uncertainty", "actuators"):
                 assert getattr(from_file, field) == getattr(embedded, field), (controller, case, field)
 

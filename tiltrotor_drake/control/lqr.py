@@ -8,11 +8,28 @@ K = (R + B_zᵀ P B_z)⁻¹ B_zᵀ P A_z and P the stabilizing solution of the d
 ``GainSchedule.HOVER`` uses the hover model (a = 0), as Appendix A.2;
 ``GainSchedule.REFERENCE_ACCELERATION`` re-solves the Riccati equation at the reference
 acceleration of each step (memoized on a grid of ``schedule_resolution``).
+
+``LqrGain.APPENDIX_A2`` replaces the Riccati design by the gain the dissertation printed
+in Appendix A.2, (A.3) ("the gain matrix used in the LQR controller"), shipped as package
+data ``data/appendix_a2_gain.csv``. How it is read (checked against the text, SEED_NOTES.md):
+
+* it is printed *transposed*, Keᵀ: 24 rows (the error states of (2.64) in the order
+  q, q̇, ∫x, ∫y, ∫z, ∫ψ) by 4 columns (f_r, f_l, τ_r, τ_l);
+* in milli-units, like the rest of Appendix A: mN (mN·m) per state unit, so the SI
+  gain is K_A2 = (Keᵀ)ᵀ / 1000;
+* it is applied as ũ = +K_A2·x̃_a (no minus sign): on the 24-state hover model
+  (forward Euler, 12 ms) A_z + B_z·K_A2 has spectral radius 0.989, A_z − B_z·K_A2 1.997;
+* it is *not* the Riccati gain of the printed weights (4.43–4.45): it is 4.6× larger
+  (Frobenius) and couples x, θ, α errors into f_r and f_l with opposite signs; no reading
+  of those weights (discrete or continuous, Euler or exact hold, A.1 or Chapter 2 model)
+  rebuilds it to better than 57 %. It is therefore shipped as data, not recomputed.
 """
 
 from __future__ import annotations
 
 import enum
+import functools
+import importlib.resources
 import math
 from dataclasses import dataclass
 
@@ -40,6 +57,40 @@ class GainSchedule(enum.Enum):
     REFERENCE_ACCELERATION = "reference_acceleration"  #: re-solved at the reference acceleration
 
 
+class LqrGain(enum.Enum):
+    """Where the LQR gain comes from."""
+
+    RICCATI = "riccati"  #: the discrete Riccati solution for the weights (4.43–4.45) (default)
+    APPENDIX_A2 = "appendix_a2"  #: the gain printed in the dissertation's Appendix A.2 (hover only)
+
+
+#: Package file (under ``tiltrotor_drake/data``) holding Appendix A.2's Keᵀ as printed
+#: (mN, mN·m per state unit), its source and sign convention in the header.
+APPENDIX_A2_FILE: str = "appendix_a2_gain.csv"
+
+
+@functools.cache
+def _appendix_a2_printed() -> NDArray[np.float64]:
+    text = importlib.resources.files("tiltrotor_drake").joinpath("data", APPENDIX_A2_FILE).read_text()
+    rows = [line.split(",") for line in text.splitlines() if line.strip() and not line.startswith("#")]
+    header, body = rows[0], rows[1:]
+    if header != ["state", "f_r", "f_l", "tau_r", "tau_l"] or len(body) != NX_AUGMENTED:
+        raise RuntimeError(f"{APPENDIX_A2_FILE}: expected the header state,f_r,f_l,tau_r,tau_l and {NX_AUGMENTED} rows")
+    printed = np.array([[float(v) for v in row[1:]] for row in body])
+    printed.flags.writeable = False
+    return printed
+
+
+def appendix_a2_gain() -> NDArray[np.float64]:
+    """K_A2 (4×24) [N or N·m per state unit]: Appendix A.2's gain in SI, applied as ũ = **+**K_A2·x̃_a.
+
+    K_A2 = (Keᵀ)ᵀ / 1000 with Keᵀ the 24×4 matrix printed in (A.3) in mN (mN·m) per state
+    unit; the columns are the 24 error states of (2.64). See the module docstring for the
+    reading and why it is stable only with the + sign.
+    """
+    return _appendix_a2_printed().T / 1000.0
+
+
 @dataclass(frozen=True)
 class LqrSettings:
     """Settings of :class:`LqrController`.
@@ -51,6 +102,8 @@ class LqrSettings:
     schedule : :class:`GainSchedule`.
     schedule_resolution : grid of the memoized scheduled gains [m/s²] (> 0).
     yaw : constant reference yaw of the linearization [rad].
+    gain : :class:`LqrGain`; ``APPENDIX_A2`` requires the hover schedule and t_s = 12 ms
+        (the gain was designed for them).
     """
 
     sample_time: float = SAMPLE_TIME
@@ -58,6 +111,7 @@ class LqrSettings:
     schedule: GainSchedule = GainSchedule.HOVER
     schedule_resolution: float = 0.01
     yaw: float = 0.0
+    gain: LqrGain = LqrGain.RICCATI
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.sample_time) and self.sample_time > 0):
@@ -70,6 +124,14 @@ class LqrSettings:
             raise ValueError(f"LqrSettings.schedule_resolution must be positive, got {self.schedule_resolution}")
         if not math.isfinite(self.yaw):
             raise ValueError(f"LqrSettings.yaw must be finite, got {self.yaw}")
+        if not isinstance(self.gain, LqrGain):
+            raise ValueError(f"LqrSettings.gain must be an LqrGain, got {self.gain!r}")
+        if self.gain is LqrGain.APPENDIX_A2:
+            if self.schedule is not GainSchedule.HOVER:
+                raise ValueError("LqrSettings.schedule: the Appendix A.2 gain is one hover gain; it cannot be scheduled")
+            if abs(self.sample_time - SAMPLE_TIME) > 1e-12:
+                raise ValueError(f"LqrSettings.sample_time: the Appendix A.2 gain is for t_s = {SAMPLE_TIME} s, "
+                                 f"got {self.sample_time}")
 
 
 def discrete_lqr(
@@ -111,8 +173,10 @@ class LqrController:
 
     Attributes
     ----------
-    K_hover : (4, 24) hover gain [N or N·m per state unit]; ũ = −K x̃_a.
-    P_hover : (24, 24) its Riccati solution.
+    K_hover : (4, 24) hover gain [N or N·m per state unit]; ũ = −K x̃_a (with
+        ``LqrGain.APPENDIX_A2``: K_hover = −K_A2 of :func:`appendix_a2_gain`).
+    P_hover : (24, 24) its Riccati solution (with ``APPENDIX_A2``: the cost-to-go of K_hover
+        on the design model for the weights, from the discrete Lyapunov equation).
     """
 
     def __init__(
@@ -143,7 +207,15 @@ class LqrController:
             )
         self._Q = self.weights.state_weight(ModelKind.NONINCREMENTAL)
         self._R = self.weights.input_weight()
-        self.K_hover, self.P_hover = self._solve(np.zeros(3))
+        if self.settings.gain is LqrGain.APPENDIX_A2:
+            A, B = self.model.model(np.zeros(3), ModelKind.NONINCREMENTAL)
+            self.K_hover = -appendix_a2_gain()
+            closed = A - B @ self.K_hover
+            if np.max(np.abs(np.linalg.eigvals(closed))) >= 1.0:
+                raise RuntimeError("the Appendix A.2 gain does not stabilize this design model")
+            self.P_hover = scipy.linalg.solve_discrete_lyapunov(closed.T, self._Q + self.K_hover.T @ self._R @ self.K_hover)
+        else:
+            self.K_hover, self.P_hover = self._solve(np.zeros(3))
         self._memo: dict[tuple[int, int, int], NDArray[np.float64]] = {}
 
     def _solve(self, acceleration: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

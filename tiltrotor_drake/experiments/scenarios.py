@@ -232,7 +232,9 @@ class ControllerConfig:
     governor: the bound on the error handed to the controller (:class:`GovernorConfig`).
     constraint_horizon: extra samples after N on which the state box is imposed
     through the terminal gain (0 = the dissertation). lqr_scheduled: re-schedule the
-    LQR gain with the reference acceleration.
+    LQR gain with the reference acceleration. gain (``lqr`` only): ``riccati`` (the
+    Riccati design for the weights (4.43–4.45), default) or ``appendix_a2`` (the gain
+    printed in the dissertation's Appendix A.2, see :mod:`tiltrotor_drake.control.lqr`).
     """
 
     kind: str = "lqr"
@@ -248,6 +250,7 @@ class ControllerConfig:
     constraint_horizon: int = 0
     lqr_scheduled: bool = False
     governor: GovernorConfig = field(default_factory=GovernorConfig)
+    gain: str = "riccati"
 
 
 # ----------------------------------------------------------------------------- disturbances
@@ -578,6 +581,12 @@ class Scenario:
             v = getattr(c.governor, name)
             _check(v > 0 and (math.isfinite(v) or name != "rejoin_rate"), f"controller.governor.{name}",
                    f"must be positive{' and finite' if name == 'rejoin_rate' else ' (.inf: no bound)'}, got {v}")
+        _check(c.gain in ("riccati", "appendix_a2"), "controller.gain", f"must be 'riccati' or 'appendix_a2', got {c.gain!r}")
+        if c.gain == "appendix_a2":
+            _check(self.controller_kind() is ControllerKind.LQR, "controller.gain", "appendix_a2 is an LQR gain (kind: lqr)")
+            _check(not c.lqr_scheduled, "controller.gain", "appendix_a2 is one hover gain: lqr_scheduled must be false")
+            _check(abs(c.sample_time - 0.012) < 1e-12, "controller.gain",
+                   f"appendix_a2 is designed for sample_time 0.012 s, got {c.sample_time}")
         for name in ("mass_scale", "inertia_scale", "load_mass_scale", "cable_length_scale"):
             v = getattr(self.uncertainty, name)
             _check(math.isfinite(v) and v > 0, f"uncertainty.{name}", f"must be positive, got {v}")
@@ -806,14 +815,19 @@ def load_scenario(path: str | pathlib.Path, overrides: list[str] | None = None) 
         raise ValueError(f"{where}: {message}") from None
 
 
-def chapter5_scenario(controller: str = "lqr", uncertainty: float = 0.0, duration: float = 100.0) -> Scenario:
-    """The Chapter 5 protocol: circle, Table 4 steps, q(0) = [3, 0, 1, 0…], ±uncertainty on masses and inertias."""
+def chapter5_scenario(controller: str = "lqr", uncertainty: float = 0.0, duration: float = 100.0,
+                      gain: str = "riccati") -> Scenario:
+    """The Chapter 5 protocol: circle, Table 4 steps, q(0) = [3, 0, 1, 0…], ±uncertainty on masses and inertias.
+
+    ``gain``: the LQR gain, ``riccati`` or ``appendix_a2`` (the dissertation's; LQR only).
+    """
     k = 1.0 + uncertainty
+    tag = f"{controller}_a2" if gain == "appendix_a2" else controller
     s = Scenario(
-        name=f"ch5_{controller}_{'nominal' if uncertainty == 0 else f'{uncertainty:+.0%}'}",
+        name=f"ch5_{tag}_{'nominal' if uncertainty == 0 else f'{uncertainty:+.0%}'}",
         description="Chapter 5: circular trajectory (5.1-5.2), Table 4 disturbances, actuator saturation",
         duration=duration,
-        controller=ControllerConfig(kind=controller),
+        controller=ControllerConfig(kind=controller, gain=gain),
         trajectory=TrajectoryConfig(circle=CircleConfig()),
         disturbances=DisturbanceConfig(steps=table_4_steps()),
         uncertainty=UncertaintyConfig(mass_scale=k, inertia_scale=k, load_mass_scale=k),

@@ -72,42 +72,59 @@ class Equilibrium:
         return {k: d[k] for k in EQUILIBRIUM_KEYS}
 
 
-def _residual(z: NDArray[np.float64], psi: float, params: TiltrotorParams) -> NDArray[np.float64]:
+def _residual(z: NDArray[np.float64], psi: float, params: TiltrotorParams,
+              disturbance: NDArray[np.float64]) -> NDArray[np.float64]:
     q = [0.0, 0.0, 0.0, z[0], z[1], psi, z[2], z[3], z[4], z[5]]
     terms = dynamics.model_terms(q, [0.0] * dynamics.NQ, params)
-    return terms.B @ z[6:10] - terms.G
+    return terms.B @ z[6:10] + disturbance - terms.G
 
 
-def hover_equilibrium(params: TiltrotorParams | None = None, yaw: float = 0.0, tol: float = 1e-12) -> Equilibrium:
+def hover_equilibrium(params: TiltrotorParams | None = None, yaw: float = 0.0, tol: float = 1e-12,
+                      disturbance=None) -> Equilibrium:
     """Solve (2.56) for (φ*, θ*, α_r*, α_l*, γ₁*, γ₂*, f_r*, f_l*, τ_r*, τ_l*) at yaw ``yaw`` [rad].
 
-    With q̇ = 0 the equilibrium is B(q*)·u* = G(q*): ten equations in ten unknowns
-    (x, y, z are free and do not enter). Raises ``RuntimeError`` if no solution is found.
-    The solution is computed once per (parameter set, yaw, tol) and memoized: the
-    parameters and the returned :class:`Equilibrium` are frozen.
+    With q̇ = 0 the equilibrium is B(q*)·u* + F_ext = G(q*): ten equations in ten unknowns
+    (x, y, z are free and do not enter; ψ is held at ``yaw``). ``disturbance`` is a constant
+    generalized force F_ext (10) [N on x, y, z; N·m on the angles], default 0 (Table 2).
+    With F_ext ≠ 0 it is where every controller that holds x, y, z and ψ must settle: the
+    angles and inputs are fixed by the statics, not by the controller (the "static floor"
+    of the Chapter 5 angle MSEs, :func:`tiltrotor_drake.experiments.reproduce.static_mse_floor`).
+    Raises ``RuntimeError`` if no solution is found.
+    The solution is computed once per (parameter set, yaw, tol, disturbance) and memoized:
+    the parameters and the returned :class:`Equilibrium` are frozen.
     """
     params = params if params is not None else TiltrotorParams()
     if not math.isfinite(yaw):
         raise ValueError(f"yaw must be finite, got {yaw}")
-    return _solve_hover_equilibrium(params, float(yaw), float(tol))
+    if disturbance is None:
+        F: tuple[float, ...] = (0.0,) * dynamics.NQ
+    else:
+        arr = np.asarray(disturbance, dtype=float)
+        if arr.shape != (dynamics.NQ,) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"disturbance must be {dynamics.NQ} finite generalized forces, got {disturbance!r}")
+        F = tuple(float(v) for v in arr)
+    return _solve_hover_equilibrium(params, float(yaw), float(tol), F)
 
 
 @functools.lru_cache(maxsize=64)
-def _solve_hover_equilibrium(params: TiltrotorParams, yaw: float, tol: float) -> Equilibrium:
+def _solve_hover_equilibrium(params: TiltrotorParams, yaw: float, tol: float,
+                             disturbance: tuple[float, ...]) -> Equilibrium:
+    F = np.array(disturbance)
     hover_thrust = 0.5 * params.total_mass * params.gravity / math.cos(params.beta)
     z0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, hover_thrust, hover_thrust, 0.0, 0.0])
-    sol = scipy.optimize.root(_residual, z0, args=(yaw, params), method="hybr", options={"xtol": 1e-14})
+    sol = scipy.optimize.root(_residual, z0, args=(yaw, params, F), method="hybr", options={"xtol": 1e-14})
     z = sol.x
-    # Newton polish with a finite-difference Jacobian (the problem is tiny and smooth).
-    for _ in range(3):
-        r = _residual(z, yaw, params)
+    # Newton polish with a finite-difference Jacobian (the problem is tiny and smooth; large
+    # disturbances can leave hybr short of the root, hence the extra steps then).
+    for _ in range(3 if not np.any(F) else 6):
+        r = _residual(z, yaw, params, F)
         J = np.empty((10, 10))
         for k in range(10):
             e = np.zeros(10)
             e[k] = 1e-7
-            J[:, k] = (_residual(z + e, yaw, params) - _residual(z - e, yaw, params)) / 2e-7
+            J[:, k] = (_residual(z + e, yaw, params, F) - _residual(z - e, yaw, params, F)) / 2e-7
         z = z - np.linalg.solve(J, r)
-    res = float(np.max(np.abs(_residual(z, yaw, params))))
+    res = float(np.max(np.abs(_residual(z, yaw, params, F))))
     if not np.all(np.isfinite(z)) or res > max(tol, 1e-9):
         raise RuntimeError(f"hover equilibrium not found (residual {res:.3g} N): {sol.message}")
     return Equilibrium(*[float(v) for v in z], psi=float(yaw), residual=res)

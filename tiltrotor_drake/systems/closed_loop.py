@@ -34,7 +34,7 @@ from pydrake.systems.primitives import LogVectorOutput, Saturation, VectorLogSin
 from tiltrotor_drake.control import mpc
 from tiltrotor_drake.control.design import NominalDesign
 from tiltrotor_drake.control.heading import ReferenceGovernor
-from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrSettings
+from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrGain, LqrSettings
 from tiltrotor_drake.model.equilibrium import Equilibrium
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
 from tiltrotor_drake.model.trajectories import Trajectory
@@ -183,6 +183,7 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDe
         settings = LqrSettings(
             sample_time=c.sample_time,
             schedule=GainSchedule.REFERENCE_ACCELERATION if c.lqr_scheduled else GainSchedule.HOVER,
+            gain=LqrGain(c.gain),
         )
         model = design.error_model if design.sample_time == c.sample_time else None
         system = LqrControllerSystem(LqrController(design.params, design.weights, settings, model=model), governor)
