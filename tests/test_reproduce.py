@@ -22,16 +22,15 @@ def test_reproduce_short_horizon_writes_everything(tmp_path, capsys):
     mse = pd.read_csv(tmp_path / "mse.csv", index_col=0)
     tv = pd.read_csv(tmp_path / "tv.csv", index_col=0)
     assert list(mse.index) == list(COORDINATE_NAMES) and list(tv.index) == list(INPUT_NAMES)
-    assert set(mse.columns) == {f"{c}_{k}" for c in reproduce.CONTROLLERS for k in reproduce.CASES}
+    expected = {f"{c}_{k}" for c in ("lqr", "lqr_a2", "i_ssmpc", "ni_ssmpc") for k in ("nominal", "plus30", "minus30")}
+    assert set(mse.columns) == expected and set(tv.columns) == expected
     report = (tmp_path / "report.md").read_text()
-    assert "Table 5" in report and "Table 6" in report and "Qualitative claims" in report and "Diagnostics" in report
-    assert (tmp_path / "figures" / "nominal_i_ssmpc_vs_lqr_positions.png").exists()
-    out = capsys.readouterr().out
-    # the printed verdicts are the report's (a 2 s run proves no claim either way: the numbers are checked in
-    # test_chapter5_regression.py)
-    passed, failed = out.count("[PASS]"), out.count("[FAIL]")
-    assert passed + failed > 0 and f"{passed}/{passed + failed} claims reproduce" in out
-    assert f"{passed} of {passed + failed} claims reproduce." in report
+    assert "Table 5" in report and "Table 6" in report and "qualitative claims" in report and "Diagnostics" in report
+    assert (tmp_path / "figures" / "nominal_tracking_errors.png").exists()
+    assert "integral-bound reading" in report and "QP solver | daqp" in report and "LQR (Appendix A.2), +30 % plant" in report
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[-1].startswith("Summary of ") and "not reproducible on this model" in out[-1]
+    assert any(line.strip().startswith(("reproduced", "differs", "not reproducible")) for line in out[1:-1])
 
 
 def test_claims_are_computed_from_the_numbers():
@@ -59,3 +58,125 @@ def test_bad_arguments():
     assert reproduce.cli_main(["--jobs", "0"]) == 2
     assert reproduce.cli_main(["--qp-solver", "gurobi"]) == 2
     assert reproduce.cli_main(["--duration", "-1"]) == 2
+
+
+# ----------------------------------------------------------------------------- verdicts on synthetic tables
+def _result(controller, case, tv=10.0, pos=1e-3, gamma=0.02, rmse=0.05):
+    m = {f"tv_{u}": tv for u in INPUT_NAMES}
+    m.update({f"mse_{s}": pos for s in ("x", "y", "z")})
+    m.update({f"mse_{s}": gamma for s in ("gamma_1", "gamma_2")})
+    m.update({f"mse_{s}": 0.0 for s in ("phi", "theta", "psi", "alpha_r", "alpha_l")})
+    m.update({"input_violation_max": 0.0, "position_rmse_m": rmse})
+    return {"controller": controller, "case": case, "status": "ok", "metrics": m}
+
+
+def _verdicts(results, floor=None):
+    mse, tv = reproduce.tables(results)
+    return {c["claim"]: c for c in reproduce.check_claims(results, mse, tv, floor)}
+
+
+def test_verdicts_on_synthetic_tables():
+    # A.2 rough and slow, Riccati smooth and accurate, the MPCs in between: the TV claims hold only with A.2.
+    runs = [_result("lqr_a2", "nominal", tv=30, pos=2e-3, gamma=0.010), _result("lqr", "nominal", tv=5, pos=1e-4, gamma=0.010),
+            _result("i_ssmpc", "nominal", tv=12, pos=5e-4, gamma=0.020), _result("ni_ssmpc", "nominal", tv=14, pos=4e-4, gamma=0.020)]
+    v = _verdicts(runs)
+    assert v["both MPCs have lower TV than LQR on f_r"]["verdict"] == "reproduced with the dissertation's LQR"
+    assert "Riccati" in v["both MPCs have lower TV than LQR on f_r"]["reason"]
+    assert v["I-SSMPC has the lowest TV on tau_l"]["verdict"] == "reproduced with the dissertation's LQR"
+    assert v["NI-SSMPC has the lowest position MSE (x + y + z)"]["verdict"] == "reproduced with the dissertation's LQR"
+    assert v["LQR has lower MSE than both MPCs on gamma_1"]["verdict"] == "reproduced"  # both LQRs lower
+    assert v["I-SSMPC tracks the circle (position RMSE below 0.1 m)"]["verdict"] == "reproduced"
+    # Both LQRs rough: reproduced outright.
+    runs[1] = _result("lqr", "nominal", tv=20, pos=2e-3, gamma=0.010)
+    assert _verdicts(runs)["both MPCs have lower TV than LQR on f_l"]["verdict"] == "reproduced"
+
+
+def test_ties_within_one_percent_are_not_lower():
+    runs = [_result("lqr_a2", "nominal", tv=10.0), _result("lqr", "nominal", tv=10.0),
+            _result("i_ssmpc", "nominal", tv=9.95), _result("ni_ssmpc", "nominal", tv=9.0)]
+    c = _verdicts(runs)["both MPCs have lower TV than LQR on f_r"]
+    assert c["verdict"] == "differs" and "tie" in c["reason"], c
+    runs[2] = _result("i_ssmpc", "nominal", tv=9.85)  # 1.5 % lower: no longer a tie
+    assert _verdicts(runs)["both MPCs have lower TV than LQR on f_r"]["verdict"] == "reproduced"
+    assert reproduce.is_tie(1.0, 1.0099) and not reproduce.is_tie(1.0, 1.011)
+
+
+def test_load_angle_claim_against_the_static_floor():
+    # Every run settles on the floor (within 2 %) and Table 6's LQR (0.0080 / 0.0127) is below it.
+    floor = {"gamma_1": 0.0128, "gamma_2": 0.0156}
+    runs = [_result(c, "nominal", gamma=0.0131) for c in reproduce.RUNS]
+    c = _verdicts(runs, floor)["LQR has lower MSE than both MPCs on gamma_1"]
+    assert c["verdict"] == "not reproducible on this model"
+    assert "B(q)u + F_ext = G(q)" in c["reason"] and "0.0128" in c["reason"] and "0.0080" in c["reason"]
+    # Without the floor (or if our runs were below it) it is only "differs".
+    assert _verdicts(runs)["LQR has lower MSE than both MPCs on gamma_1"]["verdict"] == "differs"
+    low = [_result(c, "nominal", gamma=0.0131 if c.endswith("ssmpc") else 0.010) for c in reproduce.RUNS]
+    assert _verdicts(low, floor)["LQR has lower MSE than both MPCs on gamma_1"]["verdict"] == "reproduced"
+
+
+def test_differs_names_the_diagnostic_that_flips_the_claim():
+    runs = [_result("lqr_a2", "nominal", pos=1e-3), _result("lqr", "nominal", pos=1e-3),
+            _result("i_ssmpc", "nominal", pos=2e-3), _result("ni_ssmpc", "nominal", pos=3e-3),
+            _result("i_ssmpc", "i_ssmpc_no_integral_bound", pos=5e-4),
+            _result("ni_ssmpc", "ni_ssmpc_no_integral_bound", pos=6e-4)]
+    c = _verdicts(runs)["both MPCs have lower MSE than LQR on x"]
+    assert c["verdict"] == "differs" and c["reason"].startswith("measured cause: the integral-bound reading"), c
+    runs[4] = _result("i_ssmpc", "i_ssmpc_no_integral_bound", pos=1.5e-3)  # this variant no longer flips it
+    c = _verdicts(runs)["both MPCs have lower MSE than LQR on x"]
+    assert "not isolated" in c["reason"] and "still does not hold" in c["reason"]
+
+
+def test_summary_line_counts_the_four_verdicts():
+    claims = [{"verdict": v} for v in ("reproduced", "reproduced", "differs", "not reproducible on this model",
+                                       "reproduced with the dissertation's LQR")]
+    assert reproduce.summary_line(claims) == ("Summary of 5 claims: 2 reproduced, 1 reproduced with the dissertation's "
+                                              "LQR, 1 not reproducible on this model, 1 differ.")
+
+
+def test_static_floor_is_where_the_dissertation_mpcs_sit():
+    # Independent of this model's runs: Table 6's MPC γ MSEs sit on the floor (within 2 %), its LQR is below.
+    from tiltrotor_drake.experiments.scenarios import table_4_steps
+
+    floor = reproduce.static_mse_floor(table_4_steps(), 100.0)
+    for s in ("gamma_1", "gamma_2"):
+        for c in ("i_ssmpc", "ni_ssmpc"):
+            assert floor[s] <= reproduce.TABLE_6[s][c] <= 1.02 * floor[s], (s, c, floor[s])
+        assert reproduce.TABLE_6[s]["lqr"] < floor[s]
+
+
+@pytest.mark.parametrize("gain", ["riccati", "appendix_a2"])
+def test_static_settled_angles_equal_a_long_hover_under_the_same_forces(gain):
+    # The floor's settled angles come from the statics B(q)u + F_ext = G(q); here the closed loop flies a
+    # hover with all of Table 4's forces switched on at t = 0 and we read where γ (and the rest) settle.
+    from tiltrotor_drake.experiments.scenarios import (
+        ControllerConfig,
+        DisturbanceConfig,
+        HoverConfig,
+        InitialConfig,
+        Scenario,
+        StepDisturbance,
+        TrajectoryConfig,
+        table_4_steps,
+    )
+    from tiltrotor_drake.experiments.simulate import run_scenario
+
+    steps = [StepDisturbance(s.dof, s.value, 0.0) for s in table_4_steps()]
+    scenario = Scenario(name="hover_under_table_4", duration=30.0, controller=ControllerConfig(kind="lqr", gain=gain),
+                        trajectory=TrajectoryConfig(hover=HoverConfig(position=[0.0, 0.0, 1.0])),
+                        initial=InitialConfig(position=[0.0, 0.0, 1.0], at_equilibrium=True),
+                        disturbances=DisturbanceConfig(steps=steps)).validate()
+    results = run_scenario(scenario)
+    assert results.status == "ok", results.reason
+    end = results.frame.iloc[-1]
+    settled = reproduce.static_settled(steps, 30.0).iloc[-1]
+    for name in ("gamma_1", "gamma_2", "phi", "theta", "alpha_r", "alpha_l"):
+        assert end[name] == pytest.approx(settled[name], abs=1e-5), name
+    assert abs(end["gamma_1"] - settled["gamma_1_ref"]) > 0.1  # far from the force-free equilibrium
+
+
+def test_help_says_what_the_exit_status_means(capsys):
+    with pytest.raises(SystemExit) as info:
+        reproduce.cli_main(["--help"])
+    assert info.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "Exit status 0 means the protocol ran" in text and "not that every claim held" in text

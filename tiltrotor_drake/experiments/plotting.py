@@ -1,82 +1,188 @@
-"""Matplotlib figures in the style of the dissertation's Figures 9–20."""
+"""Matplotlib figures in the style of the dissertation's Figures 9–20.
+
+One figure per group of signals (positions with their reference, tracking errors,
+attitude, rotor tilts and load angles, inputs with their bounds) with one line per run,
+so that several controllers (or one controller under several plant cases) can be read
+against each other; and the 3-D path with equally scaled axes (Figure 9 style).
+
+Figures are made with pyplot, so that a notebook shows them inline, but this module
+never chooses a backend (only command-line entry points may); :func:`save_run_figures`
+closes the figures it writes.
+"""
 
 from __future__ import annotations
 
 import pathlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
 
-from tiltrotor_drake.model.params import INPUT_NAMES  # noqa: E402
+from tiltrotor_drake.experiments.metrics import InputBounds
+from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
 
-_LABELS = {
-    "x": "x [m]", "y": "y [m]", "z": "z [m]", "phi": "φ [rad]", "theta": "θ [rad]", "psi": "ψ [rad]",
-    "alpha_r": "α_r [rad]", "alpha_l": "α_l [rad]", "gamma_1": "γ₁ [rad]", "gamma_2": "γ₂ [rad]",
-    "f_r": "f_r [N]", "f_l": "f_l [N]", "tau_r": "τ_r [N·m]", "tau_l": "τ_l [N·m]",
+_SYMBOLS = {
+    "x": "x", "y": "y", "z": "z", "phi": "φ", "theta": "θ", "psi": "ψ", "alpha_r": "α_r", "alpha_l": "α_l",
+    "gamma_1": "γ₁", "gamma_2": "γ₂", "f_r": "f_r", "f_l": "f_l", "tau_r": "τ_r", "tau_l": "τ_l",
 }
+_UNITS = {**{c: "m" for c in ("x", "y", "z")}, **{c: "rad" for c in COORDINATE_NAMES[3:]},
+          "f_r": "N", "f_l": "N", "tau_r": "N·m", "tau_l": "N·m"}
+_LABELS = {k: f"{_SYMBOLS[k]} [{_UNITS[k]}]" for k in _SYMBOLS}
 
-#: Figure name → the signals it shows (positions, attitude, rotors and load, inputs).
-FIGURES: dict[str, tuple[str, ...]] = {
-    "positions": ("x", "y", "z"),
-    "attitude": ("phi", "theta", "psi"),
-    "rotors_load": ("alpha_r", "alpha_l", "gamma_1", "gamma_2"),
-    "inputs": INPUT_NAMES,
+#: Figure name → (title in words, the signals it shows, what is drawn: values, errors or inputs).
+GROUPS: dict[str, tuple[str, tuple[str, ...], str]] = {
+    "positions": ("position and its reference", ("x", "y", "z"), "value"),
+    "tracking_errors": ("tracking errors (run minus reference)", ("x", "y", "z", "psi"), "error"),
+    "attitude": ("attitude (the reference is the hover equilibrium; ψ is tracked)", ("phi", "theta", "psi"), "value"),
+    "rotors_load": ("rotor tilts and load angles", ("alpha_r", "alpha_l", "gamma_1", "gamma_2"), "value"),
+    "inputs": ("thrusts and servo torques, with the actuator bounds", INPUT_NAMES, "input"),
 }
+#: Backwards-compatible view: figure name → signals.
+FIGURES: dict[str, tuple[str, ...]] = {name: signals for name, (_, signals, _) in GROUPS.items()}
+
+#: Fixed colours so that a controller keeps its colour across figures.
+COLORS: dict[str, str] = {
+    "LQR (Riccati)": "tab:gray", "LQR": "tab:gray", "LQR (Appendix A.2)": "black",
+    "I-SSMPC": "tab:blue", "NI-SSMPC": "tab:red",
+    "nominal": "black", "+30 %": "tab:orange", "−30 %": "tab:green",
+}
+_CYCLE = ("tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
 
 
-def plot_signals(runs: Mapping[str, pd.DataFrame], signals: tuple[str, ...], title: str = "", reference: bool = True):
-    """One subplot per signal, one line per run, the reference dashed (from the first run)."""
-    fig, axes = plt.subplots(len(signals), 1, figsize=(8, 1.9 * len(signals) + 0.6), sharex=True)
-    axes = list(axes) if len(signals) > 1 else [axes]
+def _colors(labels: Sequence[str]) -> dict[str, str]:
+    spare = iter(c for c in _CYCLE if c not in {COLORS.get(label) for label in labels})
+    return {label: COLORS.get(label) or next(spare, None) for label in labels}
+
+
+def disturbance_times(frame: pd.DataFrame) -> list[float]:
+    """Times [s] at which the logged generalized disturbance ``F_*`` changes (the Table 4 steps)."""
+    cols = [f"F_{c}" for c in COORDINATE_NAMES if f"F_{c}" in frame]
+    if not cols or len(frame) < 2:
+        return []
+    F = frame[cols].to_numpy()
+    changed = np.any(np.abs(np.diff(F, axis=0)) > 1e-12, axis=1)
+    return [float(t) for t in frame["time"].to_numpy()[1:][changed]]
+
+
+def _grid(n: int) -> tuple[int, int]:
+    return (n, 1) if n <= 3 else ((n + 1) // 2, 2)
+
+
+def plot_signals(runs: Mapping[str, pd.DataFrame], signals: Sequence[str], title: str = "", reference: bool = True,
+                 kind: str = "value", settled: pd.DataFrame | None = None, bounds: InputBounds | None = None) -> Figure:
+    """One panel per signal, one line per run.
+
+    ``kind``: ``value`` (the signal, its reference dashed from the first run when
+    ``reference``), ``error`` (signal − reference) or ``input`` (the applied input and
+    the actuator ``bounds`` drawn). ``settled``: optional frame (``time`` and signal
+    columns) drawn dotted, e.g. the static equilibrium under the applied disturbance.
+    Thin vertical lines mark the times at which the disturbance changes.
+    """
+    if kind not in ("value", "error", "input"):
+        raise ValueError(f"kind must be 'value', 'error' or 'input', got {kind!r}")
+    if not runs:
+        raise ValueError("runs must hold at least one run")
+    rows, cols = _grid(len(signals))
+    fig = plt.figure(figsize=(10, 1.9 * rows + 1.3) if cols == 2 else (8.5, 2.0 * rows + 1.3))
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False).ravel()
+    colors = _colors(list(runs))
+    first = next(iter(runs.values()))
+    steps = disturbance_times(first)
+    lower, upper = (bounds or InputBounds()).lower(), (bounds or InputBounds()).upper()
     for ax, name in zip(axes, signals):
+        for t in steps:
+            ax.axvline(t, color="0.85", lw=0.7, zorder=0)
+        if kind == "value" and reference and f"{name}_ref" in first:
+            ax.plot(first["time"], first[f"{name}_ref"], color="black", ls="--", lw=0.9, label="reference")
+        if settled is not None and name in settled:
+            ax.plot(settled["time"], settled[name], color="tab:purple", ls=(0, (1, 1.2)), lw=2.0, zorder=5,
+                    label="static equilibrium under the disturbance")
         for label, frame in runs.items():
-            ax.plot(frame["time"], frame[name], lw=1.0, label=label)
-        first = next(iter(runs.values()))
-        if reference and f"{name}_ref" in first:
-            ax.plot(first["time"], first[f"{name}_ref"], "k--", lw=0.9, label="reference")
-        ax.set_ylabel(_LABELS.get(name, name))
+            y = frame[name] - frame[f"{name}_ref"] if kind == "error" else frame[name]
+            ax.plot(frame["time"], y, lw=0.9, color=colors[label], label=label)
+        if kind == "input":
+            i = list(INPUT_NAMES).index(name)
+            for j, v in enumerate((lower[i], upper[i])):
+                ax.axhline(v, color="tab:red", ls="-.", lw=0.9, label="actuator bounds" if j == 0 else None)
+        if kind == "error":
+            ax.axhline(0.0, color="black", lw=0.6)
+            ax.set_ylabel(f"{_SYMBOLS.get(name, name)} − {_SYMBOLS.get(name, name)}_ref [{_UNITS.get(name, '')}]")
+        else:
+            ax.set_ylabel(_LABELS.get(name, name))
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="best", fontsize=8, ncol=min(4, len(runs) + 1))
-    axes[-1].set_xlabel("t [s]")
+    for ax in axes[len(signals):]:
+        ax.set_visible(False)
+    for ax in axes[len(signals) - cols: len(signals)]:
+        ax.set_xlabel("time [s]")
+        ax.xaxis.set_tick_params(labelbottom=True)
+    handles, labels = [], []
+    for ax in axes[: len(signals)]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels) if len(labels) <= 5 else 3, fontsize=8,
+               frameon=False, bbox_to_anchor=(0.5, 0.955))
     if title:
-        fig.suptitle(title)
-    fig.tight_layout()
+        fig.suptitle(title, fontsize=11, y=0.995)
+    fig.tight_layout(rect=(0, 0, 1, 0.9 if len(labels) > 4 else 0.92))
     return fig
 
 
-def plot_path_3d(runs: Mapping[str, pd.DataFrame], title: str = ""):
-    """The flown paths and the reference in 3-D (Figure 8 style)."""
-    fig = plt.figure(figsize=(6, 5))
+def plot_path_3d(runs: Mapping[str, pd.DataFrame], title: str = "") -> Figure:
+    """The flown paths and the reference in 3-D (Figure 9 style), axes equally scaled [m]."""
+    fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
     first = next(iter(runs.values()))
-    ax.plot(first["x_ref"], first["y_ref"], first["z_ref"], "k--", lw=0.9, label="reference")
+    ax.plot(first["x_ref"], first["y_ref"], first["z_ref"], color="black", ls="--", lw=0.9, label="reference")
+    colors = _colors(list(runs))
     for label, frame in runs.items():
-        ax.plot(frame["x"], frame["y"], frame["z"], lw=1.0, label=label)
+        ax.plot(frame["x"], frame["y"], frame["z"], lw=0.9, color=colors[label], label=label)
+    pts = np.concatenate([f[["x", "y", "z"]].to_numpy() for f in runs.values()]
+                         + [first[["x_ref", "y_ref", "z_ref"]].to_numpy()])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    mid, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 1e-3) * 1.05
+    span = np.maximum(hi - lo, 1e-3) * 1.05
+    for setter, m, s in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, span):
+        setter(m - s / 2, m + s / 2)
+    ax.set_box_aspect(tuple(span / (2 * half)))  # equal metres per unit length on the three axes
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left")
     if title:
-        ax.set_title(title)
+        ax.set_title(title, fontsize=11)
     fig.tight_layout()
     return fig
 
 
-def save_run_figures(runs: Mapping[str, pd.DataFrame], out_dir: str | pathlib.Path, prefix: str = "") -> list[pathlib.Path]:
-    """Write the four time-series figures and the 3-D path as PNG files; return their paths."""
+def save_run_figures(runs: Mapping[str, pd.DataFrame], out_dir: str | pathlib.Path, prefix: str = "",
+                     title: str = "", groups: Sequence[str] | None = None, settled: pd.DataFrame | None = None,
+                     bounds: InputBounds | None = None, path3d: bool = True) -> list[pathlib.Path]:
+    """Write one PNG per group of :data:`GROUPS` (all by default) and the 3-D path; return their paths.
+
+    ``title`` starts every figure's title (e.g. "Nominal case"); ``prefix`` starts the file names.
+    """
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    head = title or prefix.replace("_", " ")
     paths = []
-    for name, signals in FIGURES.items():
-        fig = plot_signals(runs, signals, reference=name != "inputs", title=f"{prefix} {name}".strip())
+    for name in groups or GROUPS:
+        if name not in GROUPS:
+            raise ValueError(f"groups: unknown figure group {name!r} (one of {', '.join(GROUPS)})")
+        words, signals, kind = GROUPS[name]
+        fig = plot_signals(runs, signals, kind=kind, settled=settled, bounds=bounds,
+                           title=f"{head}: {words}" if head else words[0].upper() + words[1:])
         path = out_dir / f"{prefix + '_' if prefix else ''}{name}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         paths.append(path)
-    fig = plot_path_3d(runs, title=prefix)
-    path = out_dir / f"{prefix + '_' if prefix else ''}path3d.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    paths.append(path)
+    if path3d:
+        fig = plot_path_3d(runs, title=f"{head}: 3-D path (axes equally scaled)" if head else "3-D path")
+        path = out_dir / f"{prefix + '_' if prefix else ''}path3d.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
     return paths

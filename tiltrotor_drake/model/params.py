@@ -62,6 +62,9 @@ class TiltrotorParams:
     friction : tuple of 10 float
         Diagonal of the viscous friction matrix μ (2.59), in coordinate order
         (x, y, z, φ, θ, ψ, α_r, α_l, γ₁, γ₂) [N·s/m or N·m·s/rad]. Non-negative.
+        μ_γ = 0.005 N·m·s as printed in (2.59); Appendix A.1's load-damping entries
+        correspond to 0.005 *milli*-N·m·s (1000× less), see
+        :mod:`tiltrotor_drake.control.linearization`.
     """
 
     m1: float = 1.54727
