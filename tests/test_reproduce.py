@@ -107,7 +107,8 @@ def test_load_angle_claim_against_the_static_floor():
     runs = [_result(c, "nominal", gamma=0.0131) for c in reproduce.RUNS]
     c = _verdicts(runs, floor)["LQR has lower MSE than both MPCs on gamma_1"]
     assert c["verdict"] == "not reproducible on this model"
-    assert "B(q)u + F_ext = G(q)" in c["reason"] and "0.0128" in c["reason"] and "0.0080" in c["reason"]
+    assert "B(q)u + F_ext = G(q)" in c["reason"]
+    assert "0.0128" in c["reason"].split(". ")[0] and "0.0080" in c["reason"].split(". ")[0]  # the printed "why"
     # Without the floor (or if our runs were below it) it is only "differs".
     assert _verdicts(runs)["LQR has lower MSE than both MPCs on gamma_1"]["verdict"] == "differs"
     low = [_result(c, "nominal", gamma=0.0131 if c.endswith("ssmpc") else 0.010) for c in reproduce.RUNS]
@@ -123,7 +124,7 @@ def test_differs_names_the_diagnostic_that_flips_the_claim():
     assert c["verdict"] == "differs" and c["reason"].startswith("measured cause: the integral-bound reading"), c
     runs[4] = _result("i_ssmpc", "i_ssmpc_no_integral_bound", pos=1.5e-3)  # this variant no longer flips it
     c = _verdicts(runs)["both MPCs have lower MSE than LQR on x"]
-    assert "not isolated" in c["reason"] and "still does not hold" in c["reason"]
+    assert c["reason"].startswith("no diagnostic run flips it") and "still does not hold" in c["reason"]
 
 
 def test_summary_line_counts_the_four_verdicts():

@@ -38,7 +38,13 @@ GROUPS: dict[str, tuple[str, tuple[str, ...], str]] = {
     "attitude": ("attitude (the reference is the hover equilibrium; ψ is tracked)", ("phi", "theta", "psi"), "value"),
     "rotors_load": ("rotor tilts and load angles", ("alpha_r", "alpha_l", "gamma_1", "gamma_2"), "value"),
     "inputs": ("thrusts and servo torques, with the actuator bounds", INPUT_NAMES, "input"),
+    "inputs_detail": ("thrusts and servo torques from 34 s to 42 s (the Table 4 θ and ψ steps), where the "
+                      "total variation shows", INPUT_NAMES, "value"),
 }
+#: Time windows [s] of the groups that zoom in (the others show the whole run).
+WINDOWS: dict[str, tuple[float, float]] = {"inputs_detail": (34.0, 42.0)}
+#: The groups :func:`save_run_figures` draws by default (the zoomed ones are for the Chapter 5 protocol).
+DEFAULT_GROUPS: tuple[str, ...] = tuple(name for name in GROUPS if name not in WINDOWS)
 #: Backwards-compatible view: figure name → signals.
 FIGURES: dict[str, tuple[str, ...]] = {name: signals for name, (_, signals, _) in GROUPS.items()}
 
@@ -71,14 +77,16 @@ def _grid(n: int) -> tuple[int, int]:
 
 
 def plot_signals(runs: Mapping[str, pd.DataFrame], signals: Sequence[str], title: str = "", reference: bool = True,
-                 kind: str = "value", settled: pd.DataFrame | None = None, bounds: InputBounds | None = None) -> Figure:
+                 kind: str = "value", settled: pd.DataFrame | None = None, bounds: InputBounds | None = None,
+                 window: tuple[float, float] | None = None) -> Figure:
     """One panel per signal, one line per run.
 
     ``kind``: ``value`` (the signal, its reference dashed from the first run when
     ``reference``), ``error`` (signal − reference) or ``input`` (the applied input and
     the actuator ``bounds`` drawn). ``settled``: optional frame (``time`` and signal
     columns) drawn dotted, e.g. the static equilibrium under the applied disturbance.
-    Thin vertical lines mark the times at which the disturbance changes.
+    Thin vertical lines mark the times at which the disturbance changes. ``window``:
+    (start, end) [s] to zoom into, the y axes scaled to the data inside it.
     """
     if kind not in ("value", "error", "input"):
         raise ValueError(f"kind must be 'value', 'error' or 'input', got {kind!r}")
@@ -112,6 +120,18 @@ def plot_signals(runs: Mapping[str, pd.DataFrame], signals: Sequence[str], title
         else:
             ax.set_ylabel(_LABELS.get(name, name))
         ax.grid(True, alpha=0.3)
+    if window is not None:
+        t0, t1 = window
+        if not t0 < t1:
+            raise ValueError(f"window must be (start, end) with start < end, got {window!r}")
+        for ax in axes[: len(signals)]:
+            ax.set_xlim(t0, t1)
+            ys = [line.get_ydata()[(line.get_xdata() >= t0) & (line.get_xdata() <= t1)] for line in ax.get_lines()
+                  if len(line.get_xdata()) > 2]
+            ys = np.concatenate([y for y in ys if len(y)]) if any(len(y) for y in ys) else np.zeros(1)
+            lo, hi = float(ys.min()), float(ys.max())
+            pad = 0.08 * (hi - lo) if hi > lo else 0.05 * max(abs(hi), 1.0)
+            ax.set_ylim(lo - pad, hi + pad)
     for ax in axes[len(signals):]:
         ax.set_visible(False)
     for ax in axes[len(signals) - cols: len(signals)]:
@@ -123,11 +143,14 @@ def plot_signals(runs: Mapping[str, pd.DataFrame], signals: Sequence[str], title
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
-    fig.legend(handles, labels, loc="upper center", ncol=len(labels) if len(labels) <= 5 else 3, fontsize=8,
-               frameon=False, bbox_to_anchor=(0.5, 0.955))
+    height = fig.get_figheight()  # place title and legend in inches from the top, whatever the figure's height
+    ncol = len(labels) if len(labels) <= 5 else 3
+    legend_rows = -(-len(labels) // ncol)
+    fig.legend(handles, labels, loc="upper center", ncol=ncol, fontsize=8, frameon=False,
+               bbox_to_anchor=(0.5, 1 - 0.32 / height))
     if title:
-        fig.suptitle(title, fontsize=11, y=0.995)
-    fig.tight_layout(rect=(0, 0, 1, 0.9 if len(labels) > 4 else 0.92))
+        fig.suptitle(title, fontsize=11, y=1 - 0.04 / height)
+    fig.tight_layout(rect=(0, 0, 1, 1 - (0.22 + 0.16 * legend_rows) / height))
     return fig
 
 
@@ -161,7 +184,7 @@ def plot_path_3d(runs: Mapping[str, pd.DataFrame], title: str = "") -> Figure:
 def save_run_figures(runs: Mapping[str, pd.DataFrame], out_dir: str | pathlib.Path, prefix: str = "",
                      title: str = "", groups: Sequence[str] | None = None, settled: pd.DataFrame | None = None,
                      bounds: InputBounds | None = None, path3d: bool = True) -> list[pathlib.Path]:
-    """Write one PNG per group of :data:`GROUPS` (all by default) and the 3-D path; return their paths.
+    """Write one PNG per group of :data:`GROUPS` (:data:`DEFAULT_GROUPS` by default) and the 3-D path; return their paths.
 
     ``title`` starts every figure's title (e.g. "Nominal case"); ``prefix`` starts the file names.
     """
@@ -169,11 +192,11 @@ def save_run_figures(runs: Mapping[str, pd.DataFrame], out_dir: str | pathlib.Pa
     out_dir.mkdir(parents=True, exist_ok=True)
     head = title or prefix.replace("_", " ")
     paths = []
-    for name in groups or GROUPS:
+    for name in groups or DEFAULT_GROUPS:
         if name not in GROUPS:
             raise ValueError(f"groups: unknown figure group {name!r} (one of {', '.join(GROUPS)})")
         words, signals, kind = GROUPS[name]
-        fig = plot_signals(runs, signals, kind=kind, settled=settled, bounds=bounds,
+        fig = plot_signals(runs, signals, kind=kind, settled=settled, bounds=bounds, window=WINDOWS.get(name),
                            title=f"{head}: {words}" if head else words[0].upper() + words[1:])
         path = out_dir / f"{prefix + '_' if prefix else ''}{name}.png"
         fig.savefig(path, dpi=110)

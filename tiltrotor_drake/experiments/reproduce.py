@@ -379,12 +379,12 @@ def _floor_reason(comp: _Comparison, value: Callable[[str], float], floor: Mappi
     ours = {r: value(r) for r in present}
     if not (diss["lqr"] < f * (1 - TIE) and all(math.isfinite(v) and v >= f * (1 - TIE) for v in ours.values())):
         return ""
-    return (f"once x, y, z, ψ are held the settled load angles solve B(q)u + F_ext = G(q) (10 equations, "
-            f"10 unknowns), so no settling controller changes them: over the Table 4 steps the static floor of the "
-            f"{_SYMBOL[name]} MSE is {f:.4f} rad². Table 6: MPCs {diss['i_ssmpc']:.4f} / {diss['ni_ssmpc']:.4f} "
-            f"({diss['i_ssmpc'] / f:.2f}× / {diss['ni_ssmpc'] / f:.2f}× the floor), LQR {diss['lqr']:.4f} "
-            f"({diss['lqr'] / f:.2f}×, below it). Ours: "
-            + ", ".join(f"{LABELS[r]} {v:.4f} ({v / f:.2f}×)" for r, v in ours.items()))
+    return (f"the static floor of the {_SYMBOL[name]} MSE over the Table 4 steps is {f:.4f} rad² and Table 6's LQR "
+            f"({diss['lqr']:.4f}, {diss['lqr'] / f:.2f}× the floor) is below it, where no controller that settles on "
+            f"this model can go. Once x, y, z, ψ are held the settled load angles solve B(q)u + F_ext = G(q) "
+            f"(10 equations, 10 unknowns), so the controller cannot change them. Table 6's MPCs sit on the floor "
+            f"({diss['i_ssmpc']:.4f} / {diss['ni_ssmpc']:.4f}, {diss['i_ssmpc'] / f:.2f}× / {diss['ni_ssmpc'] / f:.2f}×); "
+            "ours: " + ", ".join(f"{LABELS[r]} {v:.4f} ({v / f:.2f}×)" for r, v in ours.items()))
 
 
 def _measured_cause(comp: _Comparison, value: Callable[[str], float], broken: list[str],
@@ -411,12 +411,12 @@ def _measured_cause(comp: _Comparison, value: Callable[[str], float], broken: li
         ratios = {r: value(r) / _table_value(comp.table, comp.metric, "lqr" if r == "lqr_a2" else r)
                   for r in ([baseline] + [c for c in comp.runs() if c != "lqr"])}
         worst = max(ratios, key=lambda r: abs(math.log(ratios[r])) if ratios[r] > 0 and math.isfinite(ratios[r]) else 0)
-        parts.append("ours / dissertation's: " + ", ".join(f"{LABELS[r]} {q:.2f}×" for r, q in ratios.items()))
         cause = (f"measured cause: {' and '.join(flips)}" if flips else
-                 f"not isolated by the diagnostic runs; the largest departure from the dissertation's table is "
-                 f"{LABELS[worst]} ({ratios[worst]:.2f}×)")
+                 "no diagnostic run flips it; the largest departure from the dissertation's table is "
+                 f"{LABELS[worst]} at {ratios[worst]:.2f}× its value (ours / dissertation's: "
+                 + ", ".join(f"{LABELS[r]} {q:.2f}×" for r, q in ratios.items()) + ")")
     else:
-        cause = f"measured cause: {' and '.join(flips)}" if flips else "not isolated by the diagnostic runs"
+        cause = f"measured cause: {' and '.join(flips)}" if flips else "no diagnostic run flips it"
     if any("ties" in b for b in broken) and not flips:
         cause = "a tie within 1 %; " + cause
     return cause + ". " + "; ".join(parts)
@@ -653,13 +653,20 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
     figs = sorted(p.name for p in (out_dir / "figures").glob("*.png")) if (out_dir / "figures").exists() else []
     if figs:
         lines += ["", "## Figures", ""]
-        nominal = [f for f in figs if f.startswith("nominal_")]
-        if nominal:
-            lines += ["### Nominal case: the four controllers", ""] + [f"![{f}](figures/{f})" for f in nominal] + [""]
+        from tiltrotor_drake.experiments.plotting import GROUPS  # matplotlib: only when there are figures
+
+        order = {**{name: (i, words) for i, (name, (words, _, _)) in enumerate(GROUPS.items())},
+                 "path3d": (len(GROUPS), "3-D path, axes equally scaled")}
+
+        def section(prefix: str) -> list[str]:
+            mine = [(order[f[len(prefix):-4]], f) for f in figs if f.startswith(prefix) and f[len(prefix):-4] in order]
+            return [f"![{words}](figures/{f})" for (_, words), f in sorted(mine)]
+
+        if section("nominal_"):
+            lines += ["### Nominal case: the four controllers", ""] + section("nominal_") + [""]
         for run in RUNS:
-            mine = [f for f in figs if f.startswith(f"uncertainty_{run}_")]
-            if mine:
-                lines += [f"### {LABELS[run]} under ±30 % uncertainty", ""] + [f"![{f}](figures/{f})" for f in mine] + [""]
+            if section(f"uncertainty_{run}_"):
+                lines += [f"### {LABELS[run]} under ±30 % uncertainty", ""] + section(f"uncertainty_{run}_") + [""]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -667,14 +674,15 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
 
 def write_figures(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> None:
     """Figures 9–20 style: the four controllers together (nominal), and each controller across ±30 %."""
-    from tiltrotor_drake.experiments.plotting import save_run_figures  # matplotlib: heavy, figures only
+    from tiltrotor_drake.experiments.plotting import DEFAULT_GROUPS, save_run_figures  # matplotlib: heavy, figures only
 
     frames = {(r["controller"], r["case"]): pd.read_parquet(r["frame"]) for r in results if r.get("frame")}
     fig_dir = out_dir / "figures"
     runs = {LABELS[c]: frames[(c, "nominal")] for c in RUNS if (c, "nominal") in frames}
     if runs:
         settled = settled_curve(next(iter(runs.values())))
-        save_run_figures(runs, fig_dir, prefix="nominal", title="Nominal case", settled=settled)
+        save_run_figures(runs, fig_dir, prefix="nominal", title="Nominal case", settled=settled,
+                         groups=(*DEFAULT_GROUPS, "inputs_detail"))
     for c in RUNS:
         runs = {CASE_LABELS[k]: frames[(c, k)] for k in CASES if (c, k) in frames}
         if len(runs) > 1:

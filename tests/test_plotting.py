@@ -1,0 +1,66 @@
+"""Figures: one line per run, references, bounds and disturbance times drawn, equal-scaled 3-D path."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from tiltrotor_drake.experiments import plotting
+from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
+
+
+def _frame(offset: float = 0.0, n: int = 200) -> pd.DataFrame:
+    t = np.linspace(0.0, 10.0, n)
+    data = {"time": t, "x": 3 * np.cos(t / 5) + offset, "y": 3 * np.sin(t / 5), "z": 1 + 0.2 * t}
+    data.update({c: 0.01 * np.sin(t + k) for k, c in enumerate(COORDINATE_NAMES[3:])})
+    data.update({f"{c}_ref": data[c] * 0 + (data[c] if c in ("y", "z") else 0.0) for c in COORDINATE_NAMES})
+    data["x_ref"] = 3 * np.cos(t / 5)
+    data.update({u: 10.0 + np.sin(t) for u in INPUT_NAMES})
+    data.update({f"F_{c}": np.where(t >= 4.0, 1.0, 0.0) if c == "x" else np.zeros(n) for c in COORDINATE_NAMES})
+    return pd.DataFrame(data)
+
+
+def _horizontal(line) -> bool:
+    y = np.asarray(line.get_ydata(), dtype=float)
+    return len(y) == 2 and y[0] == y[1]
+
+
+def test_one_line_per_run_with_reference_errors_and_bounds():
+    runs = {"LQR (Appendix A.2)": _frame(0.1), "I-SSMPC": _frame(0.0)}
+    fig = plotting.plot_signals(runs, ("x", "y"), title="t", kind="value")
+    ax = fig.axes[0]
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert labels.count("reference") == 1 and "LQR (Appendix A.2)" in labels and "I-SSMPC" in labels
+    assert any(len(line.get_xdata()) == 2 and np.allclose(line.get_xdata(), 4.0, atol=0.06) for line in ax.get_lines())
+    err = plotting.plot_signals(runs, ("x",), kind="error").axes[0]
+    a2 = next(line for line in err.get_lines() if line.get_label() == "LQR (Appendix A.2)")
+    np.testing.assert_allclose(a2.get_ydata(), 0.1)  # x − x_ref of the run offset by 0.1 m
+    inputs = plotting.plot_signals(runs, INPUT_NAMES, kind="input").axes
+    levels = {float(line.get_ydata()[0]) for line in inputs[0].get_lines() if _horizontal(line)}
+    assert levels == {0.0, 17.0}  # thrust bounds [N]
+    levels = {float(line.get_ydata()[0]) for line in inputs[2].get_lines() if _horizontal(line)}
+    assert levels == {-2.0, 2.0}  # servo torque bounds [N·m]
+    with pytest.raises(ValueError, match="kind"):
+        plotting.plot_signals(runs, ("x",), kind="bars")
+
+
+def test_zoom_window_scales_to_the_data_inside():
+    runs = {"a": _frame()}
+    ax = plotting.plot_signals(runs, ("f_r",), window=(2.0, 3.0)).axes[0]
+    assert ax.get_xlim() == (2.0, 3.0)
+    inside = 10.0 + np.sin(np.linspace(0.0, 10.0, 200))[(np.linspace(0.0, 10.0, 200) >= 2) & (np.linspace(0.0, 10.0, 200) <= 3)]
+    lo, hi = ax.get_ylim()
+    assert lo <= inside.min() and hi >= inside.max() and hi - lo < 1.5 * (inside.max() - inside.min()) + 1e-9
+
+
+def test_path_3d_axes_are_equally_scaled():
+    ax = plotting.plot_path_3d({"a": _frame()}).axes[0]
+    spans = np.array([np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim()), np.ptp(ax.get_zlim())])
+    aspect = np.array(ax.get_box_aspect())
+    np.testing.assert_allclose(aspect / aspect.max(), spans / spans.max(), rtol=1e-6)  # metres per unit length equal
+
+
+def test_save_run_figures_writes_the_groups(tmp_path):
+    paths = plotting.save_run_figures({"a": _frame(), "b": _frame(0.05)}, tmp_path, prefix="p", title="Case")
+    assert sorted(p.name for p in paths) == sorted([f"p_{g}.png" for g in plotting.DEFAULT_GROUPS] + ["p_path3d.png"])
+    with pytest.raises(ValueError, match="groups"):
+        plotting.save_run_figures({"a": _frame()}, tmp_path, groups=("nope",))
