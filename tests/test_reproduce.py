@@ -110,7 +110,8 @@ def test_load_angle_claim_against_the_static_floor():
     assert "B(q)u + F_ext = G(q)" in c["reason"]
     assert "0.0128" in c["reason"].split(". ")[0] and "0.0080" in c["reason"].split(". ")[0]  # the printed "why"
     # Without the floor (or if our runs were below it) it is only "differs".
-    assert _verdicts(runs)["LQR has lower MSE than both MPCs on gamma_1"]["verdict"] == "differs"
+    assert _verdicts(runs, {})["LQR has lower MSE than both MPCs on gamma_1"]["verdict"] == "differs"
+    assert _verdicts(runs)["LQR has lower MSE than both MPCs on gamma_1"]["verdict"] == "not reproducible on this model"
     low = [_result(c, "nominal", gamma=0.0131 if c.endswith("ssmpc") else 0.010) for c in reproduce.RUNS]
     assert _verdicts(low, floor)["LQR has lower MSE than both MPCs on gamma_1"]["verdict"] == "reproduced"
 

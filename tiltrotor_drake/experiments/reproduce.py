@@ -426,10 +426,14 @@ def check_claims(results: list[dict[str, Any]], mse: pd.DataFrame, tv: pd.DataFr
                  floor: Mapping[str, float] | None = None) -> list[dict[str, Any]]:
     """The qualitative claims of Sections 5.5 and 7, each with its verdict, numbers and reason.
 
-    ``floor``: the static MSE floor of :func:`static_mse_floor` (needed for the
-    "not reproducible on this model" verdict of the load-angle claims).
+    ``floor``: the static MSE floor of :func:`static_mse_floor` that the "not
+    reproducible on this model" verdict of the load-angle claims rests on (default: computed
+    for the Table 4 steps over the runs' duration; ``{}``: none).
     """
     claims: list[dict[str, Any]] = []
+    if floor is None and results:
+        duration = float(results[0].get("duration", 100.0))
+        floor = static_mse_floor(chapter5_scenario("lqr", 0.0, duration).disturbances.steps, duration)
     by = {(r["controller"], r["case"]): r for r in results}
     diagnostics = {r["case"]: r["metrics"] for r in results if r["case"] not in CASES and r["status"] == "ok"}
     def done(c):
