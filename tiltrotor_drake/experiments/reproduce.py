@@ -535,7 +535,7 @@ def protocol_context(overrides: Sequence[str] = (), duration: float = 100.0) -> 
     i = _with_overrides(chapter5_scenario("i_ssmpc", 0.0, duration), list(overrides))
     ni = _with_overrides(chapter5_scenario("ni_ssmpc", 0.0, duration), list(overrides))
     c = i.controller
-    bound = ("none" if c.integral_limit == "none" else
+    bound = ("not enforced (`controller.integral_limit: none`)" if c.integral_limit == "none" else
              f"±{c.integral_bound:g} on the integral states (4.20–4.21), enforced as "
              + {"anti_windup": "an anti-windup clamp of the integrators", "qp_rows": "hard QP rows (literally (4.20))"}
              .get(c.integral_limit, c.integral_limit))
