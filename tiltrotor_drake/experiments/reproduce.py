@@ -57,7 +57,10 @@ RUNS: tuple[str, ...] = ("lqr_a2", "lqr", "i_ssmpc", "ni_ssmpc")
 #: The LQR baselines, the dissertation's first: claims are decided against it.
 BASELINES: tuple[str, ...] = ("lqr_a2", "lqr")
 CASES: dict[str, float] = {"nominal": 0.0, "plus30": 0.3, "minus30": -0.3}
-LABELS = {"lqr_a2": "LQR (Appendix A.2)", "lqr": "LQR (Riccati)", "i_ssmpc": "I-SSMPC", "ni_ssmpc": "NI-SSMPC"}
+#: The dissertation's names of its three controllers (as in Tables 5 and 6).
+LABELS = {"lqr": "LQR", "i_ssmpc": "I-SSMPC", "ni_ssmpc": "NI-SSMPC"}
+#: Readable names of the protocol's runs: two LQRs, told apart.
+RUN_LABELS = {"lqr_a2": "LQR (Appendix A.2)", "lqr": "LQR (Riccati)", "i_ssmpc": "I-SSMPC", "ni_ssmpc": "NI-SSMPC"}
 CASE_LABELS = {"nominal": "nominal", "plus30": "+30 %", "minus30": "−30 %"}
 #: run name → (controller kind, LQR gain) of :func:`~tiltrotor_drake.experiments.scenarios.chapter5_scenario`.
 RUN_SETUP: dict[str, tuple[str, str]] = {"lqr_a2": ("lqr", "appendix_a2"), "lqr": ("lqr", "riccati"),
@@ -312,11 +315,11 @@ def _compare(pairs: Sequence[tuple[str, str]], value: Callable[[str], float]) ->
     for small, large in pairs:
         a, b = value(small), value(large)
         if not (math.isfinite(a) and math.isfinite(b)):
-            broken.append(f"{LABELS.get(small, small)} or {LABELS.get(large, large)} missing")
+            broken.append(f"{RUN_LABELS.get(small, small)} or {RUN_LABELS.get(large, large)} missing")
         elif is_tie(a, b):
-            broken.append(f"{LABELS.get(small, small)} {_fmt(a)} ties {LABELS.get(large, large)} {_fmt(b)} (within 1 %)")
+            broken.append(f"{RUN_LABELS.get(small, small)} {_fmt(a)} ties {RUN_LABELS.get(large, large)} {_fmt(b)} (within 1 %)")
         elif a > b:
-            broken.append(f"{LABELS.get(small, small)} {_fmt(a)} > {LABELS.get(large, large)} {_fmt(b)}")
+            broken.append(f"{RUN_LABELS.get(small, small)} {_fmt(a)} > {RUN_LABELS.get(large, large)} {_fmt(b)}")
     return not broken, broken
 
 
@@ -384,7 +387,7 @@ def _floor_reason(comp: _Comparison, value: Callable[[str], float], floor: Mappi
             f"this model can go. Once x, y, z, ψ are held the settled load angles solve B(q)u + F_ext = G(q) "
             f"(10 equations, 10 unknowns), so the controller cannot change them. Table 6's MPCs sit on the floor "
             f"({diss['i_ssmpc']:.4f} / {diss['ni_ssmpc']:.4f}, {diss['i_ssmpc'] / f:.2f}× / {diss['ni_ssmpc'] / f:.2f}×); "
-            "ours: " + ", ".join(f"{LABELS[r]} {v:.4f} ({v / f:.2f}×)" for r, v in ours.items()))
+            "ours: " + ", ".join(f"{RUN_LABELS[r]} {v:.4f} ({v / f:.2f}×)" for r, v in ours.items()))
 
 
 def _measured_cause(comp: _Comparison, value: Callable[[str], float], broken: list[str],
@@ -403,7 +406,7 @@ def _measured_cause(comp: _Comparison, value: Callable[[str], float], broken: li
             return _metric_value(subst[r], comp.metric) if r in subst else value(r)
 
         ok, _ = _compare(comp.with_baseline(baseline), v2)
-        changed = ", ".join(f"{LABELS[c]} {_fmt(value(c))} → {_fmt(v2(c))}" for c in runs if c in comp.runs())
+        changed = ", ".join(f"{RUN_LABELS[c]} {_fmt(value(c))} → {_fmt(v2(c))}" for c in runs if c in comp.runs())
         parts.append(f"{words}: {changed} ({'the claim then holds' if ok else 'still does not hold'})")
         if ok:
             flips.append(words)
@@ -413,8 +416,8 @@ def _measured_cause(comp: _Comparison, value: Callable[[str], float], broken: li
         worst = max(ratios, key=lambda r: abs(math.log(ratios[r])) if ratios[r] > 0 and math.isfinite(ratios[r]) else 0)
         cause = (f"measured cause: {' and '.join(flips)}" if flips else
                  "no diagnostic run flips it; the largest departure from the dissertation's table is "
-                 f"{LABELS[worst]} at {ratios[worst]:.2f}× its value (ours / dissertation's: "
-                 + ", ".join(f"{LABELS[r]} {q:.2f}×" for r, q in ratios.items()) + ")")
+                 f"{RUN_LABELS[worst]} at {ratios[worst]:.2f}× its value (ours / dissertation's: "
+                 + ", ".join(f"{RUN_LABELS[r]} {q:.2f}×" for r, q in ratios.items()) + ")")
     else:
         cause = f"measured cause: {' and '.join(flips)}" if flips else "no diagnostic run flips it"
     if any("ties" in b for b in broken) and not flips:
@@ -450,9 +453,9 @@ def check_claims(results: list[dict[str, Any]], mse: pd.DataFrame, tv: pd.DataFr
                 return _metric_value(nominal[r], comp.metric) if r in nominal else float("nan")
 
             held = {b: _compare(comp.with_baseline(b), value) for b in baselines}
-            numbers = ", ".join(f"{LABELS[r]} {_fmt(value(r))}" for r in present) + f" [{comp.unit}]"
+            numbers = ", ".join(f"{RUN_LABELS[r]} {_fmt(value(r))}" for r in present) + f" [{comp.unit}]"
             numbers += "; dissertation: " + ", ".join(
-                f"{LABELS[c] if c != 'lqr' else 'LQR'} {_fmt(_table_value(comp.table, comp.metric, c))}" for c in CONTROLLERS)
+                f"{RUN_LABELS[c] if c != 'lqr' else 'LQR'} {_fmt(_table_value(comp.table, comp.metric, c))}" for c in CONTROLLERS)
             if all(ok for ok, _ in held.values()):
                 claims.append(_claim(comp.text, VERDICTS[0], numbers))
             elif decide == "lqr_a2" and held["lqr_a2"][0]:
@@ -467,16 +470,16 @@ def check_claims(results: list[dict[str, Any]], mse: pd.DataFrame, tv: pd.DataFr
                         decide != "lqr" and "lqr" in held and held["lqr"][0])))
         for k in ("i_ssmpc", "ni_ssmpc"):
             rms = by[(k, "nominal")]["metrics"].get("position_rmse_m", np.nan)
-            claims.append(_claim(f"{LABELS[k]} tracks the circle (position RMSE below 0.1 m)",
+            claims.append(_claim(f"{RUN_LABELS[k]} tracks the circle (position RMSE below 0.1 m)",
                                  VERDICTS[0] if rms < 0.1 else VERDICTS[3], f"RMSE {rms:.3g} m",
                                  "" if rms < 0.1 else "measured cause: the position RMSE is above 0.1 m"))
     else:
         claims.append(_claim("nominal runs completed", VERDICTS[3],
-                             "; ".join(f"{LABELS[c]}: {by.get((c, 'nominal'), {}).get('status', 'missing')} "
+                             "; ".join(f"{RUN_LABELS[c]}: {by.get((c, 'nominal'), {}).get('status', 'missing')} "
                                        f"{by.get((c, 'nominal'), {}).get('reason', '')}" for c in RUNS),
                              "the protocol's nominal runs did not all complete"))
     protocol = [r for r in results if r["case"] in CASES]
-    viol = {f"{LABELS.get(r['controller'], r['controller'])} {CASE_LABELS[r['case']]}":
+    viol = {f"{RUN_LABELS.get(r['controller'], r['controller'])} {CASE_LABELS[r['case']]}":
             r["metrics"].get("input_violation_max", np.nan) for r in protocol}
     bad = [k for k, v in viol.items() if not v == 0]
     claims.append(_claim("no applied input leaves its bounds (all runs)", VERDICTS[0] if not bad else VERDICTS[3],
@@ -484,7 +487,7 @@ def check_claims(results: list[dict[str, Any]], mse: pd.DataFrame, tv: pd.DataFr
                          "" if not bad else "measured cause: inputs outside their bounds in " + ", ".join(bad)))
     unc = [r for r in protocol if r["case"] != "nominal"]
     if unc:
-        unbounded = [f"{LABELS.get(r['controller'], r['controller'])} {CASE_LABELS[r['case']]}: {r['status']} {r.get('reason', '')}"
+        unbounded = [f"{RUN_LABELS.get(r['controller'], r['controller'])} {CASE_LABELS[r['case']]}: {r['status']} {r.get('reason', '')}"
                      for r in unc if r["status"] != "ok"]
         claims.append(_claim("all ±30 % runs stay bounded", VERDICTS[0] if not unbounded else VERDICTS[3],
                              f"{len(unc) - len(unbounded)} of {len(unc)} runs ok",
@@ -503,8 +506,8 @@ def summary_line(claims: Sequence[Mapping[str, Any]]) -> str:
 def run_label(controller: str, case: str) -> str:
     """A readable run name: "LQR (Appendix A.2), +30 % plant", "NI-SSMPC, diagnostic: …"."""
     if case in CASES:
-        return f"{LABELS.get(controller, controller)}, {CASE_LABELS[case]} plant"
-    return f"{LABELS.get(controller, controller)}, diagnostic `{case}`"
+        return f"{RUN_LABELS.get(controller, controller)}, {CASE_LABELS[case]} plant"
+    return f"{RUN_LABELS.get(controller, controller)}, diagnostic `{case}`"
 
 
 def _git_commit() -> str:
@@ -590,7 +593,7 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
     def side_by_side(ours: pd.DataFrame, theirs: dict, units: dict, title: str, fmt: str) -> list[str]:
         head = ["LQR (A.2) ours", "LQR (Riccati) ours", "LQR diss.", "A.2 / diss."]
         for c in ("i_ssmpc", "ni_ssmpc"):
-            head += [f"{LABELS[c]} ours", f"{LABELS[c]} diss.", "ratio"]
+            head += [f"{RUN_LABELS[c]} ours", f"{RUN_LABELS[c]} diss.", "ratio"]
         out = ["", f"## {title} (nominal case)", "", "| | unit | " + " | ".join(head) + " |",
                "|---|---|" + "---|" * len(head)]
         for row in ours.index:
@@ -613,8 +616,8 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
                   "Where any controller that holds x, y, z and ψ must settle under the Table 4 forces: "
                   "B(q)u + F_ext = G(q), ten equations in φ, θ, α_r, α_l, γ₁, γ₂ and the four inputs. "
                   "The floor is the time average of (settled − hover equilibrium)² over the run; transients add to it.",
-                  "", "| | unit | static floor | " + " | ".join(f"{LABELS[c]} ours" for c in RUNS)
-                  + " | " + " | ".join(f"{LABELS[c] if c != 'lqr' else 'LQR'} diss." for c in CONTROLLERS) + " |",
+                  "", "| | unit | static floor | " + " | ".join(f"{RUN_LABELS[c]} ours" for c in RUNS)
+                  + " | " + " | ".join(f"{RUN_LABELS[c] if c != 'lqr' else 'LQR'} diss." for c in CONTROLLERS) + " |",
                   "|---|---|---|" + "---|" * (len(RUNS) + len(CONTROLLERS))]
         def flagged(v: float, f: float) -> str:
             return _cell(v, ".4f") + (" (below)" if math.isfinite(v) and v < f * (1 - TIE) else "")
@@ -623,7 +626,7 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
             ours = [flagged(float(mse.loc[s, f"{c}_nominal"]) if f"{c}_nominal" in mse else float("nan"), f) for c in RUNS]
             lines.append(f"| {_SYMBOL[s]} | rad² | {f:.4f} | " + " | ".join(ours) + " | "
                          + " | ".join(flagged(TABLE_6[s][c], f) for c in CONTROLLERS) + " |")
-        below = [f"{_SYMBOL[s]} ({', '.join(LABELS[c] if c != 'lqr' else 'LQR' for c in CONTROLLERS if TABLE_6[s][c] < f * (1 - TIE))})"
+        below = [f"{_SYMBOL[s]} ({', '.join(RUN_LABELS[c] if c != 'lqr' else 'LQR' for c in CONTROLLERS if TABLE_6[s][c] < f * (1 - TIE))})"
                  for s, f in floor.items() if any(TABLE_6[s][c] < f * (1 - TIE) for c in CONTROLLERS)]
         lines += ["", "\"(below)\": more than 1 % under the floor, which a controller that settles on this model "
                   "cannot reach (transients can lower an MSE only by brief overshoots towards the reference). "
@@ -632,7 +635,7 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
 
     def readable(frame: pd.DataFrame, units: dict, fmt: str) -> str:
         cols = list(frame.columns)
-        names = [f"{LABELS.get(run, run)}, {CASE_LABELS.get(case, case)}" for run, case in (c.rsplit("_", 1) for c in cols)]
+        names = [f"{RUN_LABELS.get(run, run)}, {CASE_LABELS.get(case, case)}" for run, case in (c.rsplit("_", 1) for c in cols)]
         out = ["| | unit | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(cols)]
         for row in frame.index:
             out.append(f"| {_SYMBOL[row]} | {units[row]} | " + " | ".join(_cell(float(frame.loc[row, c]), fmt) for c in cols) + " |")
@@ -670,7 +673,7 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
             lines += ["### Nominal case: the four controllers", ""] + section("nominal_") + [""]
         for run in RUNS:
             if section(f"uncertainty_{run}_"):
-                lines += [f"### {LABELS[run]} under ±30 % uncertainty", ""] + section(f"uncertainty_{run}_") + [""]
+                lines += [f"### {RUN_LABELS[run]} under ±30 % uncertainty", ""] + section(f"uncertainty_{run}_") + [""]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -682,7 +685,7 @@ def write_figures(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> None:
 
     frames = {(r["controller"], r["case"]): pd.read_parquet(r["frame"]) for r in results if r.get("frame")}
     fig_dir = out_dir / "figures"
-    runs = {LABELS[c]: frames[(c, "nominal")] for c in RUNS if (c, "nominal") in frames}
+    runs = {RUN_LABELS[c]: frames[(c, "nominal")] for c in RUNS if (c, "nominal") in frames}
     if runs:
         settled = settled_curve(next(iter(runs.values())))
         save_run_figures(runs, fig_dir, prefix="nominal", title="Nominal case", settled=settled,
@@ -690,7 +693,7 @@ def write_figures(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> None:
     for c in RUNS:
         runs = {CASE_LABELS[k]: frames[(c, k)] for k in CASES if (c, k) in frames}
         if len(runs) > 1:
-            save_run_figures(runs, fig_dir, prefix=f"uncertainty_{c}", title=f"{LABELS[c]}, ±30 % on masses and inertias",
+            save_run_figures(runs, fig_dir, prefix=f"uncertainty_{c}", title=f"{RUN_LABELS[c]}, ±30 % on masses and inertias",
                              groups=("tracking_errors", "attitude", "rotors_load", "inputs"), path3d=False)
 
 
