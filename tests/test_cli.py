@@ -35,6 +35,7 @@ def test_bench_plant_quick(capsys):
     assert values["plant_derivative_us"] > 0 and values["plant_open_loop_rtf"] > 0
 
 
-def test_bad_command_exits_nonzero():
-    with pytest.raises(SystemExit):
-        main(["no-such-command"])
+def test_bad_command_is_one_line_with_status_2(capsys):
+    assert main(["no-such-command"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "invalid choice: 'no-such-command'" in err

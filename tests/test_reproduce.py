@@ -3,6 +3,7 @@
 import pandas as pd
 import pytest
 
+from tiltrotor_drake.cli import main
 from tiltrotor_drake.experiments import reproduce
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
 
@@ -55,7 +56,11 @@ def test_claims_are_computed_from_the_numbers():
     assert "both MPCs have lower TV than LQR on f_r" in failed
 
 
-def test_bad_arguments():
-    assert reproduce.cli_main(["--jobs", "0"]) == 2
-    assert reproduce.cli_main(["--qp-solver", "gurobi"]) == 2
-    assert reproduce.cli_main(["--duration", "-1"]) == 2
+def test_bad_arguments(tmp_path, capsys):
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    for args, named in ((["--jobs", "0"], "--jobs"), (["--qp-solver", "gurobi"], "--qp-solver"),
+                        (["--duration", "-1"], "--duration"), (["--out", str(afile)], "--out")):
+        assert main(["reproduce", *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and named in err

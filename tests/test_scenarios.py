@@ -48,7 +48,7 @@ def test_uncertainty_scales_only_the_plant():
         ({"controller": {"kind": "pid"}}, r"^controller\.kind: unknown value 'pid'"),
         ({"duration": -1.0}, r"^duration: must be positive"),
         ({"controller": {"kind": "ni_ssmpc", "control_horizon": 9}}, r"^controller\.control_horizon"),
-        ({"trajectory": {"circle": {"radius": -2}}}, r"^trajectory\.circle: .*radius"),
+        ({"trajectory": {"circle": {"radius": -2}}}, r"^trajectory\.circle\.radius"),
         ({"trajectory": {"circle": {}, "hover": {}}}, r"^trajectory: give exactly one kind"),
         ({"disturbances": {"steps": [{"dof": "w", "value": 1, "time": 0}]}}, r"^disturbances\.steps\[0\]\.dof"),
         ({"uncertainty": {"mass_scale": 0}}, r"^uncertainty\.mass_scale"),

@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tiltrotor_drake.cli import main
 from tiltrotor_drake.experiments.scenarios import chapter5_scenario, load_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import cli_main, run_scenario
 from tiltrotor_drake.model.equilibrium import hover_equilibrium
@@ -122,7 +123,7 @@ def test_cli_run_writes_outputs(tmp_path, capsys):
 def test_cli_run_bad_scenario_is_one_line(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("controller:\n  kind: pid\n")
-    assert cli_main([str(bad)]) == 2
+    assert main(["run", str(bad)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "controller.kind" in err
 

@@ -1,4 +1,13 @@
-"""The tiltrotor command line: equilibrium, bench, list, terminal-cost, run, reproduce, sweep."""
+"""The tiltrotor command line: equilibrium, bench, list, terminal-cost, run, reproduce, sweep.
+
+One error path (:func:`main`): a user error anywhere — a bad scenario or sweep file, a
+``--set``, a path, ``--out``, a worker count, an impossible design — is a
+:class:`~tiltrotor_drake.errors.ConfigError`, printed as one line on stderr with exit
+status 2, and every command checks its inputs before any simulation starts. Any other
+exception is a bug: its traceback is printed, then a line asking to report it (status
+70). Warnings are printed as one line each. Exit status 1 means the command ran but a
+run failed or diverged.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +16,14 @@ import importlib
 import json
 import os
 import sys
+import traceback
+import warnings
+from collections.abc import Callable
+
+from tiltrotor_drake.errors import ArgumentParser, ConfigError, UsageError, finite_float, positive_float
+
+#: Exit status of a user error and of an internal error (a bug).
+EXIT_USAGE, EXIT_INTERNAL = 2, 70
 
 DESCRIPTION = (
     "Tilt-rotor UAV with a cable-suspended load, on Drake: the hover equilibrium, closed-loop runs "
@@ -47,9 +64,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     unknown = [s for s in args.section or [] if s not in BENCH_SECTIONS]
     if unknown:
-        print(f"tiltrotor bench: unknown section {', '.join(unknown)} (choose from: {', '.join(BENCH_SECTIONS)})",
-              file=sys.stderr)
-        return 2
+        raise UsageError(f"--section {', '.join(unknown)}: unknown (choose from: {', '.join(BENCH_SECTIONS)})")
     results = run_benchmarks(args.section or None, quick=args.quick, progress=not args.json)
     if args.json:
         print(json.dumps(results, indent=2, default=float))
@@ -89,20 +104,19 @@ def _delegate(command: str, argv: list[str]) -> int:
     try:
         target = importlib.import_module(module).cli_main
     except (ImportError, AttributeError) as err:
-        print(f"tiltrotor: this command is not available in this installation ({err})", file=sys.stderr)
-        return 2
+        raise UsageError(f"{command}: this command is not available in this installation ({err})") from None
     return int(target(argv) or 0)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tiltrotor", description=DESCRIPTION)
+    parser = ArgumentParser(prog="tiltrotor", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("equilibrium", help="print the hover equilibrium next to the dissertation's Table 2",
                        description="Print the hover equilibrium (2.56) next to the dissertation's Table 2.")
     p.add_argument("--json", action="store_true", help="print the values as JSON (keys phi, theta, ..., tau_l)")
-    p.add_argument("--yaw", type=float, default=0.0, help="yaw angle psi in rad (default 0)")
-    p.add_argument("--scale", type=float, default=1.0,
+    p.add_argument("--yaw", type=finite_float, default=0.0, help="yaw angle psi in rad (default 0)")
+    p.add_argument("--scale", type=positive_float, default=1.0,
                    help="multiply masses and inertias by this factor, e.g. 1.3 for the +30%% plant (default 1)")
     p.set_defaults(func=_cmd_equilibrium)
 
@@ -126,14 +140,45 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``tiltrotor COMMAND ...``: run one subcommand through the one error path (see the module docstring)."""
     # A command line writes figures to files: a non-interactive matplotlib backend unless the
     # user chose one. (Library modules never choose a backend.)
     os.environ.setdefault("MPLBACKEND", "Agg")
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in DELEGATED:
-        return _delegate(argv[0], argv[1:])
-    args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    prog = f"tiltrotor {argv[0]}" if argv and not argv[0].startswith("-") else "tiltrotor"
+
+    def dispatch() -> int:
+        if argv and argv[0] in DELEGATED:
+            return _delegate(argv[0], argv[1:])
+        args = build_parser().parse_args(argv)
+        return int(args.func(args) or 0)
+
+    return run_command(prog, dispatch)
+
+
+def run_command(prog: str, body: Callable[[], int | None]) -> int:
+    """Run ``body``: a ConfigError → one line and status 2; a bug → traceback, a report line, status 70."""
+
+    def one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+        print(f"{prog}: warning: {' '.join(str(message).split())}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = one_line_warning
+        try:
+            return int(body() or 0)
+        except ConfigError as err:
+            print(f"{prog}: {' '.join(str(err).split())}", file=sys.stderr)
+            return EXIT_USAGE
+        except KeyboardInterrupt:
+            print(f"{prog}: interrupted", file=sys.stderr)
+            return 130
+        except SystemExit:  # --help, --version
+            raise
+        except Exception:  # a bug: show everything and ask for a report
+            traceback.print_exc()
+            print(f"{prog}: internal error (a bug in tiltrotor_drake): please report it with the command line "
+                  "and the traceback above", file=sys.stderr)
+            return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -72,12 +72,17 @@ class LqrSettings:
             raise ValueError(f"LqrSettings.yaw must be finite, got {self.yaw}")
 
 
+class LqrDesignError(RuntimeError):
+    """The discrete Riccati equation has no stabilizing solution for this model and these weights."""
+
+
 def discrete_lqr(
     A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(K, P) of the infinite-horizon discrete LQR: u = −K x, P the stabilizing Riccati solution.
 
-    Raises ``ValueError`` for inconsistent sizes and ``RuntimeError`` if no stabilizing solution exists.
+    Raises ``ValueError`` for inconsistent sizes and :class:`LqrDesignError` (a ``RuntimeError``)
+    if no stabilizing solution exists.
     """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
@@ -90,10 +95,10 @@ def discrete_lqr(
     try:
         P = scipy.linalg.solve_discrete_are(A, B, Q, R)
     except (ValueError, np.linalg.LinAlgError) as err:
-        raise RuntimeError(f"discrete Riccati equation has no stabilizing solution: {err}") from None
+        raise LqrDesignError(f"discrete Riccati equation has no stabilizing solution: {err}") from None
     K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
     if np.max(np.abs(np.linalg.eigvals(A - B @ K))) >= 1.0:
-        raise RuntimeError("LQR gain does not stabilize the model")
+        raise LqrDesignError("LQR gain does not stabilize the model")
     return K, P
 
 

@@ -39,7 +39,6 @@ Every returned design is verified (:func:`verify_terminal_cost`).
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import ctypes
 import enum
@@ -73,6 +72,7 @@ from tiltrotor_drake.control.linearization import (
     default_weights,
     validate_acceleration_box,
 )
+from tiltrotor_drake.errors import ArgumentParser
 from tiltrotor_drake.model.params import TiltrotorParams
 
 #: Bump when the formulation changes so old cache files are not reused.
@@ -1069,7 +1069,7 @@ def cli_main(argv: Sequence[str] | None = None) -> int:
     Prints the solve time, the eigenvalue range of L, the spectral radius of A_i + B K at
     each vertex and the worst Lyapunov decrease margin. Returns the exit code.
     """
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="tiltrotor terminal-cost",
         description="Solve (or load from the cache) the terminal-cost LMI (3.47) and print the solve time, the "
                     "eigenvalues of L, the closed-loop spectral radii and the Lyapunov decrease margin.")

@@ -9,7 +9,6 @@ Sections 5.5 and 7 with the numbers) and figures in the style of Figures 9–20.
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures
 import json
 import multiprocessing
@@ -23,6 +22,8 @@ import numpy as np
 import pandas as pd
 
 from tiltrotor_drake.control.qp import QpBackend
+from tiltrotor_drake.errors import ArgumentParser, positive_float, positive_int
+from tiltrotor_drake.experiments.outputs import check_output_dir
 from tiltrotor_drake.experiments.scenarios import _parse_enum, chapter5_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import run_scenario
 from tiltrotor_drake.model.kernel import float_kernel
@@ -278,30 +279,22 @@ def write_figures(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> None:
 
 def cli_main(argv: list[str] | None = None) -> int:
     """``tiltrotor reproduce [--out DIR] [--jobs N] [--qp-solver NAME] [--duration S]``."""
-    parser = argparse.ArgumentParser(prog="tiltrotor reproduce", description=__doc__.splitlines()[0].replace("``", ""))
+    parser = ArgumentParser(prog="tiltrotor reproduce", description=__doc__.splitlines()[0].replace("``", ""))
     parser.add_argument("--out", default=None, help="output directory (default: a new temporary directory)")
-    parser.add_argument("--jobs", type=int, default=2, help="runs in parallel (default 2)")
+    parser.add_argument("--jobs", type=positive_int, default=2, help="runs in parallel (default 2)")
     parser.add_argument("--qp-solver", default=None, help="MPC QP backend: clarabel (default), osqp, daqp")
-    parser.add_argument("--duration", type=float, default=100.0, help="simulated seconds per run (default 100)")
+    parser.add_argument("--duration", type=positive_float, default=100.0, help="simulated seconds per run (default 100)")
     parser.add_argument("--diagnostics", action="store_true",
                         help="also run the nominal MPC variants that explain the claims (integral bound, terminal weight)")
     parser.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     args = parser.parse_args(argv)
-    if args.jobs < 1:
-        print("tiltrotor reproduce: --jobs must be >= 1", file=sys.stderr)
-        return 2
-    if not args.duration > 0:
-        print("tiltrotor reproduce: --duration must be positive", file=sys.stderr)
-        return 2
     overrides = []
     if args.qp_solver:
-        try:
-            _parse_enum(QpBackend, args.qp_solver, "--qp-solver")
-        except ValueError as err:
-            print(f"tiltrotor reproduce: {err}", file=sys.stderr)
-            return 2
+        _parse_enum(QpBackend, args.qp_solver, "--qp-solver")
         overrides.append(f"controller.qp_solver={args.qp_solver}")
+    if args.out:
+        check_output_dir(args.out)
     out_dir = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix="tiltrotor_reproduce_"))
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

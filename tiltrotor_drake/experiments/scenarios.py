@@ -1,33 +1,69 @@
 """Scenario schema: one closed-loop diagram per YAML file, loaded strictly.
 
-A scenario is a tree of dataclasses loaded with Drake's ``yaml_load_typed``; before
-that, :func:`load_scenario` checks every key and scalar type against the schema so
-that a misspelt field, a wrong type or a bad value is a one-line ``ValueError``
-naming the field (``controller.horizon: expected int, got 'five'``).
+A scenario is a tree of dataclasses. :func:`load_scenario` reads the file with
+:mod:`tiltrotor_drake.experiments.schema` (YAML syntax, duplicate keys, encoding and
+empty files are one-line errors with the file and line), checks every key and type
+against the schema, builds the dataclasses and :meth:`Scenario.validate` checks every
+field of every block, enabled or not, against its rule, then the fields that depend on
+each other. Each mistake is one :class:`~tiltrotor_drake.errors.ConfigError` (a
+``ValueError``) naming the field: ``controller.horizon: expected an integer, got 'five'``,
+``link.loss_probability: must be in [0, 1), got 1.5``.
+
+Adding a field: declare it in its dataclass; a float is checked to be finite without
+more ado; for a range, a vector length, a set of choices or a meaningful ``.inf`` add a
+:class:`~tiltrotor_drake.experiments.schema.Rule` to the class's ``@rules(...)``
+(``tests/test_fuzz_inputs.py`` then generates bad values for it).
 
 Overrides use dotted paths: ``--set controller.horizon=8``; values are parsed as YAML.
 """
 
-
-
 import copy
 import dataclasses
 import enum
-import math
 import pathlib
-import types
-import typing
 from dataclasses import dataclass, field
 from typing import Any
 
 import yaml
-from pydrake.common.yaml import yaml_load_typed
 
 from tiltrotor_drake.control.qp import QpBackend
+from tiltrotor_drake.errors import ConfigError
+from tiltrotor_drake.experiments.schema import (
+    NONNEGATIVE,
+    POSITIVE,
+    Rule,
+    between,
+    build,
+    check_rules,
+    check_types,
+    load_yaml_file,
+    one_of,
+    parse_yaml,
+    rules,
+    vector,
+)
 from tiltrotor_drake.model import trajectories as traj
 from tiltrotor_drake.model.params import COORDINATE_NAMES, TiltrotorParams
 from tiltrotor_drake.sensing.link import LinkDirection, LinkLossModel
 from tiltrotor_drake.systems.closed_loop import ControllerKind, PlantModel
+
+#: Range of ``controller.sample_time`` [s] in which every design exists: the LQR gain
+#: stabilizes the model up to 2 s; the terminal-cost LMI (3.47) was solved at 1 ms, 50 ms,
+#: 80 ms and 100 ms for both models and has no solution at 0.1 ms and 0.2 s.
+SAMPLE_TIME_RANGE: tuple[float, float] = (1e-3, 0.1)
+#: Shortest period [s] of anything sampled in a scenario (logging, link; sensors and the
+#: estimator run at most at 1 / MIN_PERIOD Hz).
+MIN_PERIOD = 1e-4
+#: Most samples one logger may hold (duration / logging period): with ≈ 150 logged
+#: columns this bounds the loggers' memory to ≈ 1.2 GB.
+MAX_LOG_SAMPLES = 1_000_000
+#: Largest prediction / constraint horizon [samples].
+MAX_HORIZON = 100
+#: Default wall-clock limit of one run [s] (the run stops with status ``timeout``).
+DEFAULT_WALL_TIME_LIMIT = 3600.0
+
+_RATE = Rule(low=0.0, low_open=True, high=1.0 / MIN_PERIOD, allow_inf=True, note=".inf: continuous")
+_PERIOD = Rule(low=MIN_PERIOD, note=f"the shortest period is MIN_PERIOD = {MIN_PERIOD:g} s")
 
 
 # ----------------------------------------------------------------------------- enums
@@ -37,10 +73,11 @@ def _parse_enum(enum_type: type[enum.Enum], value: str, where: str) -> enum.Enum
         if member.value == key:
             return member
     choices = ", ".join(m.value for m in enum_type)
-    raise ValueError(f"{where}: unknown value {value!r} (choose one of: {choices})")
+    raise ConfigError(f"{where}: unknown value {value!r} (choose one of: {choices})")
 
 
 # ----------------------------------------------------------------------------- trajectories
+@rules(radius=POSITIVE, period=POSITIVE, center=vector(2))
 @dataclass
 class CircleConfig:
     """The circle of (5.1–5.2): radius [m], period [s], center [m], z0 and z_amplitude [m], yaw [rad]."""
@@ -56,6 +93,7 @@ class CircleConfig:
         return traj.Circle(self.radius, self.period, tuple(self.center), self.z0, self.z_amplitude, self.yaw)
 
 
+@rules(position=vector(3))
 @dataclass
 class HoverConfig:
     """Hover at ``position`` [m] with ``yaw`` [rad]."""
@@ -67,6 +105,7 @@ class HoverConfig:
         return traj.Hover(tuple(self.position), self.yaw)
 
 
+@rules(radius=POSITIVE, period=POSITIVE, center=vector(2))
 @dataclass
 class HelixConfig:
     """Helix: radius [m], period [s], center [m], z0 [m], climb_rate [m/s], face_velocity."""
@@ -82,6 +121,7 @@ class HelixConfig:
         return traj.Helix(self.radius, self.period, tuple(self.center), self.z0, self.climb_rate, self.face_velocity)
 
 
+@rules(a=POSITIVE, b=POSITIVE, period=POSITIVE, center=vector(2))
 @dataclass
 class LemniscateConfig:
     """Figure eight: half-widths a, b [m], period [s], center [m], height z [m], yaw [rad]."""
@@ -97,6 +137,7 @@ class LemniscateConfig:
         return traj.Lemniscate(self.a, self.b, self.period, tuple(self.center), self.z, self.yaw)
 
 
+@rules(points=vector(item=vector(3), min_length=2), durations=vector(item=POSITIVE, min_length=1))
 @dataclass
 class WaypointsConfig:
     """Minimum-jerk segments through ``points`` [m] with ``durations`` [s] (and optional ``yaws`` [rad])."""
@@ -124,7 +165,7 @@ class TrajectoryConfig:
     def selected(self) -> tuple[str, Any]:
         chosen = [(f.name, getattr(self, f.name)) for f in dataclasses.fields(self) if getattr(self, f.name) is not None]
         if len(chosen) > 1:
-            raise ValueError(f"trajectory: give exactly one kind, got {[n for n, _ in chosen]}")
+            raise ConfigError(f"trajectory: give exactly one kind, got {[n for n, _ in chosen]}")
         return chosen[0] if chosen else ("circle", CircleConfig())
 
     def build(self) -> traj.Trajectory:
@@ -132,10 +173,11 @@ class TrajectoryConfig:
         try:
             return config.build()
         except ValueError as err:
-            raise ValueError(f"trajectory.{name}: {err}") from None
+            raise ConfigError(f"trajectory.{name}: {err}") from None
 
 
 # ----------------------------------------------------------------------------- plant
+@rules(mass_scale=POSITIVE, inertia_scale=POSITIVE, load_mass_scale=POSITIVE, cable_length_scale=POSITIVE)
 @dataclass
 class UncertaintyConfig:
     """Parametric uncertainty of the *simulated* plant (the controllers keep nominal values).
@@ -167,6 +209,8 @@ class UncertaintyConfig:
         )
 
 
+@rules(model=one_of(PlantModel), fixed_step=POSITIVE, accuracy=between(0.0, 1.0, low_open=True, high_open=True),
+       max_step=POSITIVE)
 @dataclass
 class PlantConfig:
     """The simulated plant: ``model`` is ``euler_lagrange`` (default) or ``multibody`` (the SDF twin).
@@ -186,6 +230,7 @@ class PlantConfig:
     max_step: float = 0.1
 
 
+@rules(thrust_min=NONNEGATIVE, thrust_max=POSITIVE, torque_max=POSITIVE)
 @dataclass
 class ActuatorLimits:
     """Actuator limits (Section 4.3.4): thrust [N], servo torque [N·m]. They are the MPC's input
@@ -198,6 +243,9 @@ class ActuatorLimits:
 
 
 # ----------------------------------------------------------------------------- controller
+@rules(position=Rule(low=0.0, low_open=True, allow_inf=True, note=".inf: no bound"),
+       velocity=Rule(low=0.0, low_open=True, allow_inf=True, note=".inf: no bound"),
+       heading=Rule(low=0.0, low_open=True, allow_inf=True, note=".inf: no bound"), rejoin_rate=POSITIVE)
 @dataclass
 class GovernorConfig:
     """The reference governor of every controller (``control.heading.ReferenceGovernor``).
@@ -214,6 +262,10 @@ class GovernorConfig:
     rejoin_rate: float = 1.0
 
 
+@rules(kind=one_of(ControllerKind), sample_time=between(*SAMPLE_TIME_RANGE, note="the range where the designs exist"),
+       horizon=between(1, MAX_HORIZON), control_horizon=between(1, MAX_HORIZON), qp_solver=one_of(QpBackend),
+       terminal_cost=one_of(("lmi", "riccati", "none")), integral_limit=one_of(("anti_windup", "qp_rows", "none")),
+       integral_bound=POSITIVE, constraint_horizon=between(0, MAX_HORIZON))
 @dataclass
 class ControllerConfig:
     """Controller choice and settings.
@@ -251,6 +303,7 @@ class ControllerConfig:
 
 
 # ----------------------------------------------------------------------------- disturbances
+@rules(dof=one_of(COORDINATE_NAMES))
 @dataclass
 class StepDisturbance:
     """A generalized force ``value`` on coordinate ``dof`` switched on at ``time`` [s] (and kept)."""
@@ -260,6 +313,7 @@ class StepDisturbance:
     time: float = 0.0
 
 
+@rules(dof=one_of(COORDINATE_NAMES), duration=POSITIVE)
 @dataclass
 class Gust:
     """A (1 − cos) gust on ``dof``: peak ``value`` from ``start`` [s] for ``duration`` [s]."""
@@ -287,6 +341,7 @@ def table_4_steps() -> list[StepDisturbance]:
 
 
 # ----------------------------------------------------------------------------- initial state
+@rules(position=vector(3), load_offset=vector(2), velocity=vector(3), state=vector(20))
 @dataclass
 class InitialConfig:
     """Initial state.
@@ -303,6 +358,7 @@ class InitialConfig:
     state: list[float] | None = None
 
 
+@rules(period=_PERIOD)
 @dataclass
 class LoggingConfig:
     """Logging: ``period`` [s] of the time series (default: the controller's sample time)."""
@@ -310,6 +366,7 @@ class LoggingConfig:
     period: float | None = None
 
 
+@rules(trail_length=between(1, 100_000), camera=one_of(("fixed", "chase")))
 @dataclass
 class VisualizationConfig:
     """Meshcat options: show the vehicle, the reference path, the load trail, the MPC prediction.
@@ -326,6 +383,7 @@ class VisualizationConfig:
 
 
 # ----------------------------------------------------------------------------- sensors, estimation, link
+@rules(rate_hz=_RATE, attitude_std=NONNEGATIVE, gyro_std=NONNEGATIVE, gyro_bias_std=NONNEGATIVE)
 @dataclass
 class ImuConfig:
     """IMU (Section 6.3.1.1): rate_hz [Hz] (.inf: continuous), attitude_std [rad], gyro_std [rad/s],
@@ -337,6 +395,7 @@ class ImuConfig:
     gyro_bias_std: float = 0.01
 
 
+@rules(rate_hz=_RATE, noise_std=NONNEGATIVE, resolution=NONNEGATIVE)
 @dataclass
 class SonarConfig:
     """Altitude sonar: rate_hz [Hz], noise_std [m], resolution [m] (0: none)."""
@@ -346,6 +405,7 @@ class SonarConfig:
     resolution: float = 0.0
 
 
+@rules(rate_hz=_RATE, noise_std=NONNEGATIVE)
 @dataclass
 class PositionSensorConfig:
     """Motion-capture position: rate_hz [Hz], noise_std [m] per axis."""
@@ -354,6 +414,8 @@ class PositionSensorConfig:
     noise_std: float = 0.0005
 
 
+@rules(rate_hz=_RATE, resolution=NONNEGATIVE, velocity_std=NONNEGATIVE,
+       lowpass_hz=Rule(low=0.0, low_open=True, allow_inf=True, note=".inf: no filter"))
 @dataclass
 class EncoderConfig:
     """Servo encoders (Section 6.3.1.3): rate_hz [Hz] (every 12 ms), resolution [rad],
@@ -365,6 +427,7 @@ class EncoderConfig:
     lowpass_hz: float = 5.0
 
 
+@rules(rate_hz=_RATE, focal_px=POSITIVE, noise_px=NONNEGATIVE)
 @dataclass
 class CameraConfig:
     """Load camera (Section 6.4.3.2): rate_hz [Hz] (frame rate), focal_px [px], noise_px [px],
@@ -392,6 +455,10 @@ class SensorsConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
 
 
+@rules(rate_hz=between(0.0, 1.0 / MIN_PERIOD, low_open=True), acceleration_psd=NONNEGATIVE,
+       angular_acceleration_psd=NONNEGATIVE, servo_acceleration_psd=NONNEGATIVE, load_acceleration_psd=NONNEGATIVE,
+       disturbance_walk=NONNEGATIVE, angular_disturbance_walk=NONNEGATIVE, load_disturbance_walk=NONNEGATIVE,
+       gyro_bias_walk=NONNEGATIVE)
 @dataclass
 class EstimationConfig:
     """The onboard estimator (used when ``sensors.enabled``).
@@ -419,6 +486,9 @@ class EstimationConfig:
     gyro_bias_walk: float = 1e-4
 
 
+@rules(directions=one_of(LinkDirection), period=_PERIOD, loss_probability=between(0.0, 1.0, high_open=True),
+       loss_model=one_of(LinkLossModel), burst_length=Rule(low=1.0, note="packets"), latency=NONNEGATIVE,
+       jitter=NONNEGATIVE, timeout=NONNEGATIVE)
 @dataclass
 class LinkConfig:
     """The onboard link (MultiWii, Section 6.3; off by default).
@@ -441,6 +511,8 @@ class LinkConfig:
     timeout: float = 0.003
 
 
+@rules(duration=POSITIVE, seed=between(0, 2**63 - 1),
+       wall_time_limit=Rule(low=0.0, low_open=True, allow_inf=True, note=".inf: no limit"))
 @dataclass
 class Scenario:
     """One closed-loop run: plant, controller, trajectory, disturbances, duration [s], seed."""
@@ -449,6 +521,7 @@ class Scenario:
     description: str = ""
     duration: float = 100.0
     seed: int = 0
+    wall_time_limit: float = DEFAULT_WALL_TIME_LIMIT
     plant: PlantConfig = field(default_factory=PlantConfig)
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
     actuators: ActuatorLimits = field(default_factory=ActuatorLimits)
@@ -506,43 +579,20 @@ class Scenario:
         _check(math.isfinite(p.max_step) and p.max_step > 0, "plant.max_step", f"must be positive, got {p.max_step}")
 
     def _validate_sensors(self) -> None:
-        for group in ("imu", "sonar", "position", "encoders", "camera"):
-            config = getattr(self.sensors, group)
-            for f in dataclasses.fields(config):
-                v = getattr(config, f.name)
-                if isinstance(v, bool):
-                    continue
-                where = f"sensors.{group}.{f.name}"
-                if f.name in ("rate_hz", "lowpass_hz"):
-                    _check(not math.isnan(v) and v > 0, where, f"must be positive (.inf: continuous), got {v}")
-                elif f.name == "focal_px":
-                    _check(math.isfinite(v) and v > 0, where, f"must be positive, got {v}")
-                else:
-                    _check(math.isfinite(v) and v >= 0, where, f"must be a finite number >= 0, got {v}")
+        """Checks that relate the sensor loop to the controller (field ranges: :func:`check_rules`)."""
         e = self.estimation
-        _check(math.isfinite(e.rate_hz) and e.rate_hz > 0, "estimation.rate_hz", f"must be positive and finite, got {e.rate_hz}")
         ratio = self.controller.sample_time * e.rate_hz
         _check(abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1, "estimation.rate_hz",
                f"the controller's sample time ({self.controller.sample_time} s) must be a whole number of estimator periods, got {ratio:.4g}")
-        for name in ("acceleration_psd", "angular_acceleration_psd", "servo_acceleration_psd", "load_acceleration_psd",
-                     "disturbance_walk", "angular_disturbance_walk", "load_disturbance_walk", "gyro_bias_walk"):
-            v = getattr(e, name)
-            _check(math.isfinite(v) and v >= 0, f"estimation.{name}", f"must be a finite number >= 0, got {v}")
 
     def _validate_link(self) -> None:
+        """Checks that relate the link to the controller (field ranges: :func:`check_rules`)."""
         k = self.link
-        self.link_direction()
-        self.link_loss_model()
         period = self.link_period()
-        _check(math.isfinite(period) and period > 0, "link.period", f"must be positive, got {period}")
         ratio = self.controller.sample_time / period
         _check(abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1, "link.period",
                f"the controller's sample time ({self.controller.sample_time} s) must be a whole number of link periods, got {ratio:.4g}")
-        _check(0.0 <= k.loss_probability < 1.0, "link.loss_probability", f"must be in [0, 1), got {k.loss_probability}")
-        _check(k.burst_length >= 1.0, "link.burst_length", f"must be >= 1 packet, got {k.burst_length}")
-        _check(math.isfinite(k.latency) and k.latency >= 0, "link.latency", f"must be >= 0, got {k.latency}")
-        _check(math.isfinite(k.jitter) and k.jitter >= 0, "link.jitter", f"must be >= 0, got {k.jitter}")
-        _check(0.0 <= k.timeout < period, "link.timeout", f"must be in [0, link period = {period} s), got {k.timeout}")
+        _check(k.timeout < period, "link.timeout", f"must be in [0, link period = {period} s), got {k.timeout}")
 
     def nominal_params(self) -> TiltrotorParams:
         """The controller's model parameters (Table 1)."""
@@ -555,53 +605,27 @@ class Scenario:
         except ValueError as err:
             raise ValueError(f"uncertainty: {err}") from None
 
+    def log_period(self) -> float:
+        """Period [s] of the logged time series (default: the controller's sample time)."""
+        return self.logging.period if self.logging.period is not None else self.controller.sample_time
+
     def validate(self) -> "Scenario":
-        """Check every value; raise ``ValueError`` naming the first bad field."""
-        _check(math.isfinite(self.duration) and self.duration > 0, "duration", f"must be positive, got {self.duration}")
-        self.plant_model()
-        self.controller_kind()
-        self.qp_solver()
-        c = self.controller
-        _check(math.isfinite(c.sample_time) and c.sample_time > 0, "controller.sample_time", f"must be positive, got {c.sample_time}")
+        """Check every field of every block (enabled or not), then the fields that depend on each other.
+
+        Raises :class:`~tiltrotor_drake.errors.ConfigError` (a ``ValueError``) naming the first bad field.
+        """
+        check_rules(self)
         self._validate_integrator()
-        _check(c.horizon >= 1, "controller.horizon", f"must be >= 1, got {c.horizon}")
+        c = self.controller
         M = self.control_horizon()
-        _check(1 <= M <= c.horizon, "controller.control_horizon", f"must be in [1, horizon={c.horizon}], got {M}")
-        _check(c.terminal_cost in ("lmi", "riccati", "none"), "controller.terminal_cost",
-               f"must be 'lmi', 'riccati' or 'none', got {c.terminal_cost!r}")
-        _check(c.integral_limit in ("anti_windup", "qp_rows", "none"), "controller.integral_limit",
-               f"must be 'anti_windup', 'qp_rows' or 'none', got {c.integral_limit!r}")
-        _check(math.isfinite(c.integral_bound) and c.integral_bound > 0, "controller.integral_bound",
-               f"must be positive, got {c.integral_bound}")
-        _check(c.constraint_horizon >= 0, "controller.constraint_horizon", f"must be >= 0, got {c.constraint_horizon}")
-        for name in ("position", "velocity", "heading", "rejoin_rate"):
-            v = getattr(c.governor, name)
-            _check(v > 0 and (math.isfinite(v) or name != "rejoin_rate"), f"controller.governor.{name}",
-                   f"must be positive{' and finite' if name == 'rejoin_rate' else ' (.inf: no bound)'}, got {v}")
-        for name in ("mass_scale", "inertia_scale", "load_mass_scale", "cable_length_scale"):
-            v = getattr(self.uncertainty, name)
-            _check(math.isfinite(v) and v > 0, f"uncertainty.{name}", f"must be positive, got {v}")
+        _check(M <= c.horizon, "controller.control_horizon", f"must be in [1, horizon={c.horizon}], got {M}")
         a = self.actuators
         _check(a.thrust_min < a.thrust_max, "actuators.thrust_max", f"must exceed thrust_min ({a.thrust_min}), got {a.thrust_max}")
-        _check(a.torque_max > 0, "actuators.torque_max", f"must be positive, got {a.torque_max}")
         self.trajectory.build()
-        for i, s in enumerate(self.disturbances.steps):
-            _check(s.dof in COORDINATE_NAMES, f"disturbances.steps[{i}].dof", f"unknown coordinate {s.dof!r} (one of {', '.join(COORDINATE_NAMES)})")
-            _check(math.isfinite(s.value) and math.isfinite(s.time), f"disturbances.steps[{i}]", "value and time must be finite")
-        for i, g in enumerate(self.disturbances.gusts):
-            _check(g.dof in COORDINATE_NAMES, f"disturbances.gusts[{i}].dof", f"unknown coordinate {g.dof!r}")
-            _check(g.duration > 0, f"disturbances.gusts[{i}].duration", f"must be positive, got {g.duration}")
-        ini = self.initial
-        if ini.state is not None:
-            _check(len(ini.state) == 20, "initial.state", f"must have 20 entries, got {len(ini.state)}")
-        _check(len(ini.position) == 3, "initial.position", f"must have 3 entries, got {len(ini.position)}")
-        _check(len(ini.load_offset) == 2, "initial.load_offset", f"must have 2 entries, got {len(ini.load_offset)}")
-        _check(len(ini.velocity) == 3, "initial.velocity", f"must have 3 entries, got {len(ini.velocity)}")
-        if self.logging.period is not None:
-            _check(self.logging.period > 0, "logging.period", f"must be positive, got {self.logging.period}")
-        self.plant_params()
-        _check(self.visualization.camera in ("fixed", "chase"), "visualization.camera",
-               f"must be 'fixed' or 'chase', got {self.visualization.camera!r}")
+        samples = self.duration / self.log_period()
+        _check(samples <= MAX_LOG_SAMPLES, "logging.period",
+               f"{self.duration:g} s logged every {self.log_period():g} s is {samples:.3g} samples per logger, more than "
+               f"{MAX_LOG_SAMPLES:,}; set logging.period >= {self.duration / MAX_LOG_SAMPLES:.3g} s")
         if self.sensors.enabled:
             self._validate_sensors()
         if self.link.enabled:
@@ -618,56 +642,13 @@ class Scenario:
 
 def _check(ok: bool, where: str, message: str) -> None:
     if not ok:
-        raise ValueError(f"{where}: {message}")
+        raise ConfigError(f"{where}: {message}")
 
 
 # ----------------------------------------------------------------------------- strict loading
 def _schema_check(schema: Any, data: Any, where: str) -> None:
-    """Walk ``data`` against the dataclass ``schema``; raise a one-line ValueError naming the field."""
-    origin = typing.get_origin(schema)
-    args = typing.get_args(schema)
-    if origin in (typing.Union, types.UnionType):
-        if data is None and type(None) in args:
-            return
-        non_none = [a for a in args if a is not type(None)]
-        return _schema_check(non_none[0], data, where)
-    if dataclasses.is_dataclass(schema):
-        if data is None:
-            return
-        if not isinstance(data, dict):
-            raise ValueError(f"{where or 'scenario'}: expected a mapping, got {data!r}")
-        hints = typing.get_type_hints(schema)
-        known = {f.name for f in dataclasses.fields(schema)}
-        for key, value in data.items():
-            path = f"{where}.{key}" if where else str(key)
-            if key not in known:
-                close = [k for k in known if k.startswith(str(key)[:3])]
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
-                raise ValueError(f"{path}: unknown field{hint}")
-            _schema_check(hints[key], value, path)
-        return
-    if origin is list:
-        if not isinstance(data, list):
-            raise ValueError(f"{where}: expected a list, got {data!r}")
-        for i, item in enumerate(data):
-            _schema_check(args[0], item, f"{where}[{i}]")
-        return
-    if schema is bool:
-        if not isinstance(data, bool):
-            raise ValueError(f"{where}: expected true/false, got {data!r}")
-        return
-    if schema is int:
-        if isinstance(data, bool) or not isinstance(data, int):
-            raise ValueError(f"{where}: expected an integer, got {data!r}")
-        return
-    if schema is float:
-        if isinstance(data, bool) or not isinstance(data, (int, float)):
-            raise ValueError(f"{where}: expected a number, got {data!r}")
-        return
-    if schema is str:
-        if not isinstance(data, str):
-            raise ValueError(f"{where}: expected a string, got {data!r}")
-        return
+    """Walk ``data`` against the dataclass ``schema``; raise a one-line ConfigError naming the field."""
+    check_types(schema, data, where)
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str] | None) -> dict[str, Any]:
@@ -675,33 +656,28 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | None) -> dict[s
     data = copy.deepcopy(data) if data else {}
     for item in overrides or []:
         if "=" not in item:
-            raise ValueError(f"--set {item!r}: expected key=value, e.g. controller.horizon=8")
+            raise ConfigError(f"--set {item!r}: expected key=value, e.g. controller.horizon=8")
         path, raw = item.split("=", 1)
-        keys = [k for k in path.strip().split(".") if k]
-        if not keys:
-            raise ValueError(f"--set {item!r}: empty key")
+        keys = [k.strip() for k in path.strip().split(".")]
+        if not path.strip() or not all(keys):
+            raise ConfigError(f"--set {item!r}: empty key")
         node = data
-        for k in keys[:-1]:
+        for i, k in enumerate(keys[:-1]):
             child = node.get(k)
             if child is None:
                 child = node[k] = {}
             if not isinstance(child, dict):
-                raise ValueError(f"--set {path}: {k} is not a mapping")
+                raise ConfigError(f"--set {path}: {'.'.join(keys[:i + 1])} is not a mapping")
             node = child
-        node[keys[-1]] = yaml.safe_load(raw)
+        node[keys[-1]] = parse_yaml(raw, f"--set {item}", lines=False)
     return data
 
 
 def scenario_from_dict(data: dict[str, Any] | None, overrides: list[str] | None = None) -> Scenario:
     """Build and validate a :class:`Scenario` from a plain dict (strictly typed)."""
     data = apply_overrides(data or {}, overrides)
-    _schema_check(Scenario, data, "")
-    text = yaml.safe_dump(data, sort_keys=False) if data else "{}"
-    try:
-        scenario = yaml_load_typed(schema=Scenario, data=text)
-    except (RuntimeError, ValueError) as err:  # anything the pre-check did not catch
-        raise ValueError(f"scenario: {str(err).splitlines()[0]}") from None
-    return scenario.validate()
+    check_types(Scenario, data, "")
+    return build(Scenario, data).validate()
 
 
 # ----------------------------------------------------------------------------- scenarios by name
@@ -720,11 +696,13 @@ def find_scenario(name_or_path: str | pathlib.Path) -> pathlib.Path:
     """The YAML file of a scenario given by path (``diagrams/helix.yaml``) or by name (``helix``).
 
     A path that exists wins; otherwise the name (with or without ``.yaml``) is looked up in
-    :func:`scenario_directories`. Raises ``ValueError`` listing the embedded names.
+    :func:`scenario_directories`. Raises :class:`~tiltrotor_drake.errors.ConfigError` listing the embedded names.
     """
     path = pathlib.Path(name_or_path)
     if path.is_file():
         return path
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a directory, not a scenario file")
     if path.parent == pathlib.Path("."):
         stem = path.name[:-5] if path.name.endswith(".yaml") else path.name
         for directory in scenario_directories():
@@ -732,7 +710,7 @@ def find_scenario(name_or_path: str | pathlib.Path) -> pathlib.Path:
             if candidate.is_file():
                 return candidate
     names = ", ".join(name for name, _, _ in list_scenarios())
-    raise ValueError(f"{name_or_path}: no such scenario file or embedded scenario (embedded: {names})")
+    raise ConfigError(f"{name_or_path}: no such scenario file or embedded scenario (embedded: {names})")
 
 
 def list_scenarios() -> list[tuple[str, str, pathlib.Path]]:
@@ -784,26 +762,21 @@ def _field_lines(text: str) -> dict[str, int]:
 def load_scenario(path: str | pathlib.Path, overrides: list[str] | None = None) -> Scenario:
     """Load a scenario YAML strictly, by path or by embedded name (``"helix"``, see :func:`list_scenarios`).
 
-    ``overrides`` as ``["controller.horizon=8", ...]``. Errors name the file and, where
-    the YAML has it, the line: ``helix.yaml:7: controller.horizon: expected an integer``.
+    ``overrides`` as ``["controller.horizon=8", ...]``. Every problem is one
+    :class:`~tiltrotor_drake.errors.ConfigError` line naming the file and, where the YAML
+    has it, the line: ``helix.yaml:7: controller.horizon: expected an integer``.
     """
     path = find_scenario(path)
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = yaml.safe_load(text) or {}
-    except yaml.YAMLError as err:
-        raise yaml_error(path, err) from None
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: a scenario must be a mapping")
+    data = load_yaml_file(path, "scenario")
     try:
         return scenario_from_dict(data, overrides)
-    except ValueError as err:
+    except ConfigError as err:
         message = str(err)
         field = message.split(":", 1)[0].strip()
-        line = _field_lines(text).get(field)
+        line = _field_lines(path.read_text(encoding="utf-8")).get(field) if path.stat().st_size < 1_000_000 else None
         overridden = any(o.split("=", 1)[0].strip() == field for o in overrides or [])
         where = f"{path.name}:{line}" if line is not None and not overridden else path.name  # the line that says it
-        raise ValueError(f"{where}: {message}") from None
+        raise ConfigError(f"{where}: {message}") from None
 
 
 def chapter5_scenario(controller: str = "lqr", uncertainty: float = 0.0, duration: float = 100.0) -> Scenario:

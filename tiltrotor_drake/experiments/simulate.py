@@ -7,12 +7,12 @@ wall-clock limit passes, and the Results say why (``status`` and ``reason``).
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import pathlib
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,7 +21,9 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 from tqdm import tqdm
 
+from tiltrotor_drake.errors import ArgumentParser, UsageError, nonnegative_float, positive_or_inf
 from tiltrotor_drake.experiments.metrics import InputBounds, compute_metrics
+from tiltrotor_drake.experiments.outputs import RunOutput
 from tiltrotor_drake.experiments.scenarios import Scenario, load_scenario
 from tiltrotor_drake.model.params import INPUT_NAMES
 from tiltrotor_drake.systems.closed_loop import ClosedLoop, MakeClosedLoopDiagram, SetInitialConditions
@@ -94,6 +96,10 @@ class Results:
         return paths
 
 
+class WallTimeLimitWarning(RuntimeWarning):
+    """The run is predicted to reach its wall-clock limit before its planned duration."""
+
+
 def input_bounds(scenario: Scenario) -> InputBounds:
     a = scenario.actuators
     return InputBounds(a.thrust_min, a.thrust_max, a.torque_max)
@@ -126,7 +132,9 @@ def run_scenario(
     ``meshcat``: show the run live (the vehicle, reference path, load trail and the MPC's
     predicted horizon); ``record``: with ``meshcat``, also save a self-contained HTML
     animation at this path (``Results.extras["recording"]``). ``wall_time_limit`` [s]
-    stops the run with status ``timeout``. ``realtime_rate``: with ``meshcat``, pace the
+    (default: ``scenario.wall_time_limit``) stops the run with status ``timeout``; a
+    :class:`WallTimeLimitWarning` says early on when the measured real-time factor
+    predicts that the run will not finish within it. ``realtime_rate``: with ``meshcat``, pace the
     simulation at this multiple of real time (0: as fast as possible; a run slower than
     real time is not slowed further).
 
@@ -140,6 +148,8 @@ def run_scenario(
     scenario.validate()
     if not (math.isfinite(realtime_rate) and realtime_rate >= 0.0):
         raise ValueError(f"realtime_rate must be >= 0 (0: as fast as possible), got {realtime_rate}")
+    if wall_time_limit is None:
+        wall_time_limit = scenario.wall_time_limit
     live_controls = live_controls and meshcat is not None
     loop = MakeClosedLoopDiagram(scenario, meshcat=meshcat, live_controls=live_controls)
     diagram = loop.diagram
@@ -179,7 +189,7 @@ def run_scenario(
         if ang > DIVERGED_ANGLE_RAD:
             stop.update(status="diverged", reason=f"angle {ang:.2f} rad at t = {t:.3f} s")
             return EventStatus.ReachedTermination(diagram, stop["reason"])
-        if wall_time_limit is not None and time.perf_counter() - t_start > wall_time_limit:
+        if time.perf_counter() - t_start > wall_time_limit:
             stop.update(status="timeout", reason=f"wall-clock limit {wall_time_limit:g} s reached at t = {t:.3f} s")
             return EventStatus.ReachedTermination(diagram, stop["reason"])
         return succeeded
@@ -198,6 +208,7 @@ def run_scenario(
     try:
         chunk = 0.1 if buttons is not None else 1.0  # buttons answer within 0.1 s of flight
         t = 0.0
+        t_sim_start, warned = time.perf_counter(), not math.isfinite(wall_time_limit)
         while t < scenario.duration - 1e-12 and stop["status"] == "ok":
             if buttons is not None:
                 recording = buttons.Poll(simulator, root, recording)
@@ -207,6 +218,15 @@ def run_scenario(
                 bar.update(root.get_time() - bar.n)
             if status.reason() == status.ReturnReason.kReachedTerminationCondition:
                 break
+            elapsed = time.perf_counter() - t_sim_start
+            if not warned and (elapsed > 2.0 or t >= 0.05 * scenario.duration):
+                warned = True
+                planned = (time.perf_counter() - t_start) + elapsed / t * (scenario.duration - t)
+                if planned > wall_time_limit:
+                    warnings.warn(WallTimeLimitWarning(
+                        f"at the measured real-time factor ({t / elapsed:.2g}) the {scenario.duration:g} s run needs "
+                        f"about {planned:.0f} s of wall-clock time, more than wall_time_limit = {wall_time_limit:g} s: "
+                        f"it will stop early with status 'timeout' (raise --wall-time-limit)"), stacklevel=2)
     except Exception as err:  # the plant's NaN guard, a solver error…: the run failed, say why
         stop.update(status="failed", reason=f"{type(err).__name__}: {str(err).splitlines()[0]}")
     finally:
@@ -295,8 +315,12 @@ def _keep_viewer_open(meshcat, scene) -> None:
 
 
 def cli_main(argv: list[str] | None = None) -> int:
-    """tiltrotor run SCENARIO [--out DIR] [--meshcat] [--record] [--realtime-rate R] [--set KEY=VALUE]."""
-    parser = argparse.ArgumentParser(
+    """tiltrotor run SCENARIO [--out DIR] [--overwrite] [--meshcat] [--record] [--realtime-rate R] [--set KEY=VALUE].
+
+    Every input is checked before the run starts; a bad one raises a one-line
+    :class:`~tiltrotor_drake.errors.ConfigError` (``tiltrotor`` prints it, exit status 2).
+    """
+    parser = ArgumentParser(
         prog="tiltrotor run",
         description="Run one closed-loop scenario. SCENARIO is the name of an embedded scenario "
                     "(tiltrotor list) or the path to a scenario YAML file.",
@@ -304,14 +328,16 @@ def cli_main(argv: list[str] | None = None) -> int:
     parser.add_argument("scenario", help="scenario name (see tiltrotor list) or path to a scenario YAML file")
     parser.add_argument("--out", default=None,
                         help="write the time series (CSV, Parquet), metrics.json and PNG figures to this directory "
-                             "(default: write nothing)")
+                             "(default: write nothing); it ends up holding exactly this run's files")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace --out even if it is a non-empty folder that is not a run's output")
     parser.add_argument("--meshcat", action="store_true",
                         help="show the run live in Meshcat (the URL is printed), in real time, with sliders that push "
                              "the vehicle and turn the reference heading and buttons to pause and to record; the viewer "
                              "stays open after the run until Ctrl-C")
     parser.add_argument("--record", action="store_true",
                         help="save the run as a self-contained Meshcat HTML animation, DIR/meshcat.html (needs --out)")
-    parser.add_argument("--realtime-rate", type=float, default=None, metavar="R",
+    parser.add_argument("--realtime-rate", type=nonnegative_float, default=None, metavar="R",
                         help="pace the simulation at R times real time; 0 runs as fast as possible "
                              "(default: 1 with --meshcat, 0 otherwise)")
     parser.add_argument("--camera", choices=["fixed", "chase"], default=None,
@@ -323,43 +349,56 @@ def cli_main(argv: list[str] | None = None) -> int:
                         help="with --meshcat, exit when the run ends instead of keeping the viewer open")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario field, e.g. --set controller.horizon=8 (repeatable)")
+    parser.add_argument("--wall-time-limit", type=positive_or_inf, default=None, metavar="S",
+                        help="stop the run after S s of wall-clock time (default: the scenario's wall_time_limit)")
     parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     args = parser.parse_args(argv)
     overrides = list(args.overrides) + ([f"visualization.camera={args.camera}"] if args.camera else [])
-    try:
-        scenario = load_scenario(args.scenario, overrides)
-    except ValueError as err:
-        print(f"tiltrotor run: {err}", file=sys.stderr)
-        return 2
+    scenario = load_scenario(args.scenario, overrides)
+    if args.wall_time_limit is not None:
+        scenario.wall_time_limit = args.wall_time_limit
     if args.record and not args.out:
-        print("tiltrotor run: --record needs --out DIR", file=sys.stderr)
-        return 2
+        raise UsageError("--record needs --out DIR")
     rate = args.realtime_rate if args.realtime_rate is not None else (1.0 if args.meshcat else 0.0)
-    if not (math.isfinite(rate) and rate >= 0):
-        print(f"tiltrotor run: --realtime-rate must be >= 0 (0: as fast as possible), got {rate}", file=sys.stderr)
-        return 2
-    meshcat = None
-    if args.meshcat or args.record:
-        meshcat = StartMeshcatIfAvailable()
-        if meshcat is None:
-            print("tiltrotor run: Meshcat is not available here (DRAKE_ALLOW_NETWORK?); running without it", file=sys.stderr)
-        elif args.meshcat:
-            print(f"Meshcat: open {meshcat.web_url()} in a browser", file=sys.stderr, flush=True)
-    record = pathlib.Path(args.out) / "meshcat.html" if args.record and meshcat is not None else None
-    live = args.meshcat and meshcat is not None
-    results = run_scenario(scenario, meshcat=meshcat, progress=not args.no_progress, record=record,
-                           realtime_rate=rate if live else 0.0, live_controls=live and not args.no_controls)
-    print(f"{scenario.name}: {results.status}{' (' + results.reason + ')' if results.reason else ''}; "
-          f"{results.simulated_time:.1f} s simulated in {results.wall_time:.1f} s (RTF {results.real_time_factor:.1f})")
-    keys = [f"mse_{c}" for c in ("x", "y", "z", "gamma_1", "gamma_2")] + [f"tv_{u}" for u in INPUT_NAMES]
-    print("  " + "  ".join(f"{k}={results.metrics[k]:.4g}" for k in keys if k in results.metrics))
-    if args.out:
-        paths = results.save(args.out)
-        if "recording" in results.extras:
-            paths["html"] = results.extras["recording"]
-        print(f"  wrote {len(paths)} files to {args.out}")
+    out = RunOutput(args.out, overwrite=args.overwrite) if args.out else None
+    try:
+        meshcat = None
+        if args.meshcat or args.record:
+            meshcat = StartMeshcatIfAvailable()
+            if meshcat is None:
+                print("tiltrotor run: Meshcat is not available here (DRAKE_ALLOW_NETWORK?); running without it",
+                      file=sys.stderr)
+            elif args.meshcat:
+                print(f"Meshcat: open {meshcat.web_url()} in a browser", file=sys.stderr, flush=True)
+        record = out.staging / "meshcat.html" if out is not None and args.record and meshcat is not None else None
+        live = args.meshcat and meshcat is not None
+        results = run_scenario(scenario, meshcat=meshcat, progress=not args.no_progress, record=record,
+                               realtime_rate=rate if live else 0.0, live_controls=live and not args.no_controls)
+        print(f"{scenario.name}: {results.status}{' (' + results.reason + ')' if results.reason else ''}; "
+              f"{results.simulated_time:.1f} s simulated in {results.wall_time:.1f} s (RTF {results.real_time_factor:.1f})")
+        keys = [f"mse_{c}" for c in ("x", "y", "z", "gamma_1", "gamma_2")] + [f"tv_{u}" for u in INPUT_NAMES]
+        print("  " + "  ".join(f"{k}={results.metrics[k]:.4g}" for k in keys if k in results.metrics))
+        if out is not None:
+            paths = results.save(out.staging)
+            if "recording" in results.extras:
+                paths["html"] = results.extras["recording"]
+            out.commit({"scenario": scenario.name, "status": results.status, "version": _version()})
+            out = None
+            print(f"  wrote {len(paths)} files to {args.out}")
+    finally:
+        if out is not None:
+            out.discard()
     for path in results.extras.get("saved_recordings", []):
         print(f"  recording saved with the record button: {path}")
     if live and not args.no_wait:
         _keep_viewer_open(meshcat, results.extras.get("scene"))
     return 0 if results.status == "ok" else 1
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("tiltrotor_drake")
+    except PackageNotFoundError:
+        return "unknown"

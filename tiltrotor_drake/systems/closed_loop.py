@@ -34,7 +34,9 @@ from pydrake.systems.primitives import LogVectorOutput, Saturation, VectorLogSin
 from tiltrotor_drake.control import mpc
 from tiltrotor_drake.control.design import NominalDesign
 from tiltrotor_drake.control.heading import ReferenceGovernor
-from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrSettings
+from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrDesignError, LqrSettings
+from tiltrotor_drake.control.terminal_cost import TerminalCostError
+from tiltrotor_drake.errors import DesignError
 from tiltrotor_drake.model.equilibrium import Equilibrium
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
 from tiltrotor_drake.model.trajectories import Trajectory
@@ -217,6 +219,18 @@ def _input_settings(scenario: Scenario) -> dict[str, Any]:
             "input_upper": (a.thrust_max, a.thrust_max, a.torque_max, a.torque_max)}
 
 
+def _design_error(scenario: Scenario, err: Exception) -> DesignError:
+    """A controller design that does not exist at the scenario's settings, as a one-line error naming them."""
+    c = scenario.controller
+    reason = " ".join(str(err).split())[:200]
+    if isinstance(err, TerminalCostError):
+        return DesignError(f"controller.terminal_cost: the terminal-cost LMI (3.47) has no solution at "
+                           f"controller.sample_time = {c.sample_time:g} s ({reason}); choose another sample time "
+                           "or terminal_cost: riccati")
+    return DesignError(f"controller.sample_time: no stabilizing {c.kind} design at t_s = {c.sample_time:g} s "
+                       f"({reason}); choose another sample time")
+
+
 def _integral_settings(c) -> dict[str, Any]:
     """MpcSettings fields for the integral-state bound of ``c`` (a ControllerConfig)."""
     lower, upper = np.array(mpc.STATE_LOWER, dtype=float), np.array(mpc.STATE_UPPER, dtype=float)
@@ -287,7 +301,10 @@ def MakeClosedLoopDiagram(
     plant = builder.AddSystem(MakePlant(scenario))
     reference = builder.AddNamedSystem("reference", ReferenceSource(trajectory, design.params, design.equilibrium))
     if controller is None:
-        controller = MakeController(scenario, trajectory, design)
+        try:
+            controller = MakeController(scenario, trajectory, design)
+        except (LqrDesignError, TerminalCostError, np.linalg.LinAlgError) as err:
+            raise _design_error(scenario, err) from None
     else:
         controller.set_name("controller")
     builder.AddSystem(controller)
