@@ -11,13 +11,22 @@ do not pickle). Each finished case is written at once as one row to
 ``DIR/cases/<case_id>.parquet`` (a Parquet dataset), so an interrupted sweep resumes
 and skips finished cases; a failed or diverged case is a row with its status and
 reason. ``DIR/results.parquet`` and ``DIR/summary.md`` are written at the end.
+
+A sweep folder belongs to one specification: ``DIR/sweep.json`` records the
+fingerprint of the resolved specification (:func:`spec_fingerprint`: every field and
+the base scenario after overrides) and the package version, and every case id starts
+with that fingerprint. A rerun into the same folder resumes only if both match;
+otherwise it is refused with a one-line error before anything runs, unless
+``overwrite`` (``--overwrite``), which deletes the folder and starts clean.
 """
 
-import argparse
 import copy
+import dataclasses
+import hashlib
+import json
 import logging
-import math
 import pathlib
+import shutil
 import sys
 import time
 import typing
@@ -27,22 +36,34 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import yaml
-from pydrake.common.yaml import yaml_load_typed
 from threadpoolctl import threadpool_limits
 
+from tiltrotor_drake.errors import ArgumentParser, ConfigError, UsageError, positive_int
+from tiltrotor_drake.experiments.outputs import check_output_dir
 from tiltrotor_drake.experiments.scenarios import (
     ControllerKind,
-    _parse_enum,
-    _schema_check,
     apply_overrides,
     chapter5_scenario,
     scenario_from_dict,
-    yaml_error,
+)
+from tiltrotor_drake.experiments.schema import (
+    NONNEGATIVE,
+    POSITIVE,
+    Rule,
+    between,
+    build,
+    check_rules,
+    check_types,
+    load_yaml_file,
+    one_of,
+    rules,
+    vector,
 )
 from tiltrotor_drake.experiments.simulate import run_scenario
 from tiltrotor_drake.model.kernel import float_kernel
 
 
+@rules(kind=one_of(("uniform", "normal")), std=NONNEGATIVE, size=between(1, 10_000))
 @dataclass
 class Distribution:
     """One uncertain quantity.
@@ -62,6 +83,9 @@ class Distribution:
     size: int = 1
 
 
+@rules(controllers=vector(item=one_of(ControllerKind), min_length=1), samples=between(1, 10_000_000),
+       seed=between(0, 2**40), duration=POSITIVE,
+       wall_time_limit=Rule(low=0.0, low_open=True, allow_inf=True, note=".inf: no limit"))
 @dataclass
 class SweepSpec:
     """A Monte-Carlo sweep: base scenario (file or inline), controllers, distributions, samples, seed."""
@@ -78,28 +102,14 @@ class SweepSpec:
     wall_time_limit: float = 600.0
 
     def validate(self) -> "SweepSpec":
-        if self.samples < 1:
-            raise ValueError(f"samples: must be >= 1, got {self.samples}")
-        if not self.controllers:
-            raise ValueError("controllers: give at least one")
-        for i, c in enumerate(self.controllers):
-            _parse_enum(ControllerKind, c, f"controllers[{i}]")
-        if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
-            raise ValueError(f"duration: must be positive, got {self.duration}")
-        if not self.wall_time_limit > 0:
-            raise ValueError(f"wall_time_limit: must be positive, got {self.wall_time_limit}")
+        """Check every field (rules on the classes), then the fields that depend on each other."""
+        check_rules(self)
         for i, d in enumerate(self.distributions):
             where = f"distributions[{i}]"
             if not d.path:
-                raise ValueError(f"{where}.path: required")
-            if d.kind not in ("uniform", "normal"):
-                raise ValueError(f"{where}.kind: must be 'uniform' or 'normal', got {d.kind!r}")
+                raise ConfigError(f"{where}.path: required")
             if d.kind == "uniform" and not d.low <= d.high:
-                raise ValueError(f"{where}.high: must be >= low ({d.low}), got {d.high}")
-            if d.kind == "normal" and not d.std >= 0:
-                raise ValueError(f"{where}.std: must be >= 0, got {d.std}")
-            if d.size < 1:
-                raise ValueError(f"{where}.size: must be >= 1, got {d.size}")
+                raise ConfigError(f"{where}.high: must be >= low ({d.low}), got {d.high}")
         return self
 
 
@@ -107,39 +117,26 @@ class SweepSpec:
 def load_sweep_spec(path: str | pathlib.Path) -> tuple[SweepSpec, dict[str, Any]]:
     """Load and validate a sweep YAML; return the spec and the base scenario dict. Fails before any case runs."""
     path = pathlib.Path(path)
+    data = load_yaml_file(path, "sweep specification")
     try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such sweep specification") from None
-    except yaml.YAMLError as err:
-        raise yaml_error(path, err) from None  # names the file, line and column
-    try:
-        spec = spec_from_dict(data, base_dir=path.parent)
-    except ValueError as err:
-        raise ValueError(f"{path.name}: {err}") from None
-    return spec
+        return spec_from_dict(data, base_dir=path.parent)
+    except ConfigError as err:
+        raise ConfigError(f"{path.name}: {err}") from None
 
 
 def spec_from_dict(data: dict[str, Any], base_dir: pathlib.Path | None = None) -> tuple[SweepSpec, dict[str, Any]]:
     """Validate a sweep dict strictly; build every case's scenario once to catch bad paths early."""
     if not isinstance(data, dict):
-        raise ValueError("a sweep specification must be a mapping")
-    base_inline = data.get("base_scenario")
-    checked = {k: v for k, v in data.items() if k != "base_scenario"}
-    _schema_check(SweepSpec, checked, "")
-    spec = yaml_load_typed(schema=SweepSpec, data=yaml.safe_dump(checked) if checked else "{}")
-    spec.base_scenario = base_inline
-    spec.validate()
+        raise ConfigError("a sweep specification must be a mapping")
+    check_types(SweepSpec, data, "")
+    spec = build(SweepSpec, data).validate()
     if spec.base and spec.base_scenario:
-        raise ValueError("base / base_scenario: give one, not both")
+        raise ConfigError("base / base_scenario: give one, not both")
     if spec.base:
         base_path = pathlib.Path(spec.base)
         if not base_path.is_absolute() and base_dir is not None and not base_path.exists():
             base_path = base_dir / base_path
-        try:
-            base = yaml.safe_load(base_path.read_text()) or {}
-        except FileNotFoundError:
-            raise ValueError(f"base: no such scenario file {spec.base}") from None
+        base = load_yaml_file(base_path, "base scenario")
     elif spec.base_scenario is not None:
         base = dict(spec.base_scenario)
     else:
@@ -149,16 +146,81 @@ def spec_from_dict(data: dict[str, Any], base_dir: pathlib.Path | None = None) -
         base["duration"] = spec.duration
     try:
         scenario_from_dict(base)
-    except ValueError as err:
-        raise ValueError(f"base scenario: {err}") from None
+    except ConfigError as err:
+        raise ConfigError(f"base scenario: {err}") from None
     # Check every distribution path against a sample case before anything runs.
-    probe = make_cases(spec, base, limit=1)
-    for case in probe:
-        try:
+    try:
+        probe = make_cases(spec, base, limit=1)
+        for case in probe:
             scenario_from_dict(case["scenario"])
-        except ValueError as err:
-            raise ValueError(f"distributions: {err}") from None
+    except (ConfigError, ValueError, TypeError, AttributeError, KeyError, IndexError) as err:
+        raise ConfigError(f"distributions: {' '.join(str(err).split())}") from None
     return spec, base
+
+
+def spec_fingerprint(spec: SweepSpec, base: dict[str, Any]) -> str:
+    """SHA-256 (hex) of everything that determines a sweep's cases: every field of ``spec`` and the resolved base scenario.
+
+    The base scenario enters by content (after overrides and duration), not by file name.
+    """
+    fields = {k: v for k, v in dataclasses.asdict(spec).items() if k not in ("base", "base_scenario")}
+    payload = json.dumps({"spec": fields, "base": base}, sort_keys=True, default=repr)
+    return hashlib.sha256(payload.encode()).hexdigest()
+
+
+#: The file that records which specification (and package version) a sweep folder belongs to.
+SWEEP_MANIFEST = "sweep.json"
+#: Hex digits of the fingerprint at the start of every case id.
+CASE_ID_DIGITS = 10
+
+
+def _package_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version  # stdlib; only for the manifest
+
+    try:
+        return version("tiltrotor_drake")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def prepare_sweep_dir(out_dir: str | pathlib.Path, spec: SweepSpec, base: dict[str, Any],
+                      overwrite: bool = False) -> pathlib.Path:
+    """Make ``out_dir`` the folder of this sweep, or refuse in one line before anything runs.
+
+    A new or empty folder gets :data:`SWEEP_MANIFEST`; a folder of the same specification
+    and package version is resumed; anything else (another specification, another version,
+    a non-empty folder that is not a sweep) raises :class:`~tiltrotor_drake.errors.ConfigError`
+    unless ``overwrite``, which deletes the folder first.
+    """
+    out = check_output_dir(out_dir)
+    manifest = {"fingerprint": spec_fingerprint(spec, base), "version": _package_version(), "name": spec.name,
+                "cases": spec.samples * len(spec.controllers)}
+    path = out / SWEEP_MANIFEST
+    if out.is_dir() and any(out.iterdir()):
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, ValueError):
+            old = None
+        if old != manifest and not overwrite:
+            if old is None:
+                why = "is not empty and holds no sweep"
+            elif old.get("fingerprint") != manifest["fingerprint"]:
+                why = (f"holds sweep {old.get('name')!r} of another specification "
+                       f"({str(old.get('fingerprint'))[:CASE_ID_DIGITS]}, this one is {manifest['fingerprint'][:CASE_ID_DIGITS]})")
+            else:
+                why = f"was made by tiltrotor_drake {old.get('version')}, this is {manifest['version']}"
+            raise ConfigError(f"--out {out_dir}: {why}; use another folder or --overwrite to start clean")
+        if old != manifest:
+            shutil.rmtree(out)
+    try:
+        _cases_dir(out).mkdir(parents=True, exist_ok=True)
+        if not path.exists():
+            tmp = path.with_suffix(".tmp")
+            tmp.write_text(json.dumps(manifest, indent=2))
+            tmp.replace(path)
+    except OSError as err:
+        raise ConfigError(f"--out {out_dir}: cannot write there ({err.strerror or err})") from None
+    return out
 
 
 def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
@@ -168,10 +230,14 @@ def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
             name, rest = part.split("[", 1)
             if name:
                 tokens.append(name)
+            if "]" not in rest or not rest.split("]", 1)[0].isdigit():
+                raise ConfigError(f"{path}: expected name[index] with a whole-number index")
             index, part = rest.split("]", 1)
             tokens.append(int(index))
         if part:
             tokens.append(part)
+    if not tokens:
+        raise ConfigError(f"{path!r}: empty path")
     node: Any = data
     for i, tok in enumerate(tokens[:-1]):
         nxt = tokens[i + 1]
@@ -208,6 +274,7 @@ def sample_values(spec: SweepSpec, sample: int) -> dict[str, Any]:
 def make_cases(spec: SweepSpec, base: dict[str, Any], limit: int | None = None) -> list[dict[str, Any]]:
     """Plain case dicts: ``case_id``, ``sample``, ``controller``, ``values`` and the full ``scenario`` dict."""
     cases = []
+    prefix = spec_fingerprint(spec, base)[:CASE_ID_DIGITS]
     for sample in range(spec.samples if limit is None else min(limit, spec.samples)):
         values = sample_values(spec, sample)
         for controller in spec.controllers:
@@ -216,7 +283,7 @@ def make_cases(spec: SweepSpec, base: dict[str, Any], limit: int | None = None) 
             scenario["seed"] = int(spec.seed * 100003 + sample)
             for path, value in values.items():
                 _set_path(scenario, path, value)
-            case_id = f"{sample:05d}_{controller}"
+            case_id = f"{prefix}_{sample:05d}_{controller}"
             scenario["name"] = f"{spec.name}_{case_id}"
             cases.append({"case_id": case_id, "sample": sample, "controller": controller, "values": values,
                           "scenario": scenario, "wall_time_limit": spec.wall_time_limit})
@@ -290,13 +357,19 @@ def run_sweep(
     scheduler: str | None = None,
     progress: bool = True,
     max_cases: int | None = None,
+    overwrite: bool = False,
 ) -> pd.DataFrame:
     """Run every case not yet in ``out_dir`` on Dask; return all rows (finished before and now).
 
     ``scheduler`` connects to an existing Dask cluster; otherwise a ``LocalCluster`` of
-    ``workers`` single-threaded processes is started on localhost. ``max_cases`` stops
-    after that many new cases (used to test resuming).
+    ``workers`` (>= 1) single-threaded processes is started on localhost. ``max_cases``
+    stops after that many new cases (used to test resuming). ``out_dir`` must be new,
+    empty or a folder of this same specification (:func:`prepare_sweep_dir`; ``overwrite``
+    deletes it first).
     """
+    if scheduler is None and not (isinstance(workers, int) and workers >= 1):
+        raise UsageError(f"--workers: must be >= 1, got {workers}")
+    out_dir = prepare_sweep_dir(out_dir, spec, base, overwrite=overwrite)
     frame = run_cases(make_cases(spec, base), out_dir, spec.name, workers, scheduler, progress, max_cases)
     if len(frame):
         write_summary(frame, pathlib.Path(out_dir), spec)
@@ -319,6 +392,8 @@ def run_cases(
     """
     from dask.distributed import Client, LocalCluster, as_completed  # heavy: only when a sweep runs
 
+    if scheduler is None and not (isinstance(workers, int) and workers >= 1):
+        raise UsageError(f"--workers: must be >= 1, got {workers}")
     out_dir = pathlib.Path(out_dir)
     _cases_dir(out_dir).mkdir(parents=True, exist_ok=True)
     for case in cases:  # the command that re-runs each case alone
@@ -334,7 +409,10 @@ def run_cases(
     if todo:
         cluster = None
         if scheduler:
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError, ValueError) as err:
+                raise UsageError(f"--scheduler {scheduler}: cannot connect ({' '.join(str(err).split())[:160]})") from None
         else:
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=None, host="127.0.0.1", silence_logs=logging.WARNING)
@@ -419,21 +497,25 @@ def write_summary(frame: pd.DataFrame, out_dir: pathlib.Path, spec: SweepSpec, w
 
 
 def cli_main(argv: list[str] | None = None) -> int:
-    """``tiltrotor sweep SPEC.yaml --out DIR [--workers N] [--scheduler ADDRESS]``."""
-    parser = argparse.ArgumentParser(prog="tiltrotor sweep", description="Monte-Carlo sweep on Dask")
+    """``tiltrotor sweep SPEC.yaml --out DIR [--workers N] [--scheduler ADDRESS] [--overwrite]``.
+
+    The specification, ``--out`` and ``--workers`` are checked before any case runs; a
+    bad one raises a one-line :class:`~tiltrotor_drake.errors.ConfigError`.
+    """
+    parser = ArgumentParser(prog="tiltrotor sweep", description="Monte-Carlo sweep on Dask")
     parser.add_argument("spec", help="sweep specification YAML")
-    parser.add_argument("--out", required=True, help="output directory (resumes if it has finished cases)")
-    parser.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    parser.add_argument("--out", required=True,
+                        help="output directory (resumes if it holds finished cases of this same specification)")
+    parser.add_argument("--workers", type=positive_int, default=2, help="LocalCluster worker processes (default 2)")
     parser.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler (tcp://host:8786)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="delete --out first if it holds another specification's sweep (start clean)")
     parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     args = parser.parse_args(argv)
-    try:
-        spec, base = load_sweep_spec(args.spec)
-    except ValueError as err:
-        print(f"tiltrotor sweep: {err}", file=sys.stderr)
-        return 2
+    spec, base = load_sweep_spec(args.spec)
     t0 = time.perf_counter()
-    frame = run_sweep(spec, base, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
+    frame = run_sweep(spec, base, args.out, workers=args.workers, scheduler=args.scheduler,
+                      progress=not args.no_progress, overwrite=args.overwrite)
     wall = time.perf_counter() - t0
     ok = int((frame["status"] == "ok").sum()) if len(frame) else 0
     print(f"{len(frame)} cases ({ok} ok) in {wall:.1f} s; results in {pathlib.Path(args.out) / 'results.parquet'}")
