@@ -192,6 +192,8 @@ def _parse(text: str, where: str) -> Any:
             if event.anchor:
                 anchors[event.anchor] = value
         elif kind is seq_start or kind is map_start:
+            if event.tag not in (None, "!", _Y + "seq", _Y + "map", _Y + "omap"):
+                raise ConfigError(f"{where}:{event.start_mark.line + 1}: unsupported tag {event.tag!r}")
             if len(stack) >= MAX_DEPTH:
                 raise ConfigError(f"{where}:{event.start_mark.line + 1}: nested deeper than {MAX_DEPTH} levels")
             container: Any = [] if kind is seq_start else _Mapping()
