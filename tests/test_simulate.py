@@ -172,3 +172,43 @@ def test_unconstrained_ni_ssmpc_with_riccati_terminal_and_m_equal_n_flies_like_t
     cols = list(STATE_NAMES) + list(INPUT_NAMES)
     np.testing.assert_allclose(mpc.frame[cols].to_numpy(), lqr.frame[cols].to_numpy(), atol=1e-6)
     assert lqr.metrics["tv_f_r"] > 0.5  # the run did something
+
+
+def test_run_twice_into_one_out_leaves_exactly_the_second_runs_files(tmp_path, capsys):
+    """``run --out D`` twice: D holds the second run only (no file of the first one beside it)."""
+    out = tmp_path / "run"
+    hover = str(DIAGRAMS[0].parent / "hover_gust.yaml")
+    assert main(["run", hover, "--out", str(out), "--set", "duration=0.6", "--no-progress"]) == 0
+    first = {p.name for p in out.iterdir()}
+    (out / "extra_from_an_older_version.png").write_bytes(b"stale")  # a file only the first run had
+    assert main(["run", hover, "--out", str(out), "--set", "duration=0.3", "--set", "name=second", "--no-progress"]) == 0
+    assert {p.name for p in out.iterdir()} == first  # same kind of run, same files, and nothing else
+    assert json.loads((out / ".tiltrotor-run.json").read_text())["scenario"] == "second"
+    frame = pd.read_parquet(out / "timeseries.parquet")
+    assert frame["time"].max() == pytest.approx(0.3, abs=0.013)
+    assert pd.read_csv(out / "timeseries.csv")["time"].max() == pytest.approx(frame["time"].max())
+    assert load_scenario(out / "scenario.yaml").name == "second"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging or old folder left
+    capsys.readouterr()
+
+
+def test_run_out_refuses_a_foreign_folder_unless_overwrite(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("keep")
+    hover = str(DIAGRAMS[0].parent / "hover_gust.yaml")
+    assert main(["run", hover, "--out", str(out), "--set", "duration=0.2", "--no-progress"]) == 2
+    assert "not empty and not the output of a run" in capsys.readouterr().err
+    assert (out / "thesis.tex").read_text() == "keep"
+    assert main(["run", hover, "--out", str(out), "--set", "duration=0.2", "--no-progress", "--overwrite"]) == 0
+    assert not (out / "thesis.tex").exists() and (out / "metrics.json").exists()
+
+
+def test_wall_time_limit_warns_early_when_the_run_will_not_fit():
+    from tiltrotor_drake.experiments.simulate import WallTimeLimitWarning
+
+    scenario = chapter5_scenario("lqr", duration=100.0)
+    scenario.wall_time_limit = 1.5
+    with pytest.warns(WallTimeLimitWarning, match="more than wall_time_limit = 1.5 s"):
+        results = run_scenario(scenario)
+    assert results.status == "timeout" and results.simulated_time < 100.0
