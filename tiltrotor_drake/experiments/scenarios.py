@@ -17,7 +17,6 @@ more ado; for a range, a vector length, a set of choices or a meaningful ``.inf`
 Overrides use dotted paths: ``--set controller.horizon=8``; values are parsed as YAML.
 """
 
-import copy
 import dataclasses
 import enum
 import pathlib
@@ -652,8 +651,12 @@ def _schema_check(schema: Any, data: Any, where: str) -> None:
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str] | None) -> dict[str, Any]:
-    """Apply ``key.sub=value`` overrides (values parsed as YAML) to a raw scenario dict."""
-    data = copy.deepcopy(data) if data else {}
+    """Apply ``key.sub=value`` overrides (values parsed as YAML) to a copy of a raw scenario dict.
+
+    Only the mappings on an override's path are copied (a deep copy of a 10 MB scenario
+    costs more than parsing it); ``data`` itself is not changed.
+    """
+    data = dict(data) if data else {}
     for item in overrides or []:
         if "=" not in item:
             raise ConfigError(f"--set {item!r}: expected key=value, e.g. controller.horizon=8")
@@ -664,10 +667,9 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | None) -> dict[s
         node = data
         for i, k in enumerate(keys[:-1]):
             child = node.get(k)
-            if child is None:
-                child = node[k] = {}
-            if not isinstance(child, dict):
+            if child is not None and not isinstance(child, dict):
                 raise ConfigError(f"--set {path}: {'.'.join(keys[:i + 1])} is not a mapping")
+            node[k] = child = dict(child) if child else {}
             node = child
         node[keys[-1]] = parse_yaml(raw, f"--set {item}", lines=False)
     return data

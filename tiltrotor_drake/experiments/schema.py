@@ -104,8 +104,16 @@ def _to_float(text: str) -> float:
     return sign * float(v)
 
 
+_DECIMAL = re.compile(r"[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?$").match
+_INTEGER = re.compile(r"[-+]?(?:0|[1-9][0-9]*)$").match
+
+
 def _plain(text: str) -> Any:
     """The value of a plain (unquoted, untagged) scalar."""
+    if _DECIMAL(text):  # the common cases first (same values as the resolvers below)
+        return float(text)
+    if _INTEGER(text):
+        return int(text)
     for tag, regexp in _RESOLVERS.get(text[:1], ()):
         if regexp.match(text):
             if tag == _Y + "float":
@@ -163,7 +171,10 @@ def parse_yaml(text: str, where: str = "<string>", lines: bool = True) -> Any:
         mark = err.problem_mark or err.context_mark
         line = f":{mark.line + 1}:{mark.column + 1}" if mark is not None and lines else ""
         problem = err.problem or err.context or "syntax error"
-        context = f" ({err.context})" if err.context and err.problem else ""
+        context = ""
+        if err.context and err.problem:
+            at = err.context_mark
+            context = f" ({err.context}{f' at line {at.line + 1}' if at is not None and lines else ''})"
         raise ConfigError(f"{where}{line}: not valid YAML: {problem}{context}") from None
     except yaml.reader.ReaderError as err:
         line = text.count("\n", 0, err.position) + 1
@@ -407,6 +418,11 @@ def _check_value(schema: Any, value: Any, rule: Rule | None, where: str) -> None
         item_rule = rule.item if rule is not None and rule.item is not None else (FINITE if item_schema is float else None)
         if item_schema is float and item_rule is FINITE:  # fast path for long lists of numbers
             if all(map(math.isfinite, value)):
+                return
+        elif (item_schema == list[float] and item_rule is not None and item_rule.item in (None, FINITE)
+              and item_rule.min_length == 0):  # fast path for long lists of points
+            n = item_rule.length
+            if all((n is None or len(v) == n) and all(map(math.isfinite, v)) for v in value):
                 return
         for i, item in enumerate(value):
             _check_value(item_schema, item, item_rule, f"{where}[{i}]")

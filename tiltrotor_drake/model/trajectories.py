@@ -50,10 +50,13 @@ def _positive(name: str, value: float) -> float:
 
 
 def _vec3(name: str, value: Sequence[float]) -> tuple[float, float, float]:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+    try:  # plain floats, not numpy: a long waypoint list is built ~10x faster
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        out = ()
+    if len(out) != 3 or not all(map(math.isfinite, out)):
         raise ValueError(f"{name} must be 3 finite numbers, got {value!r}")
-    return tuple(float(v) for v in arr)  # type: ignore[return-value]
+    return out  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)

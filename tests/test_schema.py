@@ -1,0 +1,95 @@
+"""The strict YAML reader and the field rules (experiments/schema.py), against PyYAML and by construction."""
+
+import math
+import pathlib
+import time
+from dataclasses import dataclass
+
+import pytest
+import yaml
+
+from tiltrotor_drake.errors import ConfigError
+from tiltrotor_drake.experiments.schema import (
+    POSITIVE,
+    between,
+    build,
+    check_rules,
+    check_types,
+    field_rules,
+    parse_yaml,
+    rules,
+    vector,
+)
+
+DIAGRAMS = sorted((pathlib.Path(__file__).parent.parent / "diagrams").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", DIAGRAMS, ids=[p.name for p in DIAGRAMS])
+def test_same_data_as_pyyaml_safe_loader(path):
+    text = path.read_text()
+    assert parse_yaml(text, path.name) == yaml.safe_load(text)
+
+
+def test_scalars_resolve_as_pyyaml_plus_yaml_1_2_floats():
+    text = "a: 1\nb: -0.5\nc: 0x1F\nd: .inf\ne: yes\nf: ~\ng: '1e3'\nh: 1_000\n"
+    assert parse_yaml(text) == yaml.safe_load(text)
+    assert parse_yaml("a: 1e3\nb: -2E-4\nc: .5e1\n") == {"a": 1000.0, "b": -2e-4, "c": 5.0}
+    assert math.isnan(parse_yaml("a: .nan\n")["a"])
+
+
+def test_anchors_merge_keys_and_errors_with_lines():
+    assert parse_yaml("base: &b {x: 1, y: 2}\nd:\n  <<: *b\n  y: 3\n")["d"] == {"x": 1, "y": 3}
+    with pytest.raises(ConfigError, match=r"^f\.yaml:3: duplicate key 'x' \(first at line 2\)$"):
+        parse_yaml("a:\n  x: 1\n  x: 2\n", "f.yaml")
+    with pytest.raises(ConfigError, match=r"^f\.yaml:3: not valid YAML: .*\(while parsing a flow sequence at line 2\)$"):
+        parse_yaml("a: 1\nb: [1\n", "f.yaml")
+
+
+def test_the_c_parser_route_is_faster_than_csafeloader():
+    """The event reader exists for speed (a 10 MB scenario): it must beat yaml.CSafeLoader on the same text."""
+    if not hasattr(yaml, "CSafeLoader"):
+        pytest.skip("PyYAML without libyaml")
+    text = "".join(f"- [{i * 0.001:.6f}, {i * 0.002:.6f}, 1.5]\n" for i in range(20_000))
+
+    def cpu(fn):
+        best = math.inf
+        for _ in range(3):
+            t0 = time.process_time()
+            fn()
+            best = min(best, time.process_time() - t0)
+        return best
+
+    assert parse_yaml(text) == yaml.load(text, Loader=yaml.CSafeLoader)
+    assert cpu(lambda: parse_yaml(text)) < cpu(lambda: yaml.load(text, Loader=yaml.CSafeLoader))
+
+
+@rules(radius=POSITIVE, center=vector(2), count=between(1, 5))
+@dataclass
+class _Demo:
+    radius: float = 1.0
+    center: list[float] | None = None
+    count: int = 1
+    height: float = 0.0  # no rule: must still be finite
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"radius": 0.0}, r"^radius: must be positive, got 0\.0$"),
+    ({"center": [0.0]}, r"^center: must have 2 entries, got 1$"),
+    ({"center": [0.0, math.inf]}, r"^center\[1\]: must be finite, got inf$"),
+    ({"count": 6}, r"^count: must be in \[1, 5\], got 6$"),
+    ({"height": math.nan}, r"^height: must be finite, got nan$"),
+])
+def test_rules_name_the_field(data, message):
+    check_types(_Demo, data, "")
+    with pytest.raises(ConfigError, match=message):
+        check_rules(build(_Demo, data))
+
+
+def test_a_rule_for_a_missing_field_is_a_programming_error():
+    @rules(radiu=POSITIVE)
+    @dataclass
+    class Typo:
+        radius: float = 1.0
+
+    with pytest.raises(TypeError, match="unknown fields"):
+        field_rules(Typo)
