@@ -303,8 +303,8 @@ FILE_CASES: list[tuple[str, bytes, str]] = [
     ("duplicate key", b"duration: 1\ncontroller:\n  horizon: 3\n  horizon: 4\n", "s.yaml:4: duplicate key 'horizon'"),
     ("latin-1 bytes", b"name: caf\xe9\n", "s.yaml:1: not UTF-8"),
     ("UTF-16", "duration: 1\n".encode("utf-16"), "s.yaml:1: not UTF-8"),
-    ("unclosed flow list", b"duration: 1\ninitial:\n  position: [1, 2\n", "s.yaml:4: not valid YAML"),
-    ("tab indentation", b"controller:\n\thorizon: 3\n", "s.yaml:2: not valid YAML"),
+    ("unclosed flow list", b"duration: 1\ninitial:\n  position: [1, 2\n", "s.yaml:4:1: not valid YAML"),
+    ("tab indentation", b"controller:\n\thorizon: 3\n", "s.yaml:2:1: not valid YAML"),
     ("two documents", b"duration: 1\n---\nduration: 2\n", "more than one YAML document"),
     ("python tag", b"name: !!python/object/apply:os.system [ls]\n", "s.yaml:1: unsupported tag"),
     ("unknown alias", b"duration: *d\n", "s.yaml:1: unknown alias"),
@@ -334,7 +334,7 @@ def _argument_cases(tmp: pathlib.Path) -> list[tuple[str, list[str], str]]:
     spec = _write(tmp / "spec.yaml", {"samples": 1, "duration": 0.5, "base_scenario": {"trajectory": {"hover": {}}}})
     run = ["run", str(HOVER), "--no-progress"]
     return [
-        ("no command", [], "required: command"),
+        ("no command", [], "required: COMMAND"),
         ("unknown command", ["fly"], "invalid choice: 'fly'"),
         ("run without a scenario", ["run"], "required: scenario"),
         ("run: unknown option", [*run, "--bogus"], "unrecognized arguments: --bogus"),
@@ -372,7 +372,7 @@ def _argument_cases(tmp: pathlib.Path) -> list[tuple[str, list[str], str]]:
         ("terminal-cost: --model bogus", ["terminal-cost", "--model", "bogus"], "--model"),
         ("equilibrium: --scale -1", ["equilibrium", "--scale", "-1"], "--scale"),
         ("equilibrium: --yaw nan", ["equilibrium", "--yaw", "nan"], "--yaw"),
-        ("bench: --section nope", ["bench", "--section", "nope"], "--section 'nope'"),
+        ("bench: --section nope", ["bench", "--section", "nope"], "--section nope: unknown"),
     ]
 
 

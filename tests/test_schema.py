@@ -41,7 +41,7 @@ def test_anchors_merge_keys_and_errors_with_lines():
     assert parse_yaml("base: &b {x: 1, y: 2}\nd:\n  <<: *b\n  y: 3\n")["d"] == {"x": 1, "y": 3}
     with pytest.raises(ConfigError, match=r"^f\.yaml:3: duplicate key 'x' \(first at line 2\)$"):
         parse_yaml("a:\n  x: 1\n  x: 2\n", "f.yaml")
-    with pytest.raises(ConfigError, match=r"^f\.yaml:3: not valid YAML: .*\(while parsing a flow sequence at line 2\)$"):
+    with pytest.raises(ConfigError, match=r"^f\.yaml:3:1: not valid YAML: .*\(while parsing a flow sequence at line 2\)$"):
         parse_yaml("a: 1\nb: [1\n", "f.yaml")
 
 
