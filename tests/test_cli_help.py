@@ -10,7 +10,7 @@ from tiltrotor_drake import bench
 from tiltrotor_drake.cli import BENCH_SECTIONS, DELEGATED, build_parser, main
 
 
-class _Captured(Exception):
+class _Captured(BaseException):  # not an Exception: it must pass the CLI's error path (main) untouched
     pass
 
 
@@ -77,4 +77,5 @@ def test_bench_reports_progress_per_section(monkeypatch, capsys):
 
 def test_run_rejects_a_negative_realtime_rate(capsys):
     assert main(["run", "hover_gust", "--realtime-rate", "-1"]) == 2
-    assert "--realtime-rate must be >= 0" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--realtime-rate" in err and "must be >= 0" in err and err.count("\n") == 1
