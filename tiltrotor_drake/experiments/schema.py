@@ -497,6 +497,9 @@ def check_types(schema: Any, data: Any, where: str = "") -> None:
         (item_schema,) = typing.get_args(schema)
         if item_schema is float and all(type(v) is float or type(v) is int for v in data):
             return  # fast path for long lists of numbers
+        if item_schema == list[float] and all(type(p) is list and all(type(v) is float or type(v) is int for v in p)
+                                             for p in data):
+            return  # and of points
         for i, item in enumerate(data):
             check_types(item_schema, item, f"{where}[{i}]")
         return
@@ -540,7 +543,9 @@ def build(schema: Any, data: Any) -> Any:
     if origin is list:
         (item_schema,) = typing.get_args(schema)
         if item_schema is float:
-            return [float(v) for v in data]
+            return list(map(float, data))
+        if item_schema == list[float]:
+            return [list(map(float, v)) for v in data]
         return [build(item_schema, v) for v in data]
     if schema is float:
         return float(data)
