@@ -19,7 +19,6 @@ limit (:data:`RMSE_M`; :data:`STEP_RMSE_M` for the hovers with a step disturbanc
 
 from __future__ import annotations
 
-import argparse
 import math
 import pathlib
 import sys
@@ -30,6 +29,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from tiltrotor_drake.errors import ArgumentParser, positive_float, positive_int
+from tiltrotor_drake.experiments.outputs import check_output_dir
 from tiltrotor_drake.experiments.reproduce import CONTROLLERS, LABELS
 
 #: Success thresholds: final distance to the reference [m] and position RMSE [m] of the cases
@@ -194,23 +195,19 @@ def run_envelope(out_dir: str | pathlib.Path, jobs: int = 2, duration_scale: flo
 
 def cli_main(argv: list[str] | None = None) -> int:
     """``tiltrotor envelope [--out DIR] [--jobs N] [--duration-scale S] [--set KEY=VALUE]``."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="tiltrotor envelope",
         description="Fly a fixed grid of headings, initial errors and plants for LQR, I-SSMPC and NI-SSMPC "
                     "on Dask; write envelope.csv (one row per case) and envelope.md (the success matrix).")
     parser.add_argument("--out", default=None, help="output directory (default: a new temporary directory)")
-    parser.add_argument("--jobs", type=int, default=2, help="Dask worker processes (default 2)")
-    parser.add_argument("--duration-scale", type=float, default=1.0, help="scale every run's duration (quick looks)")
+    parser.add_argument("--jobs", type=positive_int, default=2, help="Dask worker processes (default 2)")
+    parser.add_argument("--duration-scale", type=positive_float, default=1.0, help="scale every run's duration (quick looks)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a field of every case, e.g. --set controller.integral_limit=anti_windup")
     parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar on stderr")
     args = parser.parse_args(argv)
-    if args.jobs < 1:
-        print("tiltrotor envelope: --jobs must be >= 1", file=sys.stderr)
-        return 2
-    if not (math.isfinite(args.duration_scale) and args.duration_scale > 0):
-        print("tiltrotor envelope: --duration-scale must be positive", file=sys.stderr)
-        return 2
+    if args.out:
+        check_output_dir(args.out)
     out = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix="tiltrotor_envelope_"))
     t0 = time.perf_counter()
     try:
