@@ -18,7 +18,15 @@ import pytest
 import yaml
 
 from tiltrotor_drake.experiments.scenarios import load_scenario
-from tiltrotor_drake.experiments.sweep import make_cases, run_case, sample_values, spec_from_dict
+from tiltrotor_drake.experiments.sweep import (
+    CASE_ID_DIGITS,
+    load_sweep_spec,
+    make_cases,
+    run_case,
+    sample_values,
+    spec_fingerprint,
+    spec_from_dict,
+)
 
 HOVER = {"trajectory": {"hover": {"position": [0, 0, 1.5]}}, "initial": {"position": [0, 0, 1.5], "at_equilibrium": True}}
 #: Columns that measure the machine, not the run.
@@ -77,7 +85,8 @@ def test_sweep_command_with_one_diverging_case_among_good_ones(tmp_path, capsys)
     assert main(["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
     assert "3 cases (2 ok)" in capsys.readouterr().out
     frame = pd.read_parquet(out / "results.parquet")
-    assert list(frame["case_id"]) == ["00000_lqr", "00001_lqr", "00002_lqr"]
+    fp = spec_fingerprint(*load_sweep_spec(spec_path))[:CASE_ID_DIGITS]  # case ids start with the spec's fingerprint
+    assert list(frame["case_id"]) == [f"{fp}_00000_lqr", f"{fp}_00001_lqr", f"{fp}_00002_lqr"]
     thrust = frame["in:actuators.thrust_max"].to_numpy()
     assert thrust[1] < 3.0 < 13.0 < thrust[[0, 2]].min()  # the draw the comment above promises
     assert list(frame["status"]) == ["ok", "diverged", "ok"]
@@ -97,8 +106,8 @@ def test_sweep_command_with_one_diverging_case_among_good_ones(tmp_path, capsys)
     load = float(np.median(ok[["m:mse_gamma_1", "m:mse_gamma_2"]].sum(axis=1)))
     assert f"| lqr | 3 | 2 | 67% | {pos:.3g} | {load:.3g} |" in summary
     failed_section = summary.split("## Failed or diverged cases")[1].split("##")[0]
-    assert "| 00001_lqr | diverged | position" in failed_section and "00000_lqr" not in failed_section
-    assert f"`tiltrotor run {out / 'cases' / '00001_lqr.yaml'}`" in failed_section
+    assert f"| {fp}_00001_lqr | diverged | position" in failed_section and f"{fp}_00000_lqr" not in failed_section
+    assert f"`tiltrotor run {out / 'cases' / f'{fp}_00001_lqr.yaml'}`" in failed_section
     worst = summary.split("## Worst cases (position MSE)")[1]
     ranked = ok.assign(p=ok[["m:mse_x", "m:mse_y", "m:mse_z"]].sum(axis=1)).sort_values("p", ascending=False)
     assert ranked["p"].iloc[0] > 1.01 * ranked["p"].iloc[1]  # distinct, so the order below means something
