@@ -48,13 +48,14 @@ def test_yaw_is_not_limited():
     assert run.status == "ok", run.reason
 
 
-def test_non_finite_state():
+def test_non_finite_state(monkeypatch):
     x = [float(v) for v in hover_equilibrium().state(REFERENCE)]
-    x[STATE_NAMES.index("phi_dot")] = float("nan")
-    try:
-        scenario = scenario_from_dict({"duration": 0.06, "trajectory": {"hover": {"position": REFERENCE}},
-                                       "initial": {"state": x}})
-    except ValueError:
-        pytest.skip("initial.state is validated finite: the monitor's non-finite branch is unreachable from a scenario")
+    scenario = scenario_from_dict({"duration": 0.06, "trajectory": {"hover": {"position": REFERENCE}},
+                                   "initial": {"state": x}})
+    with pytest.raises(ValueError, match=r"initial\.state\[13\]: must be finite"):  # a scenario cannot say NaN ...
+        scenario_from_dict({"initial": {"state": x[:13] + [float("nan")] + x[14:]}})
+    # ... so the monitor's non-finite branch is reached past the load-time validation
+    scenario.initial.state[STATE_NAMES.index("phi_dot")] = float("nan")
+    monkeypatch.setattr(type(scenario), "validate", lambda self: self)
     run = run_scenario(scenario)
     assert run.status == "diverged" and run.reason == "non-finite state at t = 0.000 s", (run.status, run.reason)
