@@ -19,6 +19,7 @@ Overrides use dotted paths: ``--set controller.horizon=8``; values are parsed as
 
 import dataclasses
 import enum
+import math
 import pathlib
 from dataclasses import dataclass, field
 from typing import Any
