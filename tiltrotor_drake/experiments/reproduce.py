@@ -44,6 +44,8 @@ import numpy as np
 import pandas as pd
 
 from tiltrotor_drake.control.qp import QpBackend
+from tiltrotor_drake.errors import ArgumentParser, positive_float, positive_int
+from tiltrotor_drake.experiments.outputs import check_output_dir
 from tiltrotor_drake.experiments.scenarios import _parse_enum, chapter5_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import run_scenario
 from tiltrotor_drake.model.equilibrium import EQUILIBRIUM_KEYS, hover_equilibrium
@@ -699,35 +701,27 @@ def write_figures(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> None:
 
 def cli_main(argv: list[str] | None = None) -> int:
     """``tiltrotor reproduce [--out DIR] [--jobs N] [--qp-solver NAME] [--duration S] [--no-diagnostics]``."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="tiltrotor reproduce", description=__doc__.splitlines()[0].replace("``", ""),
         epilog="Exit status 0 means the protocol ran (every run completed and the report was written), not that "
                "every claim held: read the verdicts (the last line counts them). Exit status 1: a run failed; "
                "2: bad arguments.")
     parser.add_argument("--out", default=None, help="output directory (default: a new temporary directory)")
-    parser.add_argument("--jobs", type=int, default=2, help="runs in parallel (default 2)")
+    parser.add_argument("--jobs", type=positive_int, default=2, help="runs in parallel (default 2)")
     parser.add_argument("--qp-solver", default=None, help="MPC QP backend: clarabel (default), osqp, daqp")
-    parser.add_argument("--duration", type=float, default=100.0, help="simulated seconds per run (default 100)")
+    parser.add_argument("--duration", type=positive_float, default=100.0, help="simulated seconds per run (default 100)")
     parser.add_argument("--diagnostics", action=argparse.BooleanOptionalAction, default=True,
                         help="also run the nominal MPC variants that measure why a claim differs "
                              "(integral bound, terminal weight, move blocking; default on)")
     parser.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     args = parser.parse_args(argv)
-    if args.jobs < 1:
-        print("tiltrotor reproduce: --jobs must be >= 1", file=sys.stderr)
-        return 2
-    if not args.duration > 0:
-        print("tiltrotor reproduce: --duration must be positive", file=sys.stderr)
-        return 2
     overrides = []
     if args.qp_solver:
-        try:
-            _parse_enum(QpBackend, args.qp_solver, "--qp-solver")
-        except ValueError as err:
-            print(f"tiltrotor reproduce: {err}", file=sys.stderr)
-            return 2
+        _parse_enum(QpBackend, args.qp_solver, "--qp-solver")
         overrides.append(f"controller.qp_solver={args.qp_solver}")
+    if args.out:
+        check_output_dir(args.out)
     out_dir = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix="tiltrotor_reproduce_"))
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
