@@ -7,16 +7,13 @@ discrete state, and holds the input between samples.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from tiltrotor_drake.control import heading
+from tiltrotor_drake.control import fast_heading, heading
 from tiltrotor_drake.control.mpc import (
     LOG_FIELDS,
-    N_ERROR,
     N_INPUT,
     N_PHYSICAL,
     ControllerKind,
@@ -117,6 +114,7 @@ class MpcController(LeafSystem):
     ) -> None:
         super().__init__()
         self.governor = governor if governor is not None else heading.ReferenceGovernor()
+        self._governor_vector = fast_heading.governor_vector(self.governor)
         if not isinstance(mpc, IncrementalMpc | NonIncrementalMpc):
             raise ValueError(f"mpc must be an IncrementalMpc or NonIncrementalMpc, got {type(mpc).__name__}")
         self.mpc = mpc
@@ -215,26 +213,26 @@ class MpcController(LeafSystem):
         # Error to the governed reference (the true one inside the governor's bounds), in the
         # frame of its heading ψ_r(k): the ψ = 0 model and terminal cost hold (control.heading).
         g0 = m0 + 2
-        governed, governor = self.governor.step(heading.world_error(x, x_r), memory[g0:])
-        psi_r = float(x_r[heading.PSI]) + governor[6]  # heading of the governed reference
-        x_error = np.empty(N_ERROR)
-        x_error[:N_PHYSICAL] = heading.to_heading_frame(governed, psi_r)
-        x_error[N_PHYSICAL:] = heading.integral_to_heading(xi, psi_r)
         x_ref_world, acc = self._horizon_reference(context.get_time(), x_r, a_r)
-        # The governed reference (offset d): the state box then bounds the true position and
-        # velocity, and the governed heading error (the ψ box is on the error, ψ_r(k) removed).
-        x_ref_world[:, heading.POSITION] += governor[0:3]
-        x_ref_world[:, heading.VELOCITY] += governor[3:6]
-        x_ref_world[:, heading.PSI] += governor[6]
-        x_ref_world[:, heading.PSI + 10] += governor[7]
-        x_ref = heading.reference_horizon(x_ref_world, psi_r)
-        acc = heading.rotate_xy(acc, -psi_r)
+        acc_shape = acc.shape
+        # One fused kernel (control.fast_heading; the numpy reference is control.heading): the
+        # error to the governed reference (the true one inside the governor's bounds) in the frame
+        # of its heading ψ_r(k), so the ψ = 0 model and terminal cost hold; the governed reference
+        # (offset d) over the horizon in that frame, so the state box bounds the true position and
+        # velocity and the governed heading *error*; the accelerations rotated the same way.
+        x_error, x_ref, acc, governor, psi_r = fast_heading.prepare(
+            x, x_r, xi, memory[g0:], self._governor_vector, x_ref_world, acc.reshape(-1, 3))
+        acc = acc.reshape(acc_shape)
         if self._incremental:
             step = self.mpc.solve(x_error, u_prev, u_r, x_ref, acc, plan)
         else:
             step = self.mpc.solve(x_error, u_r, x_ref, acc, plan)
+        xi_world, positions, finite = fast_heading.finish(
+            self.mpc.next_integral(x_error, step.u_error), x_ref, step.predicted_states, psi_r)
+        if not finite:  # levels 2–3: the governed reference positions
+            positions = (x_ref_world[:, 0:3] + governor[0:3]).reshape(-1)
         new_memory = np.empty(self._n_memory)
-        new_memory[0:4] = heading.integral_to_world(self.mpc.next_integral(x_error, step.u_error), psi_r)
+        new_memory[0:4] = xi_world
         new_memory[4:8] = step.u_error
         if step.plan is not None:
             new_memory[8:m0] = step.plan.moves.reshape(-1)
@@ -245,7 +243,4 @@ class MpcController(LeafSystem):
         discrete_state.get_mutable_vector(self._u_index).SetFromVector(step.u)
         discrete_state.get_mutable_vector(self._memory_index).SetFromVector(new_memory)
         discrete_state.get_mutable_vector(self._log_index).SetFromVector(step.log_vector())
-        positions = heading.rotate_xy(x_ref[:, 0:3] + step.predicted_states[:, 0:3], psi_r)
-        if not math.isfinite(positions.sum()):
-            positions = x_ref_world[:, 0:3]
-        discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(positions.reshape(-1))
+        discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(positions)
