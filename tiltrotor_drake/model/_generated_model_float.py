@@ -770,3 +770,27 @@ def state_derivative(x, u, f_ext, p, mu):
         out[10 + i] = s / L[i, i]
     out[:10] = qd
     return out
+
+
+@njit(cache=True)
+def checked_state_derivative(x, u, f_ext, p, mu, out):
+    """state_derivative written into ``out`` (20), with the plant's finiteness checks in the same call.
+
+    Returns 1 when the sum of x, u and F_ext is not finite (``out`` untouched), 2 when the
+    derivative's sum is not finite, else 0.
+    """
+    s = 0.0
+    for v in x:
+        s += v
+    for v in u:
+        s += v
+    for v in f_ext:
+        s += v
+    if not math.isfinite(s):
+        return 1
+    xdot = state_derivative(x, u, f_ext, p, mu)
+    s = 0.0
+    for i in range(20):
+        out[i] = xdot[i]
+        s += xdot[i]
+    return 0 if math.isfinite(s) else 2

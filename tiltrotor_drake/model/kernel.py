@@ -37,7 +37,7 @@ def float_kernel() -> ModuleType:
 
     from tiltrotor_drake.model import _generated_model_float as kernel
 
-    functions = (kernel.model_terms, kernel.state_derivative)
+    functions = (kernel.model_terms, kernel.state_derivative, kernel.checked_state_derivative)
     if not all(_is_cached(f) for f in functions):
         print(MESSAGE, file=sys.stderr, flush=True)
         t0 = time.perf_counter()
@@ -53,4 +53,6 @@ def _warm(kernel: ModuleType, np) -> None:
     params = TiltrotorParams()
     p = np.asarray(params.as_vector(), dtype=float)
     kernel.model_terms(np.zeros(10), np.zeros(10), p)
-    kernel.state_derivative(np.zeros(20), np.zeros(4), np.zeros(10), p, np.asarray(params.friction, dtype=float))
+    mu = np.asarray(params.friction, dtype=float)
+    kernel.state_derivative(np.zeros(20), np.zeros(4), np.zeros(10), p, mu)
+    kernel.checked_state_derivative(np.zeros(20), np.zeros(4), np.zeros(10), p, mu, np.empty(20))

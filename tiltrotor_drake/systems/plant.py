@@ -75,7 +75,9 @@ def TiltrotorPlant_(T):
             self._zero_disturbance = np.zeros(dynamics.NQ)
             if self._is_float:
                 from tiltrotor_drake.model.kernel import float_kernel  # says so when numba compiles it
-                self._fast = float_kernel().state_derivative
+                kernel = float_kernel()
+                self._fast, self._checked = kernel.state_derivative, kernel.checked_state_derivative
+                self._xdot = np.empty(dynamics.NX)
             self._control = self.DeclareVectorInputPort(name="control", size=dynamics.NU)
             self._disturbance = self.DeclareVectorInputPort(name="disturbance", size=dynamics.NQ)
             self.DeclareContinuousState(dynamics.NQ, dynamics.NQ, 0)
@@ -119,15 +121,18 @@ def TiltrotorPlant_(T):
                 else self._zero_disturbance
             )
             if self._is_float:
-                if not math.isfinite(x.sum() + u.sum() + f_ext.sum()):
-                    self._raise_if_nonfinite(context.get_time(), x, u, f_ext)
+                xdot = self._xdot  # one numba call: the finiteness checks and the derivative
                 try:
-                    xdot = self._fast(x, u, f_ext, self._p, self._mu)
+                    code = self._checked(x, u, f_ext, self._p, self._mu, xdot)
+                    if code == 1:  # a non-finite entry (or only a sum that overflowed)
+                        self._raise_if_nonfinite(context.get_time(), x, u, f_ext)
+                        xdot[:] = self._fast(x, u, f_ext, self._p, self._mu)
+                        code = 0 if math.isfinite(xdot.sum()) else 2
                 except ValueError as err:  # the Cholesky factor met a non-PD matrix
                     raise NonFiniteValueError(
                         f"TiltrotorPlant: {err} at t = {context.get_time():.6g} s, state {x}"
                     ) from None
-                if not math.isfinite(xdot.sum()):
+                if code == 2:
                     raise NonFiniteValueError(
                         _describe_nonfinite("state derivative", xdot, context.get_time())
                     )
