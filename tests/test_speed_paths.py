@@ -337,3 +337,166 @@ def test_shortcut_refuses_a_minimizer_outside_a_bound_or_row_by_a_hair(designs):
     row = int(np.argmin(fast.views["rhi"] - fast.C @ z_star))
     fast.views["rhi"][row] = fast.C[row] @ z_star - 1e-9
     assert not fast.solve_unconstrained(1e-6, 1e-6)[0]
+
+
+# ----------------------------------------------------------------------------- second pass (speed2)
+class _NumpyHeadingController(MpcController):
+    """The controller update as it was before control/fast_heading.py: control.heading's numpy functions."""
+
+    def _update(self, context, discrete_state):
+        from tiltrotor_drake.control import heading
+        from tiltrotor_drake.systems.reference import REFERENCE_ACCELERATION, REFERENCE_INPUT, REFERENCE_STATE
+
+        x = self._state_port.Eval(context)
+        ref = self._reference_port.Eval(context)
+        x_r, u_r, a_r = ref[REFERENCE_STATE], ref[REFERENCE_INPUT], ref[REFERENCE_ACCELERATION]
+        memory = context.get_discrete_state(self._memory_index).get_value()
+        xi = memory[0:4]
+        m0 = 8 + self._M * 4
+        plan = Plan(memory[8:m0].reshape(self._M, 4).copy(), int(memory[m0])) if memory[m0 + 1] > 0.5 else None
+        g0 = m0 + 2
+        governed, governor = self.governor.step(heading.world_error(x, x_r), memory[g0:])
+        psi_r = float(x_r[heading.PSI]) + governor[6]
+        x_error = np.empty(24)
+        x_error[:20] = heading.to_heading_frame(governed, psi_r)
+        x_error[20:] = heading.integral_to_heading(xi, psi_r)
+        x_ref_world, acc = self._horizon_reference(context.get_time(), x_r, a_r)
+        x_ref_world[:, heading.POSITION] += governor[0:3]
+        x_ref_world[:, heading.VELOCITY] += governor[3:6]
+        x_ref_world[:, heading.PSI] += governor[6]
+        x_ref_world[:, heading.PSI + 10] += governor[7]
+        x_ref = heading.reference_horizon(x_ref_world, psi_r)
+        acc = heading.rotate_xy(acc, -psi_r)
+        step = self.mpc.solve(x_error, u_r, x_ref, acc, plan)
+        new_memory = np.empty(self._n_memory)
+        new_memory[0:4] = heading.integral_to_world(self.mpc.next_integral(x_error, step.u_error), psi_r)
+        new_memory[4:8] = step.u_error
+        new_memory[8:m0] = step.plan.moves.reshape(-1) if step.plan is not None else 0.0
+        new_memory[m0], new_memory[m0 + 1] = (step.plan.age, 1.0) if step.plan is not None else (0.0, 0.0)
+        new_memory[g0:] = governor
+        discrete_state.get_mutable_vector(self._u_index).SetFromVector(step.u)
+        discrete_state.get_mutable_vector(self._memory_index).SetFromVector(new_memory)
+        discrete_state.get_mutable_vector(self._log_index).SetFromVector(step.log_vector())
+        positions = heading.rotate_xy(x_ref[:, 0:3] + step.predicted_states[:, 0:3], psi_r)
+        if not np.isfinite(positions.sum()):
+            positions = x_ref_world[:, 0:3]
+        discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(positions.reshape(-1))
+
+
+def test_fused_controller_update_equals_the_numpy_heading_path():
+    """A closed loop that binds the governor (3 m off the path) along a helix whose heading
+    passes ±π (face_velocity), through the fused kernels and through control.heading's numpy."""
+    from tiltrotor_drake.control.heading import ReferenceGovernor
+
+    scenario = chapter5_scenario("ni_ssmpc", duration=1.5)
+    scenario.controller.qp_solver = "daqp"
+    scenario.initial.position = [3.0, -1.0, 0.7]
+    design = MakeNominalDesign(scenario)
+    trajectory = Helix(radius=1.5, period=2.0, face_velocity=True)  # ψ_r = ωt + π/2 wraps at t = 0.5 s
+    mpc_design = build_design(NONINC, design.params, model=design.error_model)
+    settings = NonIncrementalMpcSettings(backend="daqp")
+    governor = ReferenceGovernor(position=0.3, velocity=0.5, heading=0.3, sample_time=0.012)
+    frames = []
+    for cls in (MpcController, _NumpyHeadingController):
+        controller = cls(make_mpc(mpc_design, settings), initial_input=design.equilibrium.u, trajectory=trajectory,
+                         equilibrium=design.equilibrium, governor=governor)
+        loop = MakeClosedLoopDiagram(scenario, design=design, controller=controller, trajectory=trajectory)
+        simulator = Simulator(loop.diagram)
+        root = simulator.get_mutable_context()
+        SetInitialConditions(scenario, loop, root)
+        simulator.AdvanceTo(scenario.duration)
+        frames.append(loop.frame(root))
+        memory = controller.GetMyContextFromRoot(root).get_discrete_state(controller._memory_index).get_value()
+        if cls is MpcController:  # the governor was holding an offset: its path was exercised
+            assert np.abs(memory[-8:]).max() > 0.1
+    fused, ref = frames
+    assert len(fused) == len(ref) > 100
+    for column in fused.columns:
+        if column == "solve_time_s":
+            continue
+        np.testing.assert_allclose(fused[column], ref[column], atol=1e-9, rtol=0, err_msg=column)
+
+
+def test_fused_heading_kernels_equal_control_heading_on_random_samples():
+    from tiltrotor_drake.control import fast_heading, heading
+    from tiltrotor_drake.control.heading import ReferenceGovernor
+
+    rng = np.random.default_rng(11)
+    bounded = ReferenceGovernor(position=0.2, velocity=0.3, heading=0.25)
+    for k in range(200):
+        governor = bounded if k % 3 else ReferenceGovernor()
+        x, x_r = rng.standard_normal(20), rng.standard_normal(20)
+        x[3:10] += rng.choice([-7.0, 0.0, 7.0], 7)  # angle errors outside (−π, π]
+        x_r[5] = rng.uniform(-4.0, 4.0)
+        xi, g = rng.standard_normal(4), 0.3 * rng.standard_normal(8)
+        states, accs = rng.standard_normal((5, 20)), rng.standard_normal((5 if k % 2 else 1, 3))
+        states[:, 5] += rng.uniform(-6.0, 6.0, 5)
+        x_error, x_ref, acc, d, psi_r = fast_heading.prepare(x, x_r, xi, g, fast_heading.governor_vector(governor),
+                                                             states, accs)
+        governed, d_ref = governor.step(heading.world_error(x, x_r), g)
+        psi_ref = x_r[5] + d_ref[6]
+        world = states.copy()
+        world[:, 0:3] += d_ref[0:3]
+        world[:, 10:13] += d_ref[3:6]
+        world[:, 5] += d_ref[6]
+        world[:, 15] += d_ref[7]
+        np.testing.assert_allclose(d, d_ref, atol=1e-12, rtol=0)
+        assert abs(psi_r - psi_ref) <= 1e-12
+        np.testing.assert_allclose(x_error[:20], heading.to_heading_frame(governed, psi_ref), atol=1e-12, rtol=0)
+        np.testing.assert_allclose(x_error[20:], heading.integral_to_heading(xi, psi_ref), atol=1e-12, rtol=0)
+        np.testing.assert_allclose(x_ref, heading.reference_horizon(world, psi_ref), atol=1e-12, rtol=0)
+        np.testing.assert_allclose(acc, heading.rotate_xy(accs, -psi_ref), atol=1e-12, rtol=0)
+        xi_h, predicted = rng.standard_normal(4), rng.standard_normal((5, 24))
+        xi_w, positions, finite = fast_heading.finish(xi_h, x_ref, predicted, psi_r)
+        np.testing.assert_allclose(xi_w, heading.integral_to_world(xi_h, psi_ref), atol=1e-12, rtol=0)
+        np.testing.assert_allclose(positions, heading.rotate_xy(x_ref[:, 0:3] + predicted[:, 0:3], psi_ref).ravel(),
+                                   atol=1e-12, rtol=0)
+        assert finite
+    predicted[2, 1] = np.nan
+    assert not fast_heading.finish(xi_h, x_ref, predicted, psi_r)[2]
+
+
+def test_checked_kernel_equals_the_generic_model_and_flags_non_finite_values():
+    from tiltrotor_drake.model import dynamics
+    from tiltrotor_drake.model.kernel import float_kernel
+
+    kernel = float_kernel()
+    params = TiltrotorParams()
+    p, mu = np.asarray(params.as_vector(), dtype=float), np.asarray(params.friction, dtype=float)
+    eq = hover_equilibrium(params)
+    rng = np.random.default_rng(2)
+    out = np.empty(20)
+    for _ in range(20):
+        x = eq.state((0.0, 0.0, 1.0)) + 0.1 * rng.standard_normal(20)
+        u, f = eq.u + rng.standard_normal(4), rng.standard_normal(10)
+        assert kernel.checked_state_derivative(x, u, f, p, mu, out) == 0
+        np.testing.assert_allclose(out, dynamics.state_derivative(x, u, params, f), atol=1e-9, rtol=1e-9)
+    for bad in ("x", "u", "f"):
+        args = {"x": x.copy(), "u": u.copy(), "f": f.copy()}
+        args[bad][1] = np.inf if bad == "u" else np.nan
+        out[:] = 7.0
+        assert kernel.checked_state_derivative(args["x"], args["u"], args["f"], p, mu, out) == 1
+        assert np.all(out == 7.0)  # untouched
+    huge = f.copy()
+    huge[3] = 1e308  # finite input, non-finite derivative
+    assert kernel.checked_state_derivative(x, u, huge * 1.0, p, mu, out) in (0, 2)
+    big = np.full(10, 1e308)  # the sum overflows although every entry is finite: the slow path decides
+    assert kernel.checked_state_derivative(x, u, big, p, mu, out) == 1
+
+
+def test_nominal_design_is_built_once_per_parameters_and_read_only():
+    from tiltrotor_drake.control.design import NominalDesign
+
+    params = TiltrotorParams()
+    a, b = NominalDesign.cached(params, 0.012), NominalDesign.cached(TiltrotorParams(), 0.012)
+    assert a is b
+    assert NominalDesign.cached(params.replace(m1=params.m1 * 1.1), 0.012) is not a
+    assert NominalDesign.cached(params, 0.01) is not a
+    fresh = NominalDesign.build(params, 0.012)
+    np.testing.assert_array_equal(a.weights.sigma_rho, fresh.weights.sigma_rho)
+    shared = a.mpc_design(NONINC)
+    with pytest.raises(ValueError, match="read-only"):
+        shared.A_basis[0, 0, 0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        a.weights.sigma_rho[0, 0] = 1.0
+    np.testing.assert_array_equal(shared.terminal_weight, fresh.mpc_design(NONINC).terminal_weight)

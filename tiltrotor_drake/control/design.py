@@ -18,7 +18,10 @@ one per scenario and passes it down.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from tiltrotor_drake.control.linearization import SAMPLE_TIME, DiscreteErrorModel, Weights
 from tiltrotor_drake.control.mpc import ControllerKind, MpcDesign, TerminalWeight, build_design
@@ -64,5 +67,49 @@ class NominalDesign:
         design = self._mpc_designs.get(key)
         if design is None:
             design = build_design(kind, self.params, weights=self.weights, terminal=terminal, model=self.error_model)
+            freeze_arrays(design)
             self._mpc_designs[key] = design
         return design
+
+    @classmethod
+    def cached(cls, params: TiltrotorParams, sample_time: float = SAMPLE_TIME) -> NominalDesign:
+        """:meth:`build`, memoized per process on (``params``, ``sample_time``).
+
+        A sweep's cases share the nominal model (the uncertainty acts on the plant only),
+        so a worker builds it, and each MPC design, once. Shared designs are immutable:
+        every array they hold is made read-only (:func:`freeze_arrays`); a write raises.
+        """
+        key = (params, float(sample_time))
+        design = _CACHE.get(key)
+        if design is None:
+            design = freeze_arrays(cls.build(params, sample_time))
+            if len(_CACHE) >= _CACHE_SIZE:
+                _CACHE.clear()
+            _CACHE[key] = design
+        return design
+
+
+#: NominalDesign.cached: (params, t_s) → design; a few entries (sweeps vary the plant, not the nominal).
+_CACHE: dict[tuple[TiltrotorParams, float], NominalDesign] = {}
+_CACHE_SIZE = 8
+
+
+def freeze_arrays(obj, _seen=None):
+    """Make every numpy array reachable through ``obj``'s dataclass fields, tuples, lists and
+    dicts read-only, in place; returns ``obj``."""
+    seen = set() if _seen is None else _seen
+    if id(obj) in seen:
+        return obj
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        obj.flags.writeable = False
+    elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        for f in dataclasses.fields(obj):
+            freeze_arrays(getattr(obj, f.name), seen)
+    elif isinstance(obj, tuple | list):
+        for item in obj:
+            freeze_arrays(item, seen)
+    elif isinstance(obj, dict):
+        for item in obj.values():
+            freeze_arrays(item, seen)
+    return obj

@@ -59,7 +59,8 @@ def prepare(x, x_r, xi, g, gov, states, accs):
         e[5] = _wrap(e[5] - d[6])
         e[15] -= d[7]
         for first, dfirst, bound in ((0, 0, gov[1]), (10, 3, gov[2])):
-            norm = math.sqrt(e[first] ** 2 + e[first + 1] ** 2 + e[first + 2] ** 2)
+            v = e[first:first + 3].copy()
+            norm = math.sqrt(np.dot(v, v))  # as np.linalg.norm (BLAS ddot), to the last bit
             if norm > bound:
                 scale = 1.0 - bound / norm
                 for i in range(3):

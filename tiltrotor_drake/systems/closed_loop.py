@@ -169,8 +169,9 @@ def MakePlant(scenario: Scenario):
 
 
 def MakeNominalDesign(scenario: Scenario) -> NominalDesign:
-    """The nominal design of ``scenario`` (its nominal parameters at its controller's t_s)."""
-    return NominalDesign.build(scenario.nominal_params(), scenario.controller.sample_time)
+    """The nominal design of ``scenario`` (its nominal parameters at its controller's t_s), built
+    once per process for equal parameters (:meth:`NominalDesign.cached`, read-only arrays)."""
+    return NominalDesign.cached(scenario.nominal_params(), scenario.controller.sample_time)
 
 
 def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDesign):
