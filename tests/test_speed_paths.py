@@ -498,5 +498,5 @@ def test_nominal_design_is_built_once_per_parameters_and_read_only():
     with pytest.raises(ValueError, match="read-only"):
         shared.A_basis[0, 0, 0] = 1.0
     with pytest.raises(ValueError, match="read-only"):
-        a.weights.sigma_rho[0, 0] = 1.0
+        a.error_model.affine.A0[0, 0] = 1.0
     np.testing.assert_array_equal(shared.terminal_weight, fresh.mpc_design(NONINC).terminal_weight)
