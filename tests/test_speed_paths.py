@@ -500,3 +500,38 @@ def test_nominal_design_is_built_once_per_parameters_and_read_only():
     with pytest.raises(ValueError, match="read-only"):
         a.error_model.affine.A0[0, 0] = 1.0
     np.testing.assert_array_equal(shared.terminal_weight, fresh.mpc_design(NONINC).terminal_weight)
+
+
+def _numpy_lqr_update(self, context, discrete_state):
+    """LqrControllerSystem._update as it was before control/fast_heading.py (control.heading's numpy)."""
+    from tiltrotor_drake.control import heading
+
+    x = self._state.Eval(context)
+    x_r, u_r, acc = split_reference(self._reference.Eval(context))
+    xi = context.get_discrete_state(self._xi_index).get_value()
+    governed, governor = self.governor.step(heading.world_error(x, x_r),
+                                            context.get_discrete_state(self._governor_index).get_value())
+    psi_r = float(x_r[heading.PSI]) + governor[6]
+    err = heading.to_heading_frame(governed, psi_r)
+    x_aug = np.concatenate([err, heading.integral_to_heading(xi, psi_r)])
+    u = u_r + self.controller.compute(x_aug, heading.rotate_xy(acc, -psi_r))
+    discrete_state.get_mutable_vector(self._xi_index).SetFromVector(
+        xi + self.sample_time * heading.integral_to_world(err[self._integrated], psi_r))
+    discrete_state.get_mutable_vector(self._u_index).SetFromVector(u)
+    discrete_state.get_mutable_vector(self._governor_index).SetFromVector(governor)
+
+
+def test_fused_lqr_update_equals_the_numpy_heading_path(monkeypatch):
+    """The LQR from q(0) = [3, 0, 1] (the governor binds) along a helix turning its heading past ±π."""
+    from tiltrotor_drake.systems.controllers import LqrControllerSystem
+
+    scenario = scenario_from_dict(chapter5_scenario("lqr", duration=1.5).to_dict(),
+                                  ["trajectory.circle=null", "trajectory.helix.period=2.0",
+                                   "trajectory.helix.face_velocity=true"])
+    fused = run_scenario(scenario).frame
+    monkeypatch.setattr(LqrControllerSystem, "_update", _numpy_lqr_update)
+    ref = run_scenario(scenario).frame
+    assert len(fused) == len(ref) > 40
+    assert fused["psi_ref"].max() > np.pi  # the reference heading passed π
+    for column in fused.columns:
+        np.testing.assert_allclose(fused[column], ref[column], atol=1e-9, rtol=0, err_msg=column)

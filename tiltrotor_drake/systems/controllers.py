@@ -11,12 +11,15 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from tiltrotor_drake.control import heading
+from tiltrotor_drake.control import fast_heading, heading
 from tiltrotor_drake.control.linearization import INTEGRATED_STATES
 from tiltrotor_drake.control.lqr import LqrController
 from tiltrotor_drake.model import dynamics
 from tiltrotor_drake.model.equilibrium import hover_equilibrium
 from tiltrotor_drake.systems.reference import REFERENCE_SIZE, split_reference
+
+#: An empty horizon for fast_heading.prepare / finish (the LQR has none).
+_NO_HORIZON = np.empty((0, 20))
 
 
 class LqrControllerSystem(LeafSystem):
@@ -60,6 +63,7 @@ class LqrControllerSystem(LeafSystem):
                  governor: heading.ReferenceGovernor | None = None) -> None:
         super().__init__()
         self.governor = governor if governor is not None else heading.ReferenceGovernor()
+        self._governor_vector = fast_heading.governor_vector(self.governor)
         self.controller = controller if controller is not None else LqrController()
         if not isinstance(self.controller, LqrController):
             raise ValueError(f"controller must be an LqrController, got {type(self.controller).__name__}")
@@ -88,15 +92,15 @@ class LqrControllerSystem(LeafSystem):
         x = self._state.Eval(context)
         x_r, u_r, acc = split_reference(self._reference.Eval(context))
         xi = context.get_discrete_state(self._xi_index).get_value()
-        governed, governor = self.governor.step(heading.world_error(x, x_r),
-                                                context.get_discrete_state(self._governor_index).get_value())
-        psi_r = float(x_r[heading.PSI]) + governor[6]  # heading of the governed reference
-        err = heading.to_heading_frame(governed, psi_r)
-        x_aug = np.concatenate([err, heading.integral_to_heading(xi, psi_r)])
-        u = u_r + self.controller.compute(x_aug, heading.rotate_xy(acc, -psi_r))
+        # The governed error and ξ in the heading frame of the governed reference, a_r rotated alike
+        # (one fused kernel, control.fast_heading; the numpy reference is control.heading).
+        x_aug, _, acc_h, governor, psi_r = fast_heading.prepare(
+            x, x_r, xi, context.get_discrete_state(self._governor_index).get_value(), self._governor_vector,
+            _NO_HORIZON, acc.reshape(1, 3))
+        u = u_r + self.controller.compute(x_aug, acc_h[0])
         if not np.all(np.isfinite(u)):
             raise RuntimeError(f"LqrControllerSystem: non-finite control at t = {context.get_time():.6g} s")
-        discrete_state.get_mutable_vector(self._xi_index).SetFromVector(
-            xi + self.sample_time * heading.integral_to_world(err[self._integrated], psi_r))
+        xi_step = fast_heading.finish(x_aug[self._integrated], _NO_HORIZON, _NO_HORIZON, psi_r)[0]
+        discrete_state.get_mutable_vector(self._xi_index).SetFromVector(xi + self.sample_time * xi_step)
         discrete_state.get_mutable_vector(self._u_index).SetFromVector(u)
         discrete_state.get_mutable_vector(self._governor_index).SetFromVector(governor)
