@@ -342,6 +342,8 @@
   alternatives:  # the envelope branch (integrals in the heading frame)
     - original: new_memory[0:4] = heading.integral_to_world(self.mpc.next_integral(x_error, step.u_error), psi_r)
       replacement: new_memory[0:4] = xi
+    - original: new_memory[0:4] = xi_world  # the fused heading kernels (control/fast_heading.py)
+      replacement: new_memory[0:4] = xi
 
 # ------------------------------------------------------------------ added after the first full run
 - id: simulate-non-finite-unchecked
