@@ -149,13 +149,13 @@ def test_governor_does_not_touch_the_chapter_5_run():
 def test_envelope_grid_has_every_dimension_and_validates():
     cases = envelope.envelope_cases()
     names = [c["name"] for c in cases]
-    assert len(cases) == 20
+    assert len(cases) == 21
     assert sum("heading" in n for n in names) == 6 and any("helix" in n for n in names)
     assert {"start 0.5 m off", "start 1 m off", "start 2 m off", "start at 1 m/s", "start at 2.5 m/s",
             "load swing 0.5 rad"} <= set(names)
-    assert sum(n.startswith("circle") for n in names) == 6
+    assert sum(n.startswith("circle") for n in names) == 6 and any("all Table 4 steps" in n for n in names)
     runs = envelope.make_envelope_cases(duration_scale=0.1)
-    assert len(runs) == 60 and len({r["case_id"] for r in runs}) == 60
+    assert len(runs) == 63 and len({r["case_id"] for r in runs}) == 63
 
 
 def test_success_matrix_marks_divergence_tracking_and_final_error():

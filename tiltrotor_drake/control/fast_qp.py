@@ -18,6 +18,10 @@ on the buffers, and also writes the predicted states P·z + f.
 Layout: all constants in one float array ``cf``, all buffers in one float array ``wk``,
 sizes and offsets in one integer array ``ci`` (four arguments per call keep numba's
 argument unboxing cheap); :attr:`FastQp.views` are numpy views of the buffers.
+
+With a fallback gain (``MpcSettings.box_relaxation = "fallback"``, the default), the build
+then relaxes the state rows to the fallback LQR's plan (:func:`fallback_plan`,
+:func:`relax_rows_to_plan`), in numpy, exactly as the reference path does.
 """
 
 from __future__ import annotations
@@ -369,6 +373,36 @@ def _unconstrained(ci, wk, feas_tol, active_tol):
     return True, 0.5 * obj, n_active, violation  # ½zᵀHz + gᵀz = ½gᵀz at z = −H⁻¹g
 
 
+def fallback_plan(K, x_error, u_prev, u_ref0, u_lo, u_hi, M: int, incremental: bool) -> NDArray[np.float64]:
+    """The decision vector of the fallback LQR's plan: ũ_L = clip(−K·x̃(k)) held over the M moves.
+
+    ``K`` (4, 24) is the LQR gain, clipped to u_lo − u_r(k) … u_hi − u_r(k) (±inf: no clip) as the
+    MPC's LQR level applies it. NI-SSMPC: z = [ũ_L; …; ũ_L]; I-SSMPC: z = [ũ_L − ũ(k−1); 0; …; 0].
+    """
+    u = np.clip(-(K @ x_error), u_lo - u_ref0, u_hi - u_ref0)
+    if not incremental:
+        return np.tile(u, M)
+    z = np.zeros(4 * M)
+    z[:4] = u - u_prev
+    return z
+
+
+def relax_rows_to_plan(C, lo, hi, z) -> int:
+    """Widen the rows lo ≤ C·z ≤ hi in place so that the plan ``z`` meets them; returns the rows widened.
+
+    A state row that the fallback's plan violates is one the horizon cannot bring into the
+    box without doing worse than the fallback (a load swing, an attitude already outside,
+    or about to leave, the ±30° box): the QP may then not exceed the fallback's predicted
+    value on it, but is not asked for more. Rows the plan meets are unchanged.
+    """
+    y = C @ z
+    widened = int(np.count_nonzero((y < lo) | (y > hi)))
+    if widened:
+        np.minimum(lo, y, out=lo)
+        np.maximum(hi, y, out=hi)
+    return widened
+
+
 class FastQp:
     """Buffers, constants and kernels of one MPC's hard QP (see the module docstring).
 
@@ -382,10 +416,13 @@ class FastQp:
     Tm : (M·4, M·4) rows of mode 2.
     Wu : (M·4, M·4) blkdiag(Σ_λ, …).
     x_lo, x_hi, u_lo, u_hi : the boxes (24, 4).
+    fallback_gain : (4, 24) LQR gain K, or None: relax the state rows to the fallback's plan
+        (:func:`relax_rows_to_plan`) after each build.
     """
 
     def __init__(self, design, N: int, M: int, nx: int, nc: int, T: int, time_varying: bool, input_mode: int,
-                 Tm: NDArray[np.float64] | None, Wu: NDArray[np.float64], x_lo, x_hi, u_lo, u_hi) -> None:
+                 Tm: NDArray[np.float64] | None, Wu: NDArray[np.float64], x_lo, x_hi, u_lo, u_hi,
+                 fallback_gain: NDArray[np.float64] | None = None) -> None:
         n, m = design.num_states, 4
         nz = M * m
         W = np.array(design.state_weight, dtype=float)
@@ -445,6 +482,13 @@ class FastQp:
         self.bu, self.bl, self.z, self.pred = v["bu"], v["bl"], v["z"], v["pred"]
         self.data = QpData(self.H, self.g, self.C, v["rlo"], v["rhi"], v["zlo"] if nb else None, v["zhi"] if nb else None)
         self._zero = np.zeros(4)
+        self._K = None if fallback_gain is None or nc == 0 else np.array(fallback_gain, dtype=float)
+        self._incremental = n > nx
+        self._ni = ni
+        self._u_lo = np.asarray(u_lo, dtype=float) if input_mode else np.full(m, -np.inf)
+        self._u_hi = np.asarray(u_hi, dtype=float) if input_mode else np.full(m, np.inf)
+        #: State rows widened to the fallback's plan by the last build.
+        self.relaxed_rows = 0
 
     def build(self, x_error, u_prev, u_ref, x_ref, acceleration) -> float:
         """Fill the buffers for one sample; returns the constant c of J = ½zᵀHz + gᵀz + c.
@@ -453,8 +497,17 @@ class FastQp:
         a_r (3) or (N, 3); a held (1-D) value applies to every sample of the horizon.
         """
         # Held (1-D) references as one-row 2-D views: one compiled signature for every caller.
-        return _build(self.ci, self.cf, self.wk, x_error, self._zero if u_prev is None else u_prev,
-                      u_ref.reshape(-1, 4), x_ref.reshape(-1, 20), acceleration.reshape(-1, 3))
+        u_prev = self._zero if u_prev is None else u_prev
+        u_ref = u_ref.reshape(-1, 4)
+        c = _build(self.ci, self.cf, self.wk, x_error, u_prev, u_ref, x_ref.reshape(-1, 20), acceleration.reshape(-1, 3))
+        if self._K is not None:
+            v, ni, nb = self.views, self._ni, self.nb
+            z = fallback_plan(self._K, x_error, u_prev, u_ref[0], self._u_lo, self._u_hi, self.M, self._incremental)
+            self.relaxed_rows = relax_rows_to_plan(self.C[ni:], v["rlo"][ni:], v["rhi"][ni:], z)
+            if self.relaxed_rows:
+                np.minimum(v["rhi"], 1e30, out=self.bu[nb:])
+                np.maximum(v["rlo"], -1e30, out=self.bl[nb:])
+        return c
 
     def solve_unconstrained(self, feasibility_tol: float, active_tol: float) -> tuple[bool, float, int, float]:
         """(ok, objective, n_active, violation) of z* = −H⁻¹g (in :attr:`z`, predictions in :attr:`pred`)."""

@@ -19,6 +19,10 @@ Constraints on every sample of the horizon: inputs u_min ≤ u_r(k+j) + ũ(k+j) 
 (4.18), j = 0…M−1, and states x_min ≤ x_r(k+i) + x̃(k+i) ≤ x_max (4.20), i = 1…N, on the
 24 states of x̃ (the integral states are bounded directly).
 
+State rows that the fallback LQR's plan already violates are widened to that plan's
+prediction (:class:`BoxRelaxation`, default): the box then asks no more than the fallback
+achieves on states the 60 ms horizon cannot steer back, and the hard QP stays feasible.
+
 Failure handling (:class:`FallbackLevel`), in order, each logged by name: the hard QP;
 a soft QP with one slack per constrained state component (shared over the horizon,
 exact ℓ₁ penalty plus a small quadratic term); the previous plan shifted by one
@@ -39,7 +43,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake.control.fast_qp import FastQp
+from tiltrotor_drake.control.fast_qp import FastQp, fallback_plan, relax_rows_to_plan
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
@@ -96,6 +100,22 @@ class IntegralLimit(enum.Enum):
 
     ANTI_WINDUP = "anti_windup"  #: clamp the integrator to its bounds; no integral rows in the QP
     QP_ROWS = "qp_rows"  #: bound ξ(k+1…k+N) in the QP like the other states (literal (4.20))
+
+
+class BoxRelaxation(enum.Enum):
+    """What the state box (4.20) asks of a row that the horizon cannot bring back into the box.
+
+    With N = 5 (60 ms) a load swing γ or an attitude already outside ±30° (or about to
+    leave it) cannot be brought back within the horizon: the hard QP is infeasible, and the
+    soft QP's exact penalty then spends every input on the violation, tilting the vehicle
+    until it flips (the all-steps −30 % hover: both MPCs flip where the LQR survives).
+    """
+
+    #: Rows that the fallback LQR's plan (its clipped input, held) violates are widened to that
+    #: plan's predicted value: the MPC may do no worse on them than its fallback, and is asked
+    #: for no more. The hard QP stays feasible; rows the plan meets are unchanged.
+    FALLBACK = "fallback"
+    NONE = "none"  #: the literal box: a violated row makes the hard QP infeasible (soft QP next)
 
 
 class FallbackLevel(enum.IntEnum):
@@ -171,6 +191,9 @@ class MpcSettings:
         Quadratic weight on the normalized slacks (keeps the soft QP strictly convex).
     max_plan_shifts : int or None
         Consecutive samples a previous plan may be shifted (default N − 1).
+    box_relaxation : BoxRelaxation
+        State rows the fallback LQR's plan violates are widened to that plan (default
+        ``FALLBACK``), or the literal box (``NONE``).
     qp : QpSolverSettings
         Solver tolerances and the result check.
     """
@@ -191,6 +214,7 @@ class MpcSettings:
     soft_penalty: float = 1e3
     soft_quadratic: float = 1.0
     max_plan_shifts: int | None = None
+    box_relaxation: BoxRelaxation = BoxRelaxation.FALLBACK
     qp: QpSolverSettings = field(default_factory=QpSolverSettings)
 
     def __post_init__(self) -> None:
@@ -228,6 +252,14 @@ class MpcSettings:
         if isinstance(self.constraint_horizon, bool) or not isinstance(self.constraint_horizon, int) \
                 or self.constraint_horizon < 0:
             raise ValueError(f"constraint_horizon must be a non-negative integer, got {self.constraint_horizon!r}")
+        if isinstance(self.box_relaxation, str):
+            try:
+                object.__setattr__(self, "box_relaxation", BoxRelaxation(self.box_relaxation.strip().lower()))
+            except ValueError:
+                raise ValueError(f"box_relaxation must be one of {[p.value for p in BoxRelaxation]}, "
+                                 f"got {self.box_relaxation!r}") from None
+        if not isinstance(self.box_relaxation, BoxRelaxation):
+            raise ValueError(f"box_relaxation must be a BoxRelaxation, got {self.box_relaxation!r}")
         object.__setattr__(self, "backend", QpBackend.parse(self.backend))
         _positive("soft_penalty", self.soft_penalty)
         _positive("soft_quadratic", self.soft_quadratic)
@@ -513,6 +545,8 @@ class _SsMpc:
             self._E = np.tile(np.diag(width), (n_state_samples, 1))  # ((N+T)·nc, nc), constant
             self._soft = make_qp_solver(settings.backend, self.nz + self._nx_c,
                                         self._input_rows + 2 * n_state_samples * self._nx_c, True, settings.qp)
+        relax = settings.box_relaxation is BoxRelaxation.FALLBACK and self._nx_c
+        self._relax_gain = np.array(design.lqr_gain) if relax else None
         self._fast = self._make_fast_qp()
 
     def _make_fast_qp(self) -> FastQp:
@@ -521,7 +555,7 @@ class _SsMpc:
         mode = 0 if not s.input_constraints else (2 if self._input_rows else 1)
         return FastQp(self.design, self.N, self.M, N_ERROR, self._nx_c, self._T, self._time_varying, mode,
                       self._input_row_matrix() if mode == 2 else None, self._Wu, self._x_lo, self._x_hi,
-                      self._u_lo, self._u_hi)
+                      self._u_lo, self._u_hi, self._relax_gain)
 
     # ------------------------------------------------------------------ per-controller hooks
     def _num_input_rows(self) -> int:
@@ -685,6 +719,12 @@ class _SsMpc:
             Ci, ci_lo, ci_hi = np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
         if self._nx_c:
             C, c_lo, c_hi = self._state_rows(P, f, _stack(x_ref, self.N, N_PHYSICAL, "x_ref"), A)
+            if self._relax_gain is not None:  # BoxRelaxation.FALLBACK: rows the LQR's plan violates
+                u_r0 = np.asarray(u_ref, dtype=float).reshape(-1, self.m)[0]
+                lo_u, hi_u = (self._u_lo, self._u_hi) if self.settings.input_constraints else (-np.inf, np.inf)
+                z_fb = fallback_plan(self._relax_gain, x_error, u_prev if u_prev is not None else np.zeros(self.m),
+                                     u_r0, lo_u, hi_u, self.M, self.kind is ControllerKind.INCREMENTAL)
+                relax_rows_to_plan(C, c_lo, c_hi, z_fb)
             if Ci.shape[0]:
                 C, c_lo, c_hi = np.vstack([Ci, C]), np.concatenate([ci_lo, c_lo]), np.concatenate([ci_hi, c_hi])
         else:

@@ -8,7 +8,8 @@ through the sweep machinery (:func:`tiltrotor_drake.experiments.sweep.run_cases`
 * initial offsets {0.5, 1, 2} m (horizontal, diagonal), initial speeds {1, 2.5} m/s, a load
   swing of 0.5 rad, and 2 m off with the load 0.5 rad off vertical (hover at ψ_r = 0);
 * plants: the Chapter 5 circle with the Table 4 steps (100 s) on the nominal, ±30 %,
-  load mass +50 % and cable length ±20 % plants.
+  load mass +50 % and cable length ±20 % plants; a hover with all ten Table 4 steps at
+  t = 0 on the −30 % plant (the load swings outside the ±30° box).
 
 ``envelope.csv`` has one row per case and controller (status, reason, position RMSE,
 final error, max load swing, whether it succeeded); ``envelope.md`` the success matrix.
@@ -102,6 +103,14 @@ def envelope_cases(duration_scale: float = 1.0) -> list[dict[str, Any]]:
         scenario = {k: base[k] for k in ("duration", "trajectory", "initial", "disturbances")}
         scenario["uncertainty"] = scales
         cases.append({"name": f"circle, {label} plant", "group": "plant", "scenario": scenario, "rmse_limit": RMSE_M})
+    # Every Table 4 step at t = 0 on the −30 % plant, hovering: the load swings past the ±30° box
+    # (≈ 0.8 rad); succeeds when the run survives and ends near the hover point (no RMSE limit:
+    # the 0.6–0.9 m transient is the plant's).
+    base = chapter5_scenario("lqr", -0.3, d).to_dict()
+    cases.append({"name": "hover, all Table 4 steps at 0 s, −30 % plant", "group": "plant", "rmse_limit": math.nan,
+                  "scenario": {"duration": d, "trajectory": {"hover": {"position": list(HOVER)}},
+                               "initial": {"state": _state(HOVER)}, "uncertainty": base["uncertainty"],
+                               "disturbances": {"steps": [dict(st, time=0.0) for st in base["disturbances"]["steps"]]}}})
     return cases
 
 

@@ -265,6 +265,7 @@ class GovernorConfig:
 @rules(kind=one_of(ControllerKind), sample_time=between(*SAMPLE_TIME_RANGE, note="the range where the designs exist"),
        horizon=between(1, MAX_HORIZON), control_horizon=between(1, MAX_HORIZON), qp_solver=one_of(QpBackend),
        terminal_cost=one_of(("lmi", "riccati", "none")), integral_limit=one_of(("anti_windup", "qp_rows", "none")),
+       box_relaxation=one_of(("fallback", "none")),
        integral_bound=POSITIVE, constraint_horizon=between(0, MAX_HORIZON), gain=one_of(("riccati", "appendix_a2")))
 @dataclass
 class ControllerConfig:
@@ -287,6 +288,9 @@ class ControllerConfig:
     LQR gain with the reference acceleration. gain (``lqr`` only): ``riccati`` (the
     Riccati design for the weights (4.43–4.45), default) or ``appendix_a2`` (the gain
     printed in the dissertation's Appendix A.2, see :mod:`tiltrotor_drake.control.lqr`).
+    box_relaxation (MPCs): ``fallback`` (default) widens the state-box rows that the
+    fallback LQR's plan violates to that plan (the MPC does no worse than its LQR on them;
+    the horizon cannot steer them back), ``none`` is the literal box.
     """
 
     kind: str = "lqr"
@@ -301,6 +305,7 @@ class ControllerConfig:
     integral_bound: float = 0.5
     constraint_horizon: int = 0
     lqr_scheduled: bool = False
+    box_relaxation: str = "fallback"
     governor: GovernorConfig = field(default_factory=GovernorConfig)
     gain: str = "riccati"
 

@@ -203,6 +203,7 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDe
             prediction=mpc.PredictionModel.TIME_VARYING if c.time_varying_prediction else mpc.PredictionModel.FROZEN,
             backend=scenario.qp_solver(),
             constraint_horizon=c.constraint_horizon,
+            box_relaxation=c.box_relaxation,
             **_input_settings(scenario),
             **_integral_settings(c),
         )
