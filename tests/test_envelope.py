@@ -114,6 +114,33 @@ def test_an_mpc_is_not_worse_than_its_lqr_from_1_m_per_s(kind):
     assert mpc.metrics["final_position_error_m"] < 0.05
 
 
+def _all_steps_at_once(kind, extra=()):
+    """Hover on the −30 % plant with all ten Table 4 steps switched on at t = 0 (4 s)."""
+    base = chapter5_scenario("lqr", -0.3, 4.0).to_dict()
+    x0 = hover_equilibrium().state((0.0, 0.0, 1.5))
+    return scenario_from_dict({
+        "duration": 4.0, "controller": {"kind": kind, "qp_solver": "daqp"},
+        "trajectory": {"hover": {"position": [0.0, 0.0, 1.5]}}, "initial": {"state": [float(v) for v in x0]},
+        "uncertainty": base["uncertainty"],
+        "disturbances": {"steps": [dict(st, time=0.0) for st in base["disturbances"]["steps"]]}}, list(extra))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["i_ssmpc", "ni_ssmpc"])
+def test_an_mpc_is_not_worse_than_its_lqr_with_every_step_at_once_on_the_minus_30_plant(kind):
+    """The load swings to ~0.8 rad, outside the ±30° box, which the 60 ms horizon cannot steer
+    back: with the literal box the hard QP is infeasible, the soft QP's exact penalty tilts the
+    vehicle until it flips (both MPCs, while the LQR survives). With the rows widened to the
+    fallback LQR's plan each MPC survives with a position RMSE and final error at most the LQR's."""
+    lqr = run_scenario(_all_steps_at_once("lqr"))
+    mpc = run_scenario(_all_steps_at_once(kind))
+    assert lqr.status == "ok", lqr.reason
+    assert lqr.metrics["max_load_angle_rad"] > 0.5236  # the case does leave the box
+    assert mpc.status == "ok", mpc.reason
+    assert mpc.metrics["position_rmse_m"] <= lqr.metrics["position_rmse_m"]
+    assert mpc.metrics["final_position_error_m"] <= lqr.metrics["final_position_error_m"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("uncertainty", [-0.3, 0.3])
 def test_mpcs_are_no_worse_than_the_lqr_on_the_uncertain_circle(uncertainty):

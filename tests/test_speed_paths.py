@@ -21,6 +21,8 @@ from pydrake.systems.primitives import Integrator
 
 from tiltrotor_drake.control.mpc import (
     ControllerKind,
+    INPUT_LOWER,
+    INPUT_UPPER,
     FallbackLevel,
     IncrementalMpcSettings,
     MpcStep,
@@ -113,6 +115,40 @@ def test_fast_build_equals_the_numpy_reference_path(designs, name, kind, kw):
         if data.z_lower is not None:
             np.testing.assert_allclose(fast.data.z_lower, data.z_lower, rtol=1e-13, atol=1e-13)
             np.testing.assert_allclose(fast.data.z_upper, data.z_upper, rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("kind", [NONINC, INC], ids=["NI", "I"])
+def test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths(designs, kind):
+    """A load swing γ₁ = 0.7 rad (outside ±30°): the literal box makes the hard QP infeasible
+    (γ₁(k+1) does not depend on the input); relaxed, the rows equal the literal ones except
+    where the LQR's clipped, held plan violates them, that plan meets every row, and the fast
+    build gives the same rows as the numpy reference path."""
+    literal, relaxed = _mpc(designs, kind, {"box_relaxation": "none"}), _mpc(designs, kind, {})
+    x_error, u_prev, u_r, x_r, x_ref, a_r, _ = _samples(1)[0]
+    x_error = x_error.copy()
+    x_error[8] = 0.7
+    u_prev = u_prev if kind is INC else None
+    d0 = literal.qp_data(x_error, u_r, x_ref, a_r, u_prev)[0]
+    d1 = relaxed.qp_data(x_error, u_r, x_ref, a_r, u_prev)[0]
+    # the fallback plan, recomputed here: ũ_L = clip(−K·x̃) in the input box, held
+    u_l = np.clip(-designs[kind].lqr_gain @ x_error, np.array(INPUT_LOWER) - u_r, np.array(INPUT_UPPER) - u_r)
+    z = np.tile(u_l, literal.M) if kind is NONINC else np.concatenate([u_l - u_prev, np.zeros(4 * (literal.M - 1))])
+    y = d0.C @ z
+    violated = (y < d0.c_lower - 1e-12) | (y > d0.c_upper + 1e-12)
+    assert violated.any()
+    assert np.all(d1.c_lower[~violated] == d0.c_lower[~violated]) and np.all(d1.c_upper[~violated] == d0.c_upper[~violated])
+    assert np.all(d1.c_lower - 1e-9 <= y) and np.all(y <= d1.c_upper + 1e-9)
+    assert literal.solve(*_solve_args(kind, x_error, u_prev, u_r, x_ref, a_r)).level is FallbackLevel.SOFT_QP
+    assert relaxed.solve(*_solve_args(kind, x_error, u_prev, u_r, x_ref, a_r)).level is FallbackLevel.HARD_QP
+    x_e, u_r2, x_ref2, acc2 = relaxed._fast_inputs(x_error, u_r, x_ref, a_r, u_prev)
+    relaxed._fast.build(x_e, u_prev, u_r2, x_ref2, acc2)
+    assert relaxed._fast.relaxed_rows == int(violated.sum())
+    np.testing.assert_allclose(relaxed._fast.data.c_lower, d1.c_lower, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(relaxed._fast.data.c_upper, d1.c_upper, rtol=1e-12, atol=1e-12)
+
+
+def _solve_args(kind, x_error, u_prev, u_r, x_ref, a_r):
+    return (x_error, u_r, x_ref, a_r) if kind is NONINC else (x_error, u_prev, u_r, x_ref, a_r)
 
 
 @pytest.mark.parametrize("name, kind, kw", CASES, ids=[c[0] for c in CASES])
