@@ -135,3 +135,35 @@ def test_helix_facing_its_velocity_is_tracked(kind):
     f = r.frame
     assert r.metrics["position_rmse_m"] < 0.01
     assert np.abs(np.asarray(heading.wrap_angle((f.psi - f.psi_ref).to_numpy()))).max() < 0.02
+
+
+@pytest.mark.slow
+def test_ni_ssmpc_follows_a_1_rad_heading_ramp_on_the_chapter_5_circle():
+    """The Meshcat heading slider's ramp (0.5 rad/s) to 1 rad and to π rad on the circle: the
+    viewer once saw the NI-SSMPC lose the vehicle at 1 rad (before the heading frame), which is
+    why the slider stopped at ±0.5 rad. The turned runs track the position as well as the
+    unturned one (the dynamics are invariant to a rotation about z)."""
+    from tiltrotor_drake.experiments.metrics import compute_metrics
+    from tiltrotor_drake.experiments.scenarios import chapter5_scenario
+    from tiltrotor_drake.experiments.simulate import input_bounds
+    from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram, SetInitialConditions
+    from tiltrotor_drake.systems.meshcat_scene import HeadingOffset
+    from pydrake.systems.analysis import Simulator
+
+    d = chapter5_scenario("ni_ssmpc", 0.0, 6.0).to_dict()
+    d["controller"]["qp_solver"] = "daqp"
+    d["disturbances"] = {"steps": []}
+    scenario = scenario_from_dict(d)
+    rmse = {}
+    for target in (0.0, 1.0, math.pi):
+        trajectory = HeadingOffset(scenario.trajectory.build(), rate=0.5)
+        trajectory.Retarget(0.5, target)
+        loop = MakeClosedLoopDiagram(scenario, trajectory=trajectory)
+        simulator = Simulator(loop.diagram)
+        SetInitialConditions(scenario, loop, simulator.get_mutable_context())
+        simulator.AdvanceTo(6.0)
+        frame = loop.frame(simulator.get_context())
+        yaw_error = frame["psi"].to_numpy()[-1] - frame["psi_ref"].to_numpy()[-1]
+        assert abs(math.remainder(yaw_error, 2 * math.pi)) < 0.05, target
+        rmse[target] = compute_metrics(frame, input_bounds(scenario))["position_rmse_m"]
+    assert rmse[1.0] <= 1.2 * rmse[0.0] + 0.005 and rmse[math.pi] <= 1.2 * rmse[0.0] + 0.005, rmse

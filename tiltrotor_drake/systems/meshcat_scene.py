@@ -462,6 +462,9 @@ PUSH_SLIDERS: dict[str, tuple[int, float, float]] = {
     "push load γ2 [N·m]": (9, 0.3, 0.01),
 }
 HEADING_SLIDER = "reference heading offset [rad]"
+#: Range of the heading slider [rad]: ±π (every controller flies any heading in the reference's
+#: heading frame; a 1 rad and a π rad ramp on the Chapter 5 circle are tracked like ψ_r = 0).
+HEADING_LIMIT: float = math.pi
 PAUSE_BUTTON = "pause / resume (space)"
 RECORD_BUTTON = "record: stop and save / restart (R)"
 REPLAY_BUTTON = "replay the recording"
@@ -512,7 +515,7 @@ class LiveControls(LeafSystem):
         if heading is not None:
             if HEADING_SLIDER in names:
                 meshcat.DeleteSlider(HEADING_SLIDER)
-            meshcat.AddSlider(HEADING_SLIDER, -0.5, 0.5, 0.05, 0.0)
+            meshcat.AddSlider(HEADING_SLIDER, -HEADING_LIMIT, HEADING_LIMIT, 0.05, 0.0)
         self._state = self.DeclareDiscreteState(11)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0, update=self._Read)
         self.DeclareVectorOutputPort("generalized_force", 10, self._Output, prerequisites_of_calc={self.xd_ticket()})
