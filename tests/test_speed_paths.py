@@ -119,14 +119,14 @@ def test_fast_build_equals_the_numpy_reference_path(designs, name, kind, kw):
 
 @pytest.mark.parametrize("kind", [NONINC, INC], ids=["NI", "I"])
 def test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths(designs, kind):
-    """A load swing γ₁ = 0.7 rad (outside ±30°): the literal box makes the hard QP infeasible
+    """A load swing γ₁ = 0.7, γ₂ = −0.7 rad (outside ±30° on both sides): the literal box makes the hard QP infeasible
     (γ₁(k+1) does not depend on the input); relaxed, the rows equal the literal ones except
     where the LQR's clipped, held plan violates them, that plan meets every row, and the fast
     build gives the same rows as the numpy reference path."""
     literal, relaxed = _mpc(designs, kind, {"box_relaxation": "none"}), _mpc(designs, kind, {})
     x_error, u_prev, u_r, x_r, x_ref, a_r, _ = _samples(1)[0]
     x_error = x_error.copy()
-    x_error[8] = 0.7
+    x_error[8], x_error[9] = 0.7, -0.7
     u_prev = u_prev if kind is INC else None
     d0 = literal.qp_data(x_error, u_r, x_ref, a_r, u_prev)[0]
     d1 = relaxed.qp_data(x_error, u_r, x_ref, a_r, u_prev)[0]
@@ -134,8 +134,9 @@ def test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths(des
     u_l = np.clip(-designs[kind].lqr_gain @ x_error, np.array(INPUT_LOWER) - u_r, np.array(INPUT_UPPER) - u_r)
     z = np.tile(u_l, literal.M) if kind is NONINC else np.concatenate([u_l - u_prev, np.zeros(4 * (literal.M - 1))])
     y = d0.C @ z
-    violated = (y < d0.c_lower - 1e-12) | (y > d0.c_upper + 1e-12)
-    assert violated.any()
+    below, above = y < d0.c_lower - 1e-12, y > d0.c_upper + 1e-12
+    violated = below | above
+    assert below.any() and above.any()
     assert np.all(d1.c_lower[~violated] == d0.c_lower[~violated]) and np.all(d1.c_upper[~violated] == d0.c_upper[~violated])
     assert np.all(d1.c_lower - 1e-9 <= y) and np.all(y <= d1.c_upper + 1e-9)
     assert literal.solve(*_solve_args(kind, x_error, u_prev, u_r, x_ref, a_r)).level is FallbackLevel.SOFT_QP
