@@ -143,12 +143,13 @@ def test_ni_ssmpc_follows_a_1_rad_heading_ramp_on_the_chapter_5_circle():
     viewer once saw the NI-SSMPC lose the vehicle at 1 rad (before the heading frame), which is
     why the slider stopped at ±0.5 rad. The turned runs track the position as well as the
     unturned one (the dynamics are invariant to a rotation about z)."""
+    from pydrake.systems.analysis import Simulator
+
     from tiltrotor_drake.experiments.metrics import compute_metrics
     from tiltrotor_drake.experiments.scenarios import chapter5_scenario
     from tiltrotor_drake.experiments.simulate import input_bounds
     from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram, SetInitialConditions
     from tiltrotor_drake.systems.meshcat_scene import HeadingOffset
-    from pydrake.systems.analysis import Simulator
 
     d = chapter5_scenario("ni_ssmpc", 0.0, 6.0).to_dict()
     d["controller"]["qp_solver"] = "daqp"

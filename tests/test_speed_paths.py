@@ -20,9 +20,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Integrator
 
 from tiltrotor_drake.control.mpc import (
-    ControllerKind,
     INPUT_LOWER,
     INPUT_UPPER,
+    ControllerKind,
     FallbackLevel,
     IncrementalMpcSettings,
     MpcStep,

@@ -354,3 +354,17 @@
   why: a NaN state is left to crash the plant (status failed) instead of stopping as diverged
   alternatives:  # the speed branch
     - {original: "if not math.isfinite(float(x.sum())):", replacement: "if False:"}
+
+# ------------------------------------------------------------------ MPC state box relaxed to the fallback's plan
+- id: mpc-box-relaxation-off-by-default
+  file: tiltrotor_drake/control/mpc.py
+  original: 'box_relaxation: BoxRelaxation = BoxRelaxation.FALLBACK'
+  replacement: 'box_relaxation: BoxRelaxation = BoxRelaxation.NONE'
+  tests: [tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths]
+  why: the literal box again (both MPCs flip on the all-steps −30 % hover that the LQR survives)
+- id: fastqp-relax-lower-side-dropped
+  file: tiltrotor_drake/control/fast_qp.py
+  original: '        np.minimum(lo, y, out=lo)'
+  replacement: '        pass'
+  tests: [tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths]
+  why: rows below the box are not widened to the fallback's plan (the hard QP stays infeasible)
