@@ -215,7 +215,7 @@ def test_envelope_command_runs_the_grid_on_dask(tmp_path):
     assert main(["envelope", "--out", str(tmp_path), "--jobs", "1", "--duration-scale", "0.01",
                  "--no-progress"]) == 0
     table = pd.read_csv(tmp_path / "envelope.csv")
-    assert len(table) == 60 and set(table.controller) == set(CONTROLLERS)
+    assert len(table) == 63 and set(table.controller) == set(CONTROLLERS)
     assert {"status", "reason", "position_rmse_m", "final_error_m", "max_load_swing_rad"} <= set(table.columns)
     assert "| case | LQR | I-SSMPC | NI-SSMPC |" in (tmp_path / "envelope.md").read_text()
-    assert len(list((tmp_path / "cases").glob("*.parquet"))) == 60  # the sweep's resumable rows
+    assert len(list((tmp_path / "cases").glob("*.parquet"))) == 63  # the sweep's resumable rows
