@@ -492,11 +492,17 @@ def test_zero_order_hold_and_discrete_memory(kind, designs):
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
 def test_start_outside_the_state_box_falls_back_and_recovers(kind, designs, caplog):
-    """x(0) = 4.1 m > 4 m: the hard QP is infeasible, the soft QP flies back inside, then level 0 again."""
+    """x(0) = 4.1 m > 4 m with the literal box: the hard QP is infeasible, the soft QP flies back
+    inside, then level 0 again. With the default relaxation (rows the fallback LQR's plan violates
+    widened to it) the hard QP stays feasible throughout and the vehicle comes back as well."""
     x0 = np.zeros(20)
     x0[0], x0[2] = 4.1, 1.0
+    relaxed, *_ = _run_diagram(_mpc(designs[kind]), Hover((3.9, 0.0, 1.0)), x0, 3.0)
+    assert np.all(relaxed["mpc_log"].data()[LOG_FIELDS.index("fallback_level")][1:] == 0)
+    X = relaxed["state"].data()
+    assert np.all(np.isfinite(X)) and abs(X[0, -1] - 3.9) < 0.05
     with caplog.at_level(logging.INFO, logger="tiltrotor_drake.control.mpc"):
-        logs, *_ = _run_diagram(_mpc(designs[kind]), Hover((3.9, 0.0, 1.0)), x0, 3.0)
+        logs, *_ = _run_diagram(_mpc(designs[kind], box_relaxation="none"), Hover((3.9, 0.0, 1.0)), x0, 3.0)
     # The logger publishes at t = 0 before the first update: drop that entry.
     levels = logs["mpc_log"].data()[LOG_FIELDS.index("fallback_level")][1:]
     assert levels[0] == FallbackLevel.SOFT_QP  # from the first sample
@@ -538,7 +544,7 @@ def test_integral_limit_modes(designs):
     design = designs[NONINC]
     x_r, u_r, acc = _hover_reference()
     clamp = _mpc(design)
-    rows = make_mpc(design, _settings(NONINC, integral_limit=IntegralLimit.QP_ROWS))
+    rows = make_mpc(design, _settings(NONINC, integral_limit=IntegralLimit.QP_ROWS, box_relaxation="none"))
     x_error = np.zeros(24)
     x_error[0], x_error[20] = 0.3, 0.499  # ξ_x close to its bound 0.5 and growing
     assert clamp.qp_data(x_error, u_r, x_r, acc)[0].n_rows == 5 * 20
@@ -550,6 +556,9 @@ def test_integral_limit_modes(designs):
     step = rows.solve(x_error, u_r, x_r, acc)
     assert step.hard.status is QpStatus.INFEASIBLE and step.level is FallbackLevel.SOFT_QP
     assert clamp.solve(x_error, u_r, x_r, acc).level is FallbackLevel.HARD_QP
+    # Relaxed (the default): the fallback LQR's plan violates that row too, so it is widened to it.
+    relaxed = make_mpc(design, _settings(NONINC, integral_limit=IntegralLimit.QP_ROWS))
+    assert relaxed.solve(x_error, u_r, x_r, acc).level is FallbackLevel.HARD_QP
 
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
@@ -606,11 +615,11 @@ def test_incremental_input_rows_bound_every_move_of_the_control_horizon(designs)
 @pytest.mark.parametrize("kind", list(ControllerKind))
 def test_large_initial_error_outside_the_box_recovers(kind, designs):
     """x(0) = 4.5 m (outside the box, 1.5 m from the circle), with the state box also imposed on 5 samples
-    after the horizon: soft QPs first, then level 0, on the circle (with the box on x̂(k+1…k+5) only, the
-    vehicle flips; see ``MpcSettings.constraint_horizon``)."""
+    after the horizon, literal box: soft QPs first, then level 0, on the circle (with the box on
+    x̂(k+1…k+5) only, the vehicle flips; see ``MpcSettings.constraint_horizon``)."""
     x0 = np.zeros(20)
     x0[0], x0[2] = 4.5, 1.0
-    logs, *_ = _run_diagram(_mpc(designs[kind], constraint_horizon=5), Circle(), x0, 8.0)
+    logs, *_ = _run_diagram(_mpc(designs[kind], constraint_horizon=5, box_relaxation="none"), Circle(), x0, 8.0)
     levels = logs["mpc_log"].data()[LOG_FIELDS.index("fallback_level")][1:]
     assert levels[0] == FallbackLevel.SOFT_QP
     assert np.all(levels[-100:] == 0)
