@@ -114,6 +114,33 @@ def test_an_mpc_is_not_worse_than_its_lqr_from_1_m_per_s(kind):
     assert mpc.metrics["final_position_error_m"] < 0.05
 
 
+def _all_steps_at_once(kind, extra=()):
+    """Hover on the −30 % plant with all ten Table 4 steps switched on at t = 0 (4 s)."""
+    base = chapter5_scenario("lqr", -0.3, 4.0).to_dict()
+    x0 = hover_equilibrium().state((0.0, 0.0, 1.5))
+    return scenario_from_dict({
+        "duration": 4.0, "controller": {"kind": kind, "qp_solver": "daqp"},
+        "trajectory": {"hover": {"position": [0.0, 0.0, 1.5]}}, "initial": {"state": [float(v) for v in x0]},
+        "uncertainty": base["uncertainty"],
+        "disturbances": {"steps": [dict(st, time=0.0) for st in base["disturbances"]["steps"]]}}, list(extra))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["i_ssmpc", "ni_ssmpc"])
+def test_an_mpc_is_not_worse_than_its_lqr_with_every_step_at_once_on_the_minus_30_plant(kind):
+    """The load swings to ~0.8 rad, outside the ±30° box, which the 60 ms horizon cannot steer
+    back: with the literal box the hard QP is infeasible, the soft QP's exact penalty tilts the
+    vehicle until it flips (both MPCs, while the LQR survives). With the rows widened to the
+    fallback LQR's plan each MPC survives with a position RMSE and final error at most the LQR's."""
+    lqr = run_scenario(_all_steps_at_once("lqr"))
+    mpc = run_scenario(_all_steps_at_once(kind))
+    assert lqr.status == "ok", lqr.reason
+    assert lqr.metrics["max_load_angle_rad"] > 0.5236  # the case does leave the box
+    assert mpc.status == "ok", mpc.reason
+    assert mpc.metrics["position_rmse_m"] <= lqr.metrics["position_rmse_m"]
+    assert mpc.metrics["final_position_error_m"] <= lqr.metrics["final_position_error_m"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("uncertainty", [-0.3, 0.3])
 def test_mpcs_are_no_worse_than_the_lqr_on_the_uncertain_circle(uncertainty):
@@ -149,13 +176,13 @@ def test_governor_does_not_touch_the_chapter_5_run():
 def test_envelope_grid_has_every_dimension_and_validates():
     cases = envelope.envelope_cases()
     names = [c["name"] for c in cases]
-    assert len(cases) == 20
+    assert len(cases) == 21
     assert sum("heading" in n for n in names) == 6 and any("helix" in n for n in names)
     assert {"start 0.5 m off", "start 1 m off", "start 2 m off", "start at 1 m/s", "start at 2.5 m/s",
             "load swing 0.5 rad"} <= set(names)
-    assert sum(n.startswith("circle") for n in names) == 6
+    assert sum(n.startswith("circle") for n in names) == 6 and any("all Table 4 steps" in n for n in names)
     runs = envelope.make_envelope_cases(duration_scale=0.1)
-    assert len(runs) == 60 and len({r["case_id"] for r in runs}) == 60
+    assert len(runs) == 63 and len({r["case_id"] for r in runs}) == 63
 
 
 def test_success_matrix_marks_divergence_tracking_and_final_error():
@@ -188,7 +215,7 @@ def test_envelope_command_runs_the_grid_on_dask(tmp_path):
     assert main(["envelope", "--out", str(tmp_path), "--jobs", "1", "--duration-scale", "0.01",
                  "--no-progress"]) == 0
     table = pd.read_csv(tmp_path / "envelope.csv")
-    assert len(table) == 60 and set(table.controller) == set(CONTROLLERS)
+    assert len(table) == 63 and set(table.controller) == set(CONTROLLERS)
     assert {"status", "reason", "position_rmse_m", "final_error_m", "max_load_swing_rad"} <= set(table.columns)
     assert "| case | LQR | I-SSMPC | NI-SSMPC |" in (tmp_path / "envelope.md").read_text()
-    assert len(list((tmp_path / "cases").glob("*.parquet"))) == 60  # the sweep's resumable rows
+    assert len(list((tmp_path / "cases").glob("*.parquet"))) == 63  # the sweep's resumable rows
