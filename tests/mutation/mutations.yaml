@@ -368,3 +368,9 @@
   replacement: '        pass'
   tests: [tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths]
   why: rows below the box are not widened to the fallback's plan (the hard QP stays infeasible)
+- id: fastqp-kernel-relax-lower-side-dropped
+  file: tiltrotor_drake/control/fast_qp.py
+  original: '                lo[r] = y'
+  replacement: '                pass'
+  tests: [tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths]
+  why: the fast path's one-call relaxation (_relax_to_fallback) does not widen rows below the box

@@ -403,6 +403,45 @@ def relax_rows_to_plan(C, lo, hi, z) -> int:
     return widened
 
 
+@numba.njit(cache=True)
+def _relax_to_fallback(K, x_error, u_prev, u_ref0, u_lo, u_hi, M, incremental, C, lo, hi, z) -> int:
+    """:func:`fallback_plan` into ``z`` then :func:`relax_rows_to_plan` on (C, lo, hi), in one call.
+
+    The same arithmetic as the two numpy functions (clip, hold or first move, widen the rows the
+    plan violates; a NaN compares false in both), without their per-sample allocations.
+    """
+    for i in range(4):
+        s = 0.0
+        for j in range(K.shape[1]):
+            s -= K[i, j] * x_error[j]
+        a = u_lo[i] - u_ref0[i]
+        b = u_hi[i] - u_ref0[i]
+        if s < a:
+            s = a
+        if s > b:
+            s = b
+        if incremental:
+            z[i] = s - u_prev[i]
+        else:
+            for m in range(M):
+                z[4 * m + i] = s
+    if incremental:
+        for k in range(4, 4 * M):
+            z[k] = 0.0
+    widened = 0
+    for r in range(C.shape[0]):
+        y = 0.0
+        for k in range(C.shape[1]):
+            y += C[r, k] * z[k]
+        if y < lo[r] or y > hi[r]:
+            widened += 1
+            if y < lo[r]:
+                lo[r] = y
+            if y > hi[r]:
+                hi[r] = y
+    return widened
+
+
 class FastQp:
     """Buffers, constants and kernels of one MPC's hard QP (see the module docstring).
 
@@ -483,6 +522,7 @@ class FastQp:
         self.data = QpData(self.H, self.g, self.C, v["rlo"], v["rhi"], v["zlo"] if nb else None, v["zhi"] if nb else None)
         self._zero = np.zeros(4)
         self._K = None if fallback_gain is None or nc == 0 else np.array(fallback_gain, dtype=float)
+        self._z_fallback = np.zeros(4 * M)  # the fallback's plan (decision vector), filled by each build
         self._incremental = n > nx
         self._ni = ni
         self._u_lo = np.asarray(u_lo, dtype=float) if input_mode else np.full(m, -np.inf)
@@ -502,8 +542,9 @@ class FastQp:
         c = _build(self.ci, self.cf, self.wk, x_error, u_prev, u_ref, x_ref.reshape(-1, 20), acceleration.reshape(-1, 3))
         if self._K is not None:
             v, ni, nb = self.views, self._ni, self.nb
-            z = fallback_plan(self._K, x_error, u_prev, u_ref[0], self._u_lo, self._u_hi, self.M, self._incremental)
-            self.relaxed_rows = relax_rows_to_plan(self.C[ni:], v["rlo"][ni:], v["rhi"][ni:], z)
+            self.relaxed_rows = _relax_to_fallback(self._K, x_error, u_prev, u_ref[0], self._u_lo, self._u_hi, self.M,
+                                                   self._incremental, self.C[ni:], v["rlo"][ni:], v["rhi"][ni:],
+                                                   self._z_fallback)
             if self.relaxed_rows:
                 np.minimum(v["rhi"], 1e30, out=self.bu[nb:])
                 np.maximum(v["rlo"], -1e30, out=self.bl[nb:])
