@@ -210,8 +210,6 @@ class MpcController(LeafSystem):
         xi, u_prev = memory[0:4], memory[4:8]
         m0 = 8 + self._M * N_INPUT
         plan = Plan(memory[8:m0].reshape(self._M, N_INPUT).copy(), int(memory[m0])) if memory[m0 + 1] > 0.5 else None
-        # Error to the governed reference (the true one inside the governor's bounds), in the
-        # frame of its heading ψ_r(k): the ψ = 0 model and terminal cost hold (control.heading).
         g0 = m0 + 2
         x_ref_world, acc = self._horizon_reference(context.get_time(), x_r, a_r)
         acc_shape = acc.shape
