@@ -26,26 +26,43 @@ then relaxes the state rows to the fallback LQR's plan (:func:`fallback_plan`,
 
 from __future__ import annotations
 
+import ctypes
 import math
+import time
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from tiltrotor_drake.control.qp import QpData
+from tiltrotor_drake.control import daqp_c
+from tiltrotor_drake.control.qp import _DAQP_STATUS, _UNCONSTRAINED, QpBackend, QpData, QpResult, QpStatus
 
 #: Reassociation lets LLVM vectorize the short dot products; no NaN/inf assumptions
 #: (infinite bounds must stay infinite).
 _FM = {"reassoc", "contract", "nsz"}
 
 # Integer header of ``ci``.
-_H_N, _H_HN, _H_M, _H_NZ, _H_NC, _H_T, _H_TV, _H_MODE, _H_WDIAG, _H_NNZ, _H_NI, _H_NROWS, _H_NA, _H_NB, _H_NX = range(15)
-_HEADER = 15
+(_H_N, _H_HN, _H_M, _H_NZ, _H_NC, _H_T, _H_TV, _H_MODE, _H_WDIAG, _H_NNZ, _H_NI, _H_NROWS, _H_NA, _H_NB, _H_NX,
+ _H_OPTS) = range(16)
+_HEADER = 16
 #: Buffers of ``wk`` in order (name, shape as a function of the sizes).
-_BUFFERS = ("Av", "GT", "PT", "f", "H", "g", "C", "rlo", "rhi", "zlo", "zhi", "XT", "Phi", "LPT", "tmp", "x0",
-            "We", "z", "pred", "chol", "bu", "bl", "r")
+_BUFFERS = ("Av", "G", "S", "PT", "f", "H", "g", "C", "rlo", "rhi", "zlo", "zhi", "XT", "Phi", "LPT", "tmp", "x0",
+            "We", "z", "pred", "chol", "bu", "bl", "r", "zd", "lam", "zf", "out", "dres", "sense")
+(_B_Av, _B_G, _B_S, _B_PT, _B_f, _B_H, _B_g, _B_C, _B_rlo, _B_rhi, _B_zlo, _B_zhi, _B_XT, _B_Phi, _B_LPT, _B_tmp, _B_x0,
+ _B_We, _B_z, _B_pred, _B_chol, _B_bu, _B_bl, _B_r, _B_zd, _B_lam, _B_zf, _B_out, _B_dres, _B_sense) = range(len(_BUFFERS))
 #: Constants of ``cf`` in order.
-_CONSTANTS = ("Abv", "BT", "wt", "W", "L", "Wu", "BK", "x_lo", "x_hi", "u_lo", "u_hi", "Tm")
+_CONSTANTS = ("Abv", "B", "wt", "W", "L", "Wu", "BK", "x_lo", "x_hi", "u_lo", "u_hi", "Tm", "K", "clip_lo", "clip_hi", "tol")
+(_K_Abv, _K_B, _K_wt, _K_W, _K_L, _K_Wu, _K_BK, _K_x_lo, _K_x_hi, _K_u_lo, _K_u_hi, _K_Tm, _K_K, _K_clip_lo,
+ _K_clip_hi, _K_tol) = range(len(_BUFFERS), len(_BUFFERS) + len(_CONSTANTS))
+
+# Fused step (:func:`_step`): flags and DAQP's four addresses at ``ci[ci[_H_OPTS]:]`` (int64), results in the
+# ``out`` buffer (float64), DAQP's result struct in ``dres`` and its working-set flags (int32) in ``sense``.
+_O_TRY_UNCONSTRAINED, _O_WARM, _O_RELAX, _O_INCREMENTAL, _O_HAS_DAQP, _O_WARM_VALID, _O_ADDR = range(7)
+_N_OPTS = _O_ADDR + 4
+#: ``out`` of :func:`_step`: c, solved by (0 shortcut, 1 DAQP, 2 neither: H not PD and no DAQP), exit flag,
+#: iterations, active constraints, violation, objective, feasible (1/0), rows relaxed.
+_R_C, _R_BY, _R_EXIT, _R_ITER, _R_ACTIVE, _R_VIOL, _R_OBJ, _R_FEAS, _R_RELAXED = range(9)
+_N_OUT = 9
 
 
 @numba.njit(cache=True, inline="always", fastmath=_FM)
@@ -75,95 +92,119 @@ def _seg(arr, ci, k):
 def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — one kernel on purpose
     n, m, N, M, nz = ci[_H_N], 4, ci[_H_HN], ci[_H_M], ci[_H_NZ]
     nc, T, tv, mode = ci[_H_NC], ci[_H_T], ci[_H_TV], ci[_H_MODE]
-    wdiag, nnz, ni, nrows, nA, nb, nx = ci[_H_WDIAG], ci[_H_NNZ], ci[_H_NI], ci[_H_NROWS], ci[_H_NA], ci[_H_NB], ci[_H_NX]
-    nbuf = len(_BUFFERS)
-    o = _HEADER + 2 * (nbuf + len(_CONSTANTS))
+    wdiag, nnz, ni, nrows, nA, nx = ci[_H_WDIAG], ci[_H_NNZ], ci[_H_NI], ci[_H_NROWS], ci[_H_NA], ci[_H_NX]
+    o = _HEADER + 2 * (len(_BUFFERS) + len(_CONSTANTS))
     indptr = ci[o:o + n + 1]
     indices = ci[o + n + 1:o + n + 1 + nnz]
     Nn = N * n
     k0 = (N - 1) * n
     # constants
-    base = nbuf
-    Abv = _seg(cf, ci, base + 0).reshape((4, nnz))
-    BT = _seg(cf, ci, base + 1).reshape((m, n))
-    wt = _seg(cf, ci, base + 2)
-    W = _seg(cf, ci, base + 3).reshape((n, n))
-    L = _seg(cf, ci, base + 4).reshape((n, n))
-    Wu = _seg(cf, ci, base + 5).reshape((nz, nz))
-    BK = _seg(cf, ci, base + 6).reshape((n, n))
-    x_lo = _seg(cf, ci, base + 7)
-    x_hi = _seg(cf, ci, base + 8)
-    u_lo = _seg(cf, ci, base + 9)
-    u_hi = _seg(cf, ci, base + 10)
+    Abv = _seg(cf, ci, _K_Abv).reshape((4, nnz))
+    B = _seg(cf, ci, _K_B).reshape((n, m))
+    wt = _seg(cf, ci, _K_wt)
+    W = _seg(cf, ci, _K_W).reshape((n, n))
+    L = _seg(cf, ci, _K_L).reshape((n, n))
+    Wu = _seg(cf, ci, _K_Wu).reshape((nz, nz))
+    BK = _seg(cf, ci, _K_BK).reshape((n, n))
+    x_lo = _seg(cf, ci, _K_x_lo)
+    x_hi = _seg(cf, ci, _K_x_hi)
+    u_lo = _seg(cf, ci, _K_u_lo)
+    u_hi = _seg(cf, ci, _K_u_hi)
     # buffers
-    Av = _seg(wk, ci, 0).reshape((nA, nnz))
-    GT = _seg(wk, ci, 1).reshape((N, m, n))
-    PT = _seg(wk, ci, 2).reshape((nz, Nn))
-    f = _seg(wk, ci, 3)
-    H = _seg(wk, ci, 4).reshape((nz, nz))
-    g = _seg(wk, ci, 5)
-    C = _seg(wk, ci, 6).reshape((nrows, nz))
-    rlo = _seg(wk, ci, 7)
-    rhi = _seg(wk, ci, 8)
-    zlo = _seg(wk, ci, 9)
-    zhi = _seg(wk, ci, 10)
-    XT = _seg(wk, ci, 11).reshape((2, nz + 1, n))
-    Phi = _seg(wk, ci, 12).reshape((n, n))
-    LPT = _seg(wk, ci, 13).reshape((nz + 1, n))
-    tmp = _seg(wk, ci, 14)
-    x0 = _seg(wk, ci, 15)
-    We = _seg(wk, ci, 16)
-    bu = _seg(wk, ci, 20)
-    bl = _seg(wk, ci, 21)
+    Av = _seg(wk, ci, _B_Av).reshape((nA, nnz))
+    G = _seg(wk, ci, _B_G).reshape((N, n, m))
+    S = _seg(wk, ci, _B_S).reshape((N, n, m))
+    PT = _seg(wk, ci, _B_PT).reshape((nz, Nn))
+    f = _seg(wk, ci, _B_f)
+    H = _seg(wk, ci, _B_H).reshape((nz, nz))
+    g = _seg(wk, ci, _B_g)
+    C = _seg(wk, ci, _B_C).reshape((nrows, nz))
+    rlo = _seg(wk, ci, _B_rlo)
+    rhi = _seg(wk, ci, _B_rhi)
+    zlo = _seg(wk, ci, _B_zlo)
+    zhi = _seg(wk, ci, _B_zhi)
+    XT = _seg(wk, ci, _B_XT).reshape((2, nz + 1, n))
+    Phi = _seg(wk, ci, _B_Phi).reshape((n, n))
+    LPT = _seg(wk, ci, _B_LPT).reshape((nz + 1, n))
+    tmp = _seg(wk, ci, _B_tmp).reshape((n, m))
+    x0 = _seg(wk, ci, _B_x0)
+    We = _seg(wk, ci, _B_We)
     # x̂(k) = [x̃(k); ũ(k−1)] (the second part for I-SSMPC only)
     for r in range(nx):
         x0[r] = x_error[r]
     for r in range(nx, n):
         x0[r] = u_prev[r - nx]
     # A_z(a_j) on the sparsity pattern of the basis
-    a2 = acc
     for j in range(nA):
-        jj = min(j, a2.shape[0] - 1)
-        a0, a1, aa2 = a2[jj, 0], a2[jj, 1], a2[jj, 2]
+        jj = min(j, acc.shape[0] - 1)
+        a0, a1, a2 = acc[jj, 0], acc[jj, 1], acc[jj, 2]
         for k in range(nnz):
-            Av[j, k] = Abv[0, k] + a0 * Abv[1, k] + a1 * Abv[2, k] + aa2 * Abv[3, k]
-    # P (stored transposed, PT = Pᵀ) and f
-    PT[:, :] = 0.0
+            Av[j, k] = Abv[0, k] + a0 * Abv[1, k] + a1 * Abv[2, k] + a2 * Abv[3, k]
+    # P (rows: sample i, state r; columns: move j, input c) and f
     if tv == 0:
-        # Toeplitz: block (i, j) = A^(i−j)·B; the held last move sums the blocks it replaces (ε of (4.9))
-        GT[0, :, :] = BT
-        for k in range(1, N):
+        # Toeplitz: block (i, j) = A^(i−j)·B (G[i−j]); the held last move sums the blocks it replaces
+        # (ε of (4.9)): block (i, M−1) = Σ_{l ≤ i−M+1} G[l] = S[i−M+1]
+        A = Av[0]
+        for r in range(n):
             for c in range(m):
-                _spmv(indptr, indices, Av[0], GT[k - 1, c], GT[k, c], n)
+                G[0, r, c] = B[r, c]
+                S[0, r, c] = B[r, c]
+        for k in range(1, N):
+            for r in range(n):
+                s0 = s1 = s2 = s3 = 0.0
+                for q in range(indptr[r], indptr[r + 1]):
+                    v, col = A[q], indices[q]
+                    s0 += v * G[k - 1, col, 0]
+                    s1 += v * G[k - 1, col, 1]
+                    s2 += v * G[k - 1, col, 2]
+                    s3 += v * G[k - 1, col, 3]
+                G[k, r, 0], G[k, r, 1], G[k, r, 2], G[k, r, 3] = s0, s1, s2, s3
+                S[k, r, 0] = S[k - 1, r, 0] + s0
+                S[k, r, 1] = S[k - 1, r, 1] + s1
+                S[k, r, 2] = S[k - 1, r, 2] + s2
+                S[k, r, 3] = S[k - 1, r, 3] + s3
         for i in range(N):
-            for j in range(min(i + 1, M - 1)):
+            for r in range(n):
+                col = i * n + r
+                for j in range(M - 1):
+                    for c in range(m):
+                        PT[j * m + c, col] = G[i - j, r, c] if j <= i else 0.0
                 for c in range(m):
-                    PT[j * m + c, i * n:(i + 1) * n] = GT[i - j, c]
-            if i >= M - 1:
-                for c in range(m):
-                    dst = PT[(M - 1) * m + c, i * n:(i + 1) * n]
-                    for ll in range(i - M + 2):
-                        src = GT[ll, c]
-                        for r in range(n):
-                            dst[r] += src[r]
+                    PT[(M - 1) * m + c, col] = S[i - M + 1, r, c] if i >= M - 1 else 0.0
     else:
-        # row recursion: row i = [A(k+i)·row i−1, B] (4.4–4.6, 4.25–4.27)
+        # row recursion: row i = [A(k+i)·row i−1, B] (4.4–4.6, 4.25–4.27); G[j] = A(k+i)…A(k+j+1)·B
+        PT[:, :] = 0.0
         for i in range(N):
+            A = Av[i]
             for j in range(i):
-                for c in range(m):
-                    _spmv(indptr, indices, Av[i], GT[j, c], tmp, n)
-                    GT[j, c, :] = tmp
-            GT[i, :, :] = BT
+                for r in range(n):
+                    s0 = s1 = s2 = s3 = 0.0
+                    for q in range(indptr[r], indptr[r + 1]):
+                        v, col = A[q], indices[q]
+                        s0 += v * G[j, col, 0]
+                        s1 += v * G[j, col, 1]
+                        s2 += v * G[j, col, 2]
+                        s3 += v * G[j, col, 3]
+                    tmp[r, 0], tmp[r, 1], tmp[r, 2], tmp[r, 3] = s0, s1, s2, s3
+                G[j, :, :] = tmp
+            G[i, :, :] = B
             for j in range(i + 1):
                 jj = j if j < M - 1 else M - 1
-                for c in range(m):
-                    dst = PT[jj * m + c, i * n:(i + 1) * n]
-                    src = GT[j, c]
-                    for r in range(n):
-                        dst[r] += src[r]
-    _spmv(indptr, indices, Av[0], x0, f[0:n], n)
+                for r in range(n):
+                    for c in range(m):
+                        PT[jj * m + c, i * n + r] += G[j, r, c]
+    for r in range(n):
+        s = 0.0
+        for q in range(indptr[r], indptr[r + 1]):
+            s += Av[0, q] * x0[indices[q]]
+        f[r] = s
     for i in range(1, N):
-        _spmv(indptr, indices, Av[i] if tv else Av[0], f[(i - 1) * n:i * n], f[i * n:(i + 1) * n], n)
+        A = Av[i] if tv else Av[0]
+        for r in range(n):
+            s = 0.0
+            for q in range(indptr[r], indptr[r + 1]):
+                s += A[q] * f[(i - 1) * n + indices[q]]
+            f[i * n + r] = s
     # cost: W_y = blkdiag(Σ_ρ, …, Σ_ρ, L) (4.12)
     if wdiag:
         for row in range(k0):
@@ -212,25 +253,23 @@ def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — on
             H[a, b] = v
             H[b, a] = v
     # input constraints (4.18)/(4.19)
-    u2 = u_ref
     if mode == 1:  # simple bounds on z
         for j in range(M):
-            jj = min(j, u2.shape[0] - 1)
+            jj = min(j, u_ref.shape[0] - 1)
             for c in range(m):
                 up = u_prev[c] if n > nx else 0.0
-                zlo[j * m + c] = (u_lo[c] - u2[jj, c]) - up
-                zhi[j * m + c] = (u_hi[c] - u2[jj, c]) - up
+                zlo[j * m + c] = (u_lo[c] - u_ref[jj, c]) - up
+                zhi[j * m + c] = (u_hi[c] - u_ref[jj, c]) - up
     elif mode == 2:  # rows T_m·z (constant, set up once)
         for j in range(M):
-            jj = min(j, u2.shape[0] - 1)
+            jj = min(j, u_ref.shape[0] - 1)
             for c in range(m):
-                rlo[j * m + c] = (u_lo[c] - u2[jj, c]) - u_prev[c]
-                rhi[j * m + c] = (u_hi[c] - u2[jj, c]) - u_prev[c]
+                rlo[j * m + c] = (u_lo[c] - u_ref[jj, c]) - u_prev[c]
+                rhi[j * m + c] = (u_hi[c] - u_ref[jj, c]) - u_prev[c]
     # state rows (4.20) and the constraint-horizon tail x̂(k+N+j) = Φʲ·x̂(k+N), Φ = A + B·K_t
     if nc > 0:
-        xr = x_ref
         for i in range(N):
-            ii = min(i, xr.shape[0] - 1)
+            ii = min(i, x_ref.shape[0] - 1)
             for r in range(nc):
                 row = ni + i * nc + r
                 col = i * n + r
@@ -238,13 +277,13 @@ def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — on
                     C[row, b] = PT[b, col]
                 fr = f[col]
                 if r < 20:
-                    rlo[row] = (x_lo[r] - xr[ii, r]) - fr
-                    rhi[row] = (x_hi[r] - xr[ii, r]) - fr
+                    rlo[row] = (x_lo[r] - x_ref[ii, r]) - fr
+                    rhi[row] = (x_hi[r] - x_ref[ii, r]) - fr
                 else:
                     rlo[row] = x_lo[r] - fr
                     rhi[row] = x_hi[r] - fr
         if T > 0:
-            il = xr.shape[0] - 1
+            il = x_ref.shape[0] - 1
             al = Av[nA - 1]
             Phi[:, :] = BK
             for r in range(n):
@@ -266,19 +305,30 @@ def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — on
                         C[row, b] = XT[cur, b, r]
                     fr = XT[cur, nz, r]
                     if r < 20:
-                        rlo[row] = (x_lo[r] - xr[il, r]) - fr
-                        rhi[row] = (x_hi[r] - xr[il, r]) - fr
+                        rlo[row] = (x_lo[r] - x_ref[il, r]) - fr
+                        rhi[row] = (x_hi[r] - x_ref[il, r]) - fr
                     else:
                         rlo[row] = x_lo[r] - fr
                         rhi[row] = x_hi[r] - fr
     # DAQP's stacked, finite bounds: [z bounds (if any); rows], ±1e30 for "none"
-    for k in range(nb):
-        bu[k] = min(zhi[k], 1e30)
-        bl[k] = max(zlo[k], -1e30)
-    for k in range(nrows):
+    _stack_bounds(ci, wk, 0)
+    return c_const
+
+
+@numba.njit(cache=True, inline="always")
+def _stack_bounds(ci, wk, first_row):
+    """bu, bl (DAQP's stacked bounds, ±1e30 for none) from the z bounds and rows ``first_row``… ."""
+    nb, nrows = ci[_H_NB], ci[_H_NROWS]
+    zlo, zhi = _seg(wk, ci, _B_zlo), _seg(wk, ci, _B_zhi)
+    rlo, rhi = _seg(wk, ci, _B_rlo), _seg(wk, ci, _B_rhi)
+    bu, bl = _seg(wk, ci, _B_bu), _seg(wk, ci, _B_bl)
+    if first_row == 0:
+        for k in range(nb):
+            bu[k] = min(zhi[k], 1e30)
+            bl[k] = max(zlo[k], -1e30)
+    for k in range(first_row, nrows):
         bu[nb + k] = min(rhi[k], 1e30)
         bl[nb + k] = max(rlo[k], -1e30)
-    return c_const
 
 
 @numba.njit(cache=True, fastmath=_FM)
@@ -286,15 +336,15 @@ def _check(ci, wk, z, feas_tol, active_tol):
     """check_solution on the buffers for z; also pred = P·z + f. Returns (violation, n_active, feasible)."""
     n, N, nz, nrows, nb = ci[_H_N], ci[_H_HN], ci[_H_NZ], ci[_H_NROWS], ci[_H_NB]
     Nn = N * n
-    PT = _seg(wk, ci, 2).reshape((nz, Nn))
-    f = _seg(wk, ci, 3)
-    C = _seg(wk, ci, 6).reshape((nrows, nz))
-    zlo = _seg(wk, ci, 9)
-    zhi = _seg(wk, ci, 10)
-    rlo = _seg(wk, ci, 7)
-    rhi = _seg(wk, ci, 8)
-    pred = _seg(wk, ci, 18)
-    r_ = _seg(wk, ci, 22)
+    PT = _seg(wk, ci, _B_PT).reshape((nz, Nn))
+    f = _seg(wk, ci, _B_f)
+    C = _seg(wk, ci, _B_C).reshape((nrows, nz))
+    zlo = _seg(wk, ci, _B_zlo)
+    zhi = _seg(wk, ci, _B_zhi)
+    rlo = _seg(wk, ci, _B_rlo)
+    rhi = _seg(wk, ci, _B_rhi)
+    pred = _seg(wk, ci, _B_pred)
+    r_ = _seg(wk, ci, _B_r)
     finite = True
     for a in range(nz):
         if not math.isfinite(z[a]):
@@ -337,10 +387,10 @@ def _check(ci, wk, z, feas_tol, active_tol):
 def _unconstrained(ci, wk, feas_tol, active_tol):
     """z* = −H⁻¹g by Cholesky; (ok, objective, n_active, violation): ok when z* meets every bound and row exactly."""
     nz = ci[_H_NZ]
-    H = _seg(wk, ci, 4).reshape((nz, nz))
-    g = _seg(wk, ci, 5)
-    z = _seg(wk, ci, 17)
-    Lc = _seg(wk, ci, 19).reshape((nz, nz))
+    H = _seg(wk, ci, _B_H).reshape((nz, nz))
+    g = _seg(wk, ci, _B_g)
+    z = _seg(wk, ci, _B_z)
+    Lc = _seg(wk, ci, _B_chol).reshape((nz, nz))
     for j in range(nz):
         s = H[j, j]
         for k in range(j):
@@ -370,7 +420,7 @@ def _unconstrained(ci, wk, feas_tol, active_tol):
     obj = 0.0
     for a in range(nz):
         obj += g[a] * z[a]
-    return True, 0.5 * obj, n_active, violation  # ½zᵀHz + gᵀz = ½gᵀz at z = −H⁻¹g
+    return True, 0.5 * obj, n_active, violation  # ½zᵀHz + gᵀz at z = −H⁻¹g
 
 
 def fallback_plan(K, x_error, u_prev, u_ref0, u_lo, u_hi, M: int, incremental: bool) -> NDArray[np.float64]:
@@ -442,6 +492,90 @@ def _relax_to_fallback(K, x_error, u_prev, u_ref0, u_lo, u_hi, M, incremental, C
     return widened
 
 
+@numba.njit(cache=True)
+def _relax(ci, cf, wk, x_error, u_prev, u_ref0, incremental) -> int:
+    """:func:`_relax_to_fallback` on the buffers' state rows; restacks DAQP's bounds when rows widened."""
+    nz, ni, nrows, M = ci[_H_NZ], ci[_H_NI], ci[_H_NROWS], ci[_H_M]
+    K = _seg(cf, ci, _K_K).reshape((4, x_error.shape[0]))
+    C = _seg(wk, ci, _B_C).reshape((nrows, nz))
+    widened = _relax_to_fallback(K, x_error, u_prev, u_ref0, _seg(cf, ci, _K_clip_lo), _seg(cf, ci, _K_clip_hi), M,
+                                 incremental, C[ni:], _seg(wk, ci, _B_rlo)[ni:], _seg(wk, ci, _B_rhi)[ni:],
+                                 _seg(wk, ci, _B_zf))
+    if widened:
+        _stack_bounds(ci, wk, 0)
+    return widened
+
+
+@numba.njit(cache=True, inline="always")
+def _write_result(ci, wk, z, u_prev, u_ref0, incremental, res):
+    """res = [u = u_r(k) + ũ(k) (4); ũ(k) (4); z (nz); P·z + f (N·n)], ũ(k) = z[0:4] (+ ũ(k−1) for I-SSMPC)."""
+    nz, Nn = ci[_H_NZ], ci[_H_HN] * ci[_H_N]
+    pred = _seg(wk, ci, _B_pred)
+    for c in range(4):
+        u_err = z[c] + u_prev[c] if incremental else z[c]
+        res[4 + c] = u_err
+        res[c] = u_ref0[c] + u_err
+    for a in range(nz):
+        res[8 + a] = z[a]
+    for k in range(Nn):
+        res[8 + nz + k] = pred[k]
+
+
+@numba.njit(cache=True)
+def _step(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc, res):
+    """One hard QP, built, relaxed, solved and checked in one call (see :meth:`FastQp.step`)."""
+    opts = ci[ci[_H_OPTS]:]
+    out = _seg(wk, ci, _B_out)
+    tol = _seg(cf, ci, _K_tol)
+    feas_tol, active_tol = tol[0], tol[1]
+    incremental = opts[_O_INCREMENTAL] != 0
+    out[_R_C] = _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc)
+    out[_R_RELAXED] = _relax(ci, cf, wk, x_error, u_prev, u_ref[0], incremental) if opts[_O_RELAX] else 0
+    if opts[_O_TRY_UNCONSTRAINED]:
+        ok, objective, n_active, violation = _unconstrained(ci, wk, feas_tol, active_tol)
+        if ok:
+            opts[_O_WARM_VALID] = 0
+            out[_R_BY], out[_R_EXIT], out[_R_ITER], out[_R_ACTIVE] = 0.0, 1.0, 0.0, n_active
+            out[_R_VIOL], out[_R_OBJ], out[_R_FEAS] = violation, objective, 1.0
+            _write_result(ci, wk, _seg(wk, ci, _B_z), u_prev, u_ref[0], incremental, res)
+            return
+    if not opts[_O_HAS_DAQP]:
+        out[_R_BY] = 2.0
+        return
+    m = ci[_H_NB] + ci[_H_NROWS]
+    sense = _seg(wk, ci, _B_sense).view(np.int32)
+    dres = _seg(wk, ci, _B_dres)
+    flags = dres.view(np.int32)
+    a = _O_ADDR
+    warm = opts[_O_WARM] != 0 and opts[_O_WARM_VALID] != 0
+    if not warm:
+        sense[:] = 0
+    daqp_c.call3(opts[a], opts[a + 1], opts[a + 2], opts[a + 3])
+    exitflag, iterations = flags[daqp_c.RESULT_EXITFLAG], flags[daqp_c.RESULT_ITER]
+    if warm and exitflag < 0:
+        flagged = False
+        for k in range(m):
+            if sense[k] != 0:
+                flagged = True
+        if flagged:  # DAQP rejected the working set: again from the empty one
+            sense[:] = 0
+            daqp_c.call3(opts[a], opts[a + 1], opts[a + 2], opts[a + 3])
+            exitflag = flags[daqp_c.RESULT_EXITFLAG]
+            iterations += flags[daqp_c.RESULT_ITER]
+    lam = _seg(wk, ci, _B_lam)
+    if exitflag >= 1:  # the next warm start: DAQP's flags, 1 active (upper), 3 active at the lower bound
+        for k in range(m):
+            sense[k] = 1 if lam[k] > 0 else (3 if lam[k] < 0 else 0)
+        opts[_O_WARM_VALID] = 1
+    else:
+        opts[_O_WARM_VALID] = 0
+    zd = _seg(wk, ci, _B_zd)
+    violation, n_active, feasible = _check(ci, wk, zd, feas_tol, active_tol)
+    out[_R_BY], out[_R_EXIT], out[_R_ITER], out[_R_ACTIVE] = 1.0, exitflag, iterations, n_active
+    out[_R_VIOL], out[_R_OBJ], out[_R_FEAS] = violation, dres[daqp_c.RESULT_FVAL], 1.0 if feasible else 0.0
+    _write_result(ci, wk, zd, u_prev, u_ref[0], incremental, res)
+
+
 class FastQp:
     """Buffers, constants and kernels of one MPC's hard QP (see the module docstring).
 
@@ -477,19 +611,26 @@ class FastQp:
         nnz = len(cols)
         Nn = N * n
         shapes = {
-            "Av": (nA, nnz), "GT": (N, m, n), "PT": (nz, Nn), "f": (Nn,), "H": (nz, nz), "g": (nz,),
+            "Av": (nA, nnz), "G": (N, n, m), "S": (N, n, m), "PT": (nz, Nn), "f": (Nn,), "H": (nz, nz), "g": (nz,),
             "C": (nrows, nz), "rlo": (nrows,), "rhi": (nrows,), "zlo": (nz,), "zhi": (nz,), "XT": (2, nz + 1, n),
-            "Phi": (n, n), "LPT": (nz + 1, n), "tmp": (n,), "x0": (n,), "We": (Nn,), "z": (nz,), "pred": (Nn,),
-            "chol": (nz, nz), "bu": (nb + nrows,), "bl": (nb + nrows,), "r": (nb + nrows,),
+            "Phi": (n, n), "LPT": (nz + 1, n), "tmp": (n, m), "x0": (n,), "We": (Nn,), "z": (nz,), "pred": (Nn,),
+            "chol": (nz, nz), "bu": (nb + nrows,), "bl": (nb + nrows,), "r": (nb + nrows,), "zd": (nz,),
+            "lam": (max(nb + nrows, 1),), "zf": (nz,), "out": (_N_OUT,),
+            "dres": (ctypes.sizeof(daqp_c.DaqpResult) // 8 + 1,), "sense": ((nb + nrows + 1) // 2 + 1,),
         }
         xl, xh = np.full(24, -np.inf), np.full(24, np.inf)
         xl[:len(x_lo)], xh[:len(x_hi)] = x_lo, x_hi
+        relax = fallback_gain is not None and nc > 0
+        clip_lo = np.asarray(u_lo, dtype=float) if input_mode else np.full(m, -np.inf)
+        clip_hi = np.asarray(u_hi, dtype=float) if input_mode else np.full(m, np.inf)
         consts = {
-            "Abv": design.A_basis[:, rows, cols], "BT": np.asarray(design.B, dtype=float).T,
+            "Abv": design.A_basis[:, rows, cols], "B": np.asarray(design.B, dtype=float),
             "wt": np.tile(np.diag(W), N - 1), "W": W, "L": np.asarray(design.terminal_weight, dtype=float),
             "Wu": np.asarray(Wu, dtype=float), "BK": np.asarray(design.B, dtype=float) @ Kt, "x_lo": xl, "x_hi": xh,
             "u_lo": np.asarray(u_lo, dtype=float), "u_hi": np.asarray(u_hi, dtype=float),
             "Tm": np.zeros(0) if Tm is None else np.asarray(Tm, dtype=float),
+            "K": np.array(fallback_gain, dtype=float) if relax else np.zeros((m, nx)),
+            "clip_lo": clip_lo, "clip_hi": clip_hi, "tol": np.zeros(2),
         }
         offsets = []
         q = 0
@@ -505,7 +646,9 @@ class FastQp:
             p += size
         self.cf = np.concatenate([np.ravel(np.asarray(consts[name], dtype=float)) for name in _CONSTANTS])
         header = [n, N, M, nz, nc, T, int(time_varying), input_mode, int(wdiag), nnz, ni, nrows, nA, nb, nx]
-        self.ci = np.array(header + offsets + list(indptr) + list(cols), dtype=np.int64)
+        header.append(len(header) + 1 + len(offsets) + len(indptr) + len(cols))  # _H_OPTS
+        self.ci = np.array(header + offsets + list(indptr) + list(cols) + [0] * _N_OPTS, dtype=np.int64)
+        self._cf_offsets = offsets[2 * len(_BUFFERS):]
         self.views: dict[str, NDArray[np.float64]] = {}
         for k, name in enumerate(_BUFFERS):
             a, b = offsets[2 * k], offsets[2 * k + 1]
@@ -521,14 +664,20 @@ class FastQp:
         self.bu, self.bl, self.z, self.pred = v["bu"], v["bl"], v["z"], v["pred"]
         self.data = QpData(self.H, self.g, self.C, v["rlo"], v["rhi"], v["zlo"] if nb else None, v["zhi"] if nb else None)
         self._zero = np.zeros(4)
-        self._K = None if fallback_gain is None or nc == 0 else np.array(fallback_gain, dtype=float)
-        self._z_fallback = np.zeros(4 * M)  # the fallback's plan (decision vector), filled by each build
         self._incremental = n > nx
-        self._ni = ni
-        self._u_lo = np.asarray(u_lo, dtype=float) if input_mode else np.full(m, -np.inf)
-        self._u_hi = np.asarray(u_hi, dtype=float) if input_mode else np.full(m, np.inf)
+        #: Flags of the fused step (:meth:`step`), its warm-start state and DAQP's addresses (a view of ``ci``).
+        self.opts = self.ci[self.ci[_H_OPTS]:]
+        self.opts[_O_RELAX] = int(relax)
+        self.opts[_O_INCREMENTAL] = int(self._incremental)
+        self.out = v["out"]
+        #: DAQP's working-set flags of the last solve (int32, a view of the buffers).
+        self.sense = v["sense"].view(np.int32)[:nb + nrows]
+        self._tol = self.cf[self._cf_offsets[2 * _CONSTANTS.index("tol")]:][:2]
+        self._c: daqp_c.CDaqp | None = None
         #: State rows widened to the fallback's plan by the last build.
         self.relaxed_rows = 0
+        #: Length of the ``result`` vector of :meth:`step`.
+        self.result_size = 8 + nz + Nn
 
     def build(self, x_error, u_prev, u_ref, x_ref, acceleration) -> float:
         """Fill the buffers for one sample; returns the constant c of J = ½zᵀHz + gᵀz + c.
@@ -540,15 +689,44 @@ class FastQp:
         u_prev = self._zero if u_prev is None else u_prev
         u_ref = u_ref.reshape(-1, 4)
         c = _build(self.ci, self.cf, self.wk, x_error, u_prev, u_ref, x_ref.reshape(-1, 20), acceleration.reshape(-1, 3))
-        if self._K is not None:
-            v, ni, nb = self.views, self._ni, self.nb
-            self.relaxed_rows = _relax_to_fallback(self._K, x_error, u_prev, u_ref[0], self._u_lo, self._u_hi, self.M,
-                                                   self._incremental, self.C[ni:], v["rlo"][ni:], v["rhi"][ni:],
-                                                   self._z_fallback)
-            if self.relaxed_rows:
-                np.minimum(v["rhi"], 1e30, out=self.bu[nb:])
-                np.maximum(v["rlo"], -1e30, out=self.bl[nb:])
+        self.relaxed_rows = _relax(self.ci, self.cf, self.wk, x_error, u_prev, u_ref[0], self._incremental) \
+            if self.opts[_O_RELAX] else 0
         return c
+
+    def bind_daqp(self, iteration_limit: int, try_unconstrained: bool, warm_start: bool) -> bool:
+        """Let :meth:`step` call DAQP's C entry point on these buffers (:mod:`.daqp_c`); False if it cannot."""
+        self.opts[_O_TRY_UNCONSTRAINED] = int(try_unconstrained)
+        self.opts[_O_WARM] = int(warm_start)
+        self.opts[_O_WARM_VALID] = 0
+        if not daqp_c.available():
+            self.opts[_O_HAS_DAQP] = 0
+            return False
+        v = self.views
+        self._c = daqp_c.CDaqp(self.H, self.g, self.C, self.bu, self.bl, v["zd"], v["lam"][:self.nb + self.nrows],
+                               self.sense, iteration_limit, result=v["dres"])
+        self.opts[_O_ADDR:_O_ADDR + 4] = self._c.addresses
+        self.opts[_O_HAS_DAQP] = 1
+        return True
+
+    def step(self, x_error, u_prev, u_ref, x_ref, acceleration, feasibility_tol: float, active_tol: float,
+             result: NDArray[np.float64]) -> list[float]:
+        """Build, relax and solve the hard QP in one numba call; returns ``out`` (the ``_R_*`` entries) as floats.
+
+        The shortcut (:meth:`solve_unconstrained`, when enabled) leaves z in :attr:`z`; DAQP
+        (when bound, :meth:`bind_daqp`) leaves it in ``views["zd"]``; ``out[_R_BY]`` says which
+        (0, 1; 2: neither ran, the caller solves the QP in :attr:`data` itself). The predicted
+        states P·z + f are in :attr:`pred`. When a solver ran, ``result`` (length
+        :attr:`result_size`) receives [u_r(k) + ũ(k); ũ(k); z; P·z + f].
+        """
+        u_prev = self._zero if u_prev is None else u_prev
+        tol = self._tol
+        if tol[0] != feasibility_tol or tol[1] != active_tol:
+            tol[0], tol[1] = feasibility_tol, active_tol
+        _step(self.ci, self.cf, self.wk, x_error, u_prev, u_ref.reshape(-1, 4), x_ref.reshape(-1, 20),
+              acceleration.reshape(-1, 3), result)
+        values = self.out.tolist()
+        self.relaxed_rows = int(values[_R_RELAXED])
+        return values
 
     def solve_unconstrained(self, feasibility_tol: float, active_tol: float) -> tuple[bool, float, int, float]:
         """(ok, objective, n_active, violation) of z* = −H⁻¹g (in :attr:`z`, predictions in :attr:`pred`)."""
@@ -557,3 +735,36 @@ class FastQp:
     def check(self, z, feasibility_tol: float, active_tol: float) -> tuple[float, int, bool]:
         """:func:`~tiltrotor_drake.control.qp.check_solution` of ``z`` (and :attr:`pred` = P·z + f)."""
         return _check(self.ci, self.wk, z, feasibility_tol, active_tol)
+
+
+def daqp_step(fast: FastQp, settings, x_error, u_prev, u_ref, x_ref, acceleration
+              ) -> tuple[QpResult, float, NDArray[np.float64]]:
+    """(checked hard-QP result, constant c, result vector) of one sample by :meth:`FastQp.step`, DAQP's C entry bound.
+
+    The same result as :meth:`FastQp.build` followed by
+    :meth:`~tiltrotor_drake.control.qp.DaqpQpSolver.solve_fast` (the tests check it), from one
+    numba call; ``solve_time_s`` is that call's wall time (build, relaxation and solve). The
+    result vector is a new array [u_r(k) + ũ(k) (4); ũ(k) (4); z (nz); P·z + f (N·n)]
+    (``QpResult.z`` is a view of it). ``settings`` is the solver's
+    :class:`~tiltrotor_drake.control.qp.QpSolverSettings`.
+    """
+    result = np.empty(fast.result_size)
+    t0 = time.perf_counter()
+    c, by, exitflag, iterations, n_active, violation, objective, feasible, _ = fast.step(
+        x_error, u_prev, u_ref, x_ref, acceleration, settings.feasibility_tol, settings.active_tol, result)
+    elapsed = time.perf_counter() - t0
+    z = result[8:8 + fast.nz]
+    if by == 0.0:
+        return QpResult.new(z, QpStatus.OPTIMAL, QpBackend.DAQP, 0, elapsed, objective, int(n_active), violation,
+                            _UNCONSTRAINED), c, result
+    if by != 1.0:
+        raise RuntimeError("daqp_step needs FastQp.bind_daqp to have succeeded")
+    status, detail = _DAQP_STATUS.get(int(exitflag), (QpStatus.NUMERICAL_ERROR, f"exitflag {int(exitflag)}"))
+    detail = "daqp: " + detail
+    if status is QpStatus.OPTIMAL and feasible == 0.0:
+        status = QpStatus.CHECK_FAILED
+        detail = f"{detail}; primal violation {violation:.3g} above tolerance"
+    if not math.isfinite(violation):
+        objective = math.nan
+    return QpResult.new(z, status, QpBackend.DAQP, int(iterations), elapsed, objective, int(n_active), violation,
+                        detail), c, result

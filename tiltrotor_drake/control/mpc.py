@@ -43,11 +43,12 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake.control.fast_qp import FastQp, fallback_plan, relax_rows_to_plan
+from tiltrotor_drake.control.fast_qp import FastQp, daqp_step, fallback_plan, relax_rows_to_plan
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
 from tiltrotor_drake.control.qp import (
+    DaqpQpSolver,
     QpBackend,
     QpData,
     QpResult,
@@ -422,6 +423,13 @@ class Plan:
     moves: NDArray[np.float64]
     age: int = 0
 
+    @classmethod
+    def new(cls, moves: NDArray[np.float64], age: int) -> Plan:
+        """``Plan(moves, age)`` without the frozen dataclass's per-field ``__setattr__`` (unchecked)."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(moves=moves, age=age)
+        return obj
+
 
 #: Names of the entries of :meth:`MpcStep.log_vector` (the controller's ``mpc_log`` output).
 LOG_FIELDS: tuple[str, ...] = (
@@ -461,6 +469,16 @@ class MpcStep:
     cost: float
     solve_time_s: float
     predicted_violation: float = math.nan
+
+    @classmethod
+    def new(cls, u, u_error, level, plan, hard, soft, predicted_states, cost, solve_time_s,
+            predicted_violation=math.nan) -> MpcStep:
+        """``MpcStep(...)`` without the frozen dataclass's per-field ``__setattr__`` (unchecked; one per sample)."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(u=u, u_error=u_error, level=level, plan=plan, hard=hard, soft=soft,
+                            predicted_states=predicted_states, cost=cost, solve_time_s=solve_time_s,
+                            predicted_violation=predicted_violation)
+        return obj
 
     @property
     def applied(self) -> QpResult | None:
@@ -548,6 +566,13 @@ class _SsMpc:
         relax = settings.box_relaxation is BoxRelaxation.FALLBACK and self._nx_c
         self._relax_gain = np.array(design.lqr_gain) if relax else None
         self._fast = self._make_fast_qp()
+        # DAQP's C entry on the fast buffers: build, relaxation and solve in one numba call (control.daqp_c);
+        # used while the hard solver is this one (a test may swap it).
+        self._fused = None
+        if isinstance(self._hard, DaqpQpSolver):
+            q = self._hard.settings
+            if self._fast.bind_daqp(q.iteration_limit, q.try_unconstrained, q.warm_start):
+                self._fused = self._hard
 
     def _make_fast_qp(self) -> FastQp:
         """The hard QP's buffers and kernels (:mod:`.fast_qp`), sized once for this controller."""
@@ -786,21 +811,28 @@ class _SsMpc:
         t0 = time.perf_counter()
         x_error, u_ref, x_ref, acc = self._fast_inputs(x_error, u_ref, x_ref, acceleration, u_error_prev)
         fast = self._fast
-        c = fast.build(x_error, u_error_prev, u_ref, x_ref, acc)
         u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
-        solve_fast = getattr(self._hard, "solve_fast", None)  # DAQP (a test may swap the solver)
-        if solve_fast is not None:
-            hard = solve_fast(fast)
+        if self._hard is self._fused and self._fused is not None:
+            hard, c, result = daqp_step(fast, self._fused.settings, x_error, u_error_prev, u_ref, x_ref, acc)
+            if hard.success:  # result = [u; ũ(k); z; P·z + f] of the kernel
+                return MpcStep.new(result[0:4], result[4:8], FallbackLevel.HARD_QP, Plan.new(hard.z.reshape(self.M, 4), 0),
+                                   hard, None, result[8 + self.nz:].reshape(self.N, self.n), hard.objective + c,
+                                   time.perf_counter() - t0, hard.max_violation)
         else:
-            hard = self._hard.solve(fast.data)
-            if hard.success:
-                fast.check(hard.z, 0.0, 0.0)  # the predicted states P·z + f
+            c = fast.build(x_error, u_error_prev, u_ref, x_ref, acc)
+            solve_fast = getattr(self._hard, "solve_fast", None)  # DAQP (a test may swap the solver)
+            if solve_fast is not None:
+                hard = solve_fast(fast)
+            else:
+                hard = self._hard.solve(fast.data)
+                if hard.success:
+                    fast.check(hard.z, 0.0, 0.0)  # the predicted states P·z + f
         if hard.success:
             moves = hard.z.reshape(self.M, self.m)
             u_err = self._u_error_from_move(moves[0], u_error_prev)
-            return MpcStep(u_ref0 + u_err, u_err, FallbackLevel.HARD_QP, Plan(moves, 0), hard, None,
-                           fast.pred.reshape(self.N, self.n).copy(), hard.objective + c,
-                           time.perf_counter() - t0, hard.max_violation)
+            return MpcStep.new(u_ref0 + u_err, u_err, FallbackLevel.HARD_QP, Plan.new(moves, 0), hard, None,
+                               fast.pred.reshape(self.N, self.n).copy(), hard.objective + c,
+                               time.perf_counter() - t0, hard.max_violation)
         data, P, f = fast.data, fast.P, fast.f
         name = type(self).__name__
         _log.info("%s: %s failed (%s: %s); trying %s", name, FallbackLevel.HARD_QP.name, hard.status.name,

@@ -184,6 +184,15 @@ class QpResult:
         """True only for a checked optimal solution."""
         return self.status is QpStatus.OPTIMAL
 
+    @classmethod
+    def new(cls, z, status, backend, iterations, solve_time_s, objective, n_active, max_violation, detail) -> QpResult:
+        """The same object as ``QpResult(...)``, made without the frozen dataclass's per-field ``__setattr__``
+        (about 1.5 µs less: the MPC makes one per sample). Arguments are taken as given, unchecked."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(z=z, status=status, backend=backend, iterations=iterations, solve_time_s=solve_time_s,
+                            objective=objective, n_active=n_active, max_violation=max_violation, detail=detail)
+        return obj
+
 
 @dataclass(frozen=True)
 class QpSolverSettings:

@@ -1,0 +1,184 @@
+"""DAQP's C entry point called from the fused numba step (control/daqp_c.py, control/fast_qp.py).
+
+- the structs laid out by ``CDaqp`` give ``daqp.solve``'s numbers bit for bit on random QPs;
+- the fused MPC step (build, relaxation, shortcut, C solve, check, warm start) equals the
+  Python path (``FastQp.build`` + ``DaqpQpSolver.solve_fast``) sample by sample, with the
+  same warm-start sequence, on every MPC variant of the speed tests;
+- an unknown DAQP release (or ``TILTROTOR_DAQP_C=0``) falls back to the Python path.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import daqp
+import numba
+import numpy as np
+import pytest
+
+from tiltrotor_drake.control import daqp_c
+from tiltrotor_drake.control.mpc import ControllerKind, IncrementalMpcSettings, NonIncrementalMpcSettings, build_design, make_mpc
+from tiltrotor_drake.control.qp import DaqpQpSolver, QpSolverSettings
+
+from .test_speed_paths import CASES, INC, _args, _samples
+
+pytestmark = pytest.mark.skipif(not daqp_c.available(), reason="DAQP C path not available for this daqp release")
+
+
+@numba.njit(cache=False)
+def _call(addresses):
+    daqp_c.call3(addresses[0], addresses[1], addresses[2], addresses[3])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_c_entry_equals_daqp_solve_bit_for_bit(seed):
+    rng = np.random.default_rng(seed)
+    n, ms, mA = 6 + seed, 3 + seed, 20 + 5 * seed
+    R = rng.standard_normal((n, n))
+    H = R @ R.T + 0.5 * np.eye(n)
+    f = 10.0 * rng.standard_normal(n)
+    A = rng.standard_normal((mA, n))
+    bu = np.concatenate([np.full(ms, 0.3), rng.uniform(0.2, 1.0, mA)])
+    bl = -np.concatenate([np.full(ms, 0.3), rng.uniform(0.2, 1.0, mA)])
+    bl[ms + 1] = -1e30  # a one-sided row
+    m = ms + mA
+    x, lam, sense = np.zeros(n), np.zeros(m), np.zeros(m, dtype=np.int32)
+    c = daqp_c.CDaqp(H, f, A, bu, bl, x, lam, sense, iteration_limit=1000)
+    _call(c.addresses)
+    x_ref, fval, exitflag, info = daqp.solve(H, f, A, bu, bl, np.zeros(m, dtype=np.int32), iter_limit=1000)
+    assert exitflag == 1
+    assert np.array_equal(x, x_ref) and np.array_equal(lam, info["lam"])
+    assert c.fval[daqp_c.RESULT_FVAL] == fval
+    assert c.flags[daqp_c.RESULT_EXITFLAG] == exitflag and c.flags[daqp_c.RESULT_ITER] == info["iterations"]
+    assert info["iterations"] > 1  # constraints were active: the test exercised the working set
+
+
+def test_c_entry_reports_infeasibility_like_daqp_solve():
+    H, f = np.eye(2), np.zeros(2)
+    A = np.array([[1.0, 0.0], [1.0, 0.0]])
+    bu, bl = np.array([1.0, -1.0]), np.array([0.5, -2.0])  # x0 ≥ 0.5 and x0 ≤ −1
+    x, lam, sense = np.zeros(2), np.zeros(2), np.zeros(2, dtype=np.int32)
+    c = daqp_c.CDaqp(H, f, A, bu, bl, x, lam, sense, iteration_limit=100)
+    _call(c.addresses)
+    exitflag = daqp.solve(H, f, A, bu, bl, np.zeros(2, dtype=np.int32), iter_limit=100)[2]
+    assert exitflag < 0 and c.flags[daqp_c.RESULT_EXITFLAG] == exitflag
+
+
+def test_cdaqp_refuses_buffers_it_cannot_pass_to_c():
+    H, f, A = np.eye(2), np.zeros(2), np.zeros((1, 2))
+    bu, bl, x, lam = np.ones(1), -np.ones(1), np.zeros(2), np.zeros(1)
+    with pytest.raises(ValueError, match="sense must be a C-contiguous int32"):
+        daqp_c.CDaqp(H, f, A, bu, bl, x, lam, np.zeros(1, dtype=np.int64), 10)
+    with pytest.raises(ValueError, match="H must be a C-contiguous float64"):
+        daqp_c.CDaqp(np.eye(4)[::2, ::2], f, A, bu, bl, x, lam, np.zeros(1, dtype=np.int32), 10)
+
+
+def _python_path(mpc):
+    """The hard QP of each sample by FastQp.build + DaqpQpSolver.solve_fast (its own warm-start state)."""
+    solver = DaqpQpSolver(mpc._hard.settings)
+
+    def solve(x_error, u_r, x_ref, acc, u_prev):
+        x_e, u_r2, x_ref2, acc2 = mpc._fast_inputs(x_error, u_r, x_ref, acc, u_prev)
+        c = mpc._fast.build(x_e, u_prev, u_r2, x_ref2, acc2)
+        return solver.solve_fast(mpc._fast), c, mpc._fast.pred.copy()
+
+    return solve
+
+
+@pytest.mark.parametrize("shortcut", [True, False], ids=["shortcut", "every sample by DAQP"])
+@pytest.mark.parametrize("name, kind, kw", CASES, ids=[c[0] for c in CASES])
+def test_fused_step_equals_the_python_path_sample_by_sample(name, kind, kw, shortcut):
+    """Without the shortcut every sample goes to DAQP, so each solve is warm-started from the last one."""
+    logging.disable(logging.WARNING)
+    try:
+        design = build_design(kind)
+        base = IncrementalMpcSettings if kind is INC else NonIncrementalMpcSettings
+        qp = QpSolverSettings(try_unconstrained=shortcut)
+        fused = make_mpc(design, base(backend="daqp", qp=qp, **kw))
+        other = make_mpc(design, base(backend="daqp", qp=qp, **kw))
+        assert fused._fused is fused._hard  # the C path is in use
+        python = _python_path(other)
+        ran_daqp = warm_reused = 0
+        warm_flags = False
+        for sample in _samples(40, constrained_every=2):
+            x_error, u_r, x_ref, acc, u_prev = _args(kind, kw, sample)
+            step = fused._solve(x_error, u_r, x_ref, acc, u_prev, None)
+            ref, c, pred = python(x_error, u_r, x_ref, acc, u_prev)
+            a = step.hard
+            assert a.status is ref.status and a.detail == ref.detail
+            assert a.iterations == ref.iterations and a.n_active == ref.n_active
+            assert np.array_equal(a.z, ref.z, equal_nan=True)
+            if ref.success:
+                assert a.objective == ref.objective and a.max_violation == ref.max_violation
+                assert step.cost == ref.objective + c
+                assert np.array_equal(step.predicted_states.reshape(-1), pred)
+                moves = ref.z.reshape(fused.M, 4)
+                u_err = moves[0] + (u_prev if kind is INC else 0.0)
+                np.testing.assert_array_equal(step.u_error, u_err)
+                np.testing.assert_array_equal(step.u, (u_r if u_r.ndim == 1 else u_r[0]) + u_err)
+            if a.iterations > 0:
+                ran_daqp += 1
+            if a.iterations > 0 and warm_flags:
+                warm_reused += 1
+            warm_flags = bool(np.any(fused._fast.sense)) and a.iterations > 0
+        assert ran_daqp >= 2  # DAQP ran
+        if not shortcut:
+            assert warm_reused >= 2  # warm-started from the previous sample's working set
+    finally:
+        logging.disable(logging.NOTSET)
+
+
+def test_result_vectors_are_new_arrays_each_sample():
+    mpc = make_mpc(build_design(ControllerKind.NONINCREMENTAL), NonIncrementalMpcSettings(backend="daqp"))
+    s1, s2 = _samples(2)
+    first = mpc.solve(*_args(ControllerKind.NONINCREMENTAL, {}, s1)[:4])
+    kept = (first.u.copy(), first.hard.z.copy(), first.predicted_states.copy())
+    mpc.solve(*_args(ControllerKind.NONINCREMENTAL, {}, s2)[:4])
+    assert np.array_equal(first.u, kept[0]) and np.array_equal(first.hard.z, kept[1])
+    assert np.array_equal(first.predicted_states, kept[2])
+
+
+def test_unknown_daqp_release_falls_back_to_the_python_path(monkeypatch):
+    design = build_design(ControllerKind.NONINCREMENTAL)
+    samples = _samples(8)
+    fast = make_mpc(design, NonIncrementalMpcSettings(backend="daqp"))
+    monkeypatch.setattr(daqp_c, "installed_version", lambda: "0.0.1")
+    daqp_c._library.cache_clear()
+    try:
+        assert not daqp_c.available() and daqp_c.quadprog_address() is None
+        slow = make_mpc(design, NonIncrementalMpcSettings(backend="daqp"))
+        assert slow._fused is None
+        for sample in samples:
+            args = _args(ControllerKind.NONINCREMENTAL, {}, sample)[:4]
+            a, b = fast.solve(*args), slow.solve(*args)
+            assert a.hard.status is b.hard.status and a.level is b.level
+            np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-12)
+    finally:
+        daqp_c._library.cache_clear()
+    monkeypatch.undo()
+    monkeypatch.setenv("TILTROTOR_DAQP_C", "0")
+    daqp_c._library.cache_clear()
+    try:
+        assert not daqp_c.available()
+    finally:
+        monkeypatch.delenv("TILTROTOR_DAQP_C")
+        daqp_c._library.cache_clear()
+    assert daqp_c.available()
+
+
+@pytest.mark.parametrize("kind", [ControllerKind.NONINCREMENTAL, ControllerKind.INCREMENTAL], ids=["NI", "I"])
+def test_fused_warm_start_resolves_the_same_qp_in_at_most_one_iteration(kind):
+    """The working set left by a solve, with DAQP's sides (1 upper, 3 lower), is the next solve's start."""
+    base = IncrementalMpcSettings if kind is INC else NonIncrementalMpcSettings
+    mpc = make_mpc(build_design(kind), base(backend="daqp"))
+    checked = 0
+    for sample in _samples(16, constrained_every=2):
+        args = _args(kind, {}, sample)
+        first = mpc._solve(*args, None)
+        if first.hard.iterations < 2 or first.hard.n_active == 0:
+            continue
+        again = mpc._solve(*args, None)
+        assert np.array_equal(again.hard.z, first.hard.z) or np.allclose(again.hard.z, first.hard.z, atol=1e-12)
+        assert again.hard.iterations <= 1
+        checked += 1
+    assert checked >= 2
