@@ -50,7 +50,7 @@ from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem, Outpu
 from pydrake.systems.primitives import Adder
 
 from tiltrotor_drake.model.params import TiltrotorParams
-from tiltrotor_drake.model.trajectories import Trajectory
+from tiltrotor_drake.model.trajectories import Trajectory, TrajectorySamples, evaluate_many
 from tiltrotor_drake.model.vehicle import MakeVehicleSpec, VehicleSpec, VehicleVisuals
 from tiltrotor_drake.systems.multibody import POSE_LINKS, MakeShape, PoseToRigidTransform, TiltrotorMultibodyPlant
 from tiltrotor_drake.systems.plant import TiltrotorPlant
@@ -303,7 +303,7 @@ def ReferencePathPoints(trajectory: Trajectory, duration: float, count: int = 40
         raise ValueError(f"duration must be positive, got {duration}")
     if count < 2:
         raise ValueError(f"count must be at least 2, got {count}")
-    return np.array([trajectory.evaluate(t).position for t in np.linspace(0.0, duration, count)])
+    return evaluate_many(trajectory, np.linspace(0.0, duration, count)).position
 
 
 def SetReferencePath(meshcat: Meshcat, points: NDArray[np.float64], path: str = REFERENCE_PATH,
@@ -446,6 +446,12 @@ class HeadingOffset:
         sample = self.base.evaluate(t)
         value, rate = self.offset(t)
         return dataclasses.replace(sample, yaw=sample.yaw + value, yaw_rate=sample.yaw_rate + rate)
+
+    def evaluate_many(self, times) -> TrajectorySamples:
+        """:meth:`evaluate` at each of ``times`` [s] (defined here: ``__getattr__`` would hand out the base's, without the offset)."""
+        base = evaluate_many(self.base, times)
+        offsets = np.array([self.offset(float(t)) for t in np.asarray(times, dtype=float)]).reshape(-1, 2)
+        return dataclasses.replace(base, yaw=base.yaw + offsets[:, 0], yaw_rate=base.yaw_rate + offsets[:, 1])
 
     def __getattr__(self, name):  # period, duration, … of the base trajectory
         if name == "base":  # not set yet (a copy being made): no recursion
