@@ -1,7 +1,8 @@
 """The numba-compiled model kernel, loaded once with a message before its first compilation.
 
 numba compiles :mod:`tiltrotor_drake.model._generated_model_float` the first time it is called
-(about 10 s) and caches the machine code next to the module; later processes load the
+(about 10 s; the u_r kernel of :mod:`tiltrotor_drake.model.reference_grid`, which inlines the
+model terms, about as long again) and caches the machine code next to the module; later processes load the
 cache in well under a second. :func:`float_kernel` says so on stderr when no cache is
 found, compiles right away and reports the time, so that no run sits silent.
 """
@@ -15,7 +16,7 @@ from types import ModuleType
 
 _loaded: ModuleType | None = None
 
-MESSAGE = "tiltrotor_drake: compiling the model kernel once, ~10 s; cached afterwards"
+MESSAGE = "tiltrotor_drake: compiling the model kernel once, ~20 s; cached afterwards"
 
 
 def _is_cached(dispatcher) -> bool:
@@ -36,8 +37,10 @@ def float_kernel() -> ModuleType:
     import numpy as np
 
     from tiltrotor_drake.model import _generated_model_float as kernel
+    from tiltrotor_drake.model import _reference_kernel  # the reference grid's u_r: inlines model_terms
 
-    functions = (kernel.model_terms, kernel.state_derivative, kernel.checked_state_derivative)
+    functions = (kernel.model_terms, kernel.state_derivative, kernel.checked_state_derivative,
+                 _reference_kernel.reference_inputs)
     if not all(_is_cached(f) for f in functions):
         print(MESSAGE, file=sys.stderr, flush=True)
         t0 = time.perf_counter()
@@ -56,3 +59,6 @@ def _warm(kernel: ModuleType, np) -> None:
     mu = np.asarray(params.friction, dtype=float)
     kernel.state_derivative(np.zeros(20), np.zeros(4), np.zeros(10), p, mu)
     kernel.checked_state_derivative(np.zeros(20), np.zeros(4), np.zeros(10), p, mu, np.empty(20))
+    from tiltrotor_drake.model import _reference_kernel
+
+    _reference_kernel.reference_inputs(np.zeros((1, 27)), np.zeros((1, 10)), p, mu)  # rows (n, 27), q̈_r (n, 10)
