@@ -39,6 +39,7 @@ from tiltrotor_drake.control.terminal_cost import TerminalCostError
 from tiltrotor_drake.errors import DesignError
 from tiltrotor_drake.model.equilibrium import Equilibrium
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
+from tiltrotor_drake.model.reference_grid import ReferenceGrid
 from tiltrotor_drake.model.trajectories import Trajectory
 from tiltrotor_drake.systems.controllers import LqrControllerSystem
 from tiltrotor_drake.systems.disturbances import DisturbanceSource, DisturbanceStep, WindGust
@@ -176,8 +177,13 @@ def MakeNominalDesign(scenario: Scenario) -> NominalDesign:
     return NominalDesign.cached(scenario.nominal_params(), scenario.controller.sample_time)
 
 
-def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDesign):
-    """The controller of ``scenario`` on the *nominal* model, named ``controller``."""
+def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDesign,
+                   reference_grid: ReferenceGrid | None = None):
+    """The controller of ``scenario`` on the *nominal* model, named ``controller``.
+
+    ``reference_grid``: the reference source's grid of ``trajectory`` at the controller's t_s
+    (:attr:`ReferenceSource.grid`); an MPC reads its horizon reference from it.
+    """
     kind = scenario.controller_kind()
     c = scenario.controller
     g = c.governor
@@ -209,7 +215,7 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDe
         )
         system = MpcController(mpc.make_mpc(design.mpc_design(mpc_kind, terminal), settings),
                                initial_input=design.equilibrium.u, trajectory=trajectory,
-                               equilibrium=design.equilibrium, governor=governor)
+                               equilibrium=design.equilibrium, governor=governor, reference_grid=reference_grid)
     system.set_name("controller")
     return system
 
@@ -302,10 +308,15 @@ def MakeClosedLoopDiagram(
     if live_controls:  # the heading slider turns the reference of the reference source and the MPC alike
         trajectory = HeadingOffset(trajectory)
     plant = builder.AddSystem(MakePlant(scenario))
-    reference = builder.AddNamedSystem("reference", ReferenceSource(trajectory, design.params, design.equilibrium))
+    # Every controller of a scenario (LQR, both MPCs) samples at controller.sample_time with offset 0: the
+    # reference is computed on that grid in chunks (ReferenceGrid), except for a HeadingOffset (live heading
+    # slider, or Retarget between runs), which can change under a precomputed chunk.
+    grid_time = None if isinstance(trajectory, HeadingOffset) else scenario.controller.sample_time
+    reference = builder.AddNamedSystem("reference", ReferenceSource(trajectory, design.params, design.equilibrium,
+                                                                    sample_time=grid_time))
     if controller is None:
         try:
-            controller = MakeController(scenario, trajectory, design)
+            controller = MakeController(scenario, trajectory, design, reference.grid)
         except (LqrDesignError, TerminalCostError, np.linalg.LinAlgError) as err:
             raise _design_error(scenario, err) from None
     else:

@@ -22,6 +22,7 @@ from tiltrotor_drake.control.mpc import (
     Plan,
 )
 from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_state
+from tiltrotor_drake.model.reference_grid import ReferenceGrid
 from tiltrotor_drake.model.trajectories import Trajectory
 from tiltrotor_drake.systems.reference import (
     REFERENCE_ACCELERATION,
@@ -102,6 +103,12 @@ class MpcController(LeafSystem):
         ``trajectory``; default: that of the default parameters).
     governor : ReferenceGovernor, optional
         The bound on the error handed to the MPC (default: no bounds).
+    reference_grid : ReferenceGrid, optional
+        The trajectory's reference on this controller's sample grid (t_s, offset 0), e.g. the
+        :attr:`~tiltrotor_drake.systems.reference.ReferenceSource.grid` of the reference source:
+        at t = k·t_s the horizon reference is read from its rows k…k+N instead of evaluating
+        the trajectory; other times evaluate it. Its trajectory and equilibrium are used when
+        ``trajectory`` / ``equilibrium`` are not given (they must be the grid's when given).
     """
 
     def __init__(
@@ -111,6 +118,7 @@ class MpcController(LeafSystem):
         trajectory: Trajectory | None = None,
         equilibrium: Equilibrium | None = None,
         governor: heading.ReferenceGovernor | None = None,
+        reference_grid: ReferenceGrid | None = None,
     ) -> None:
         super().__init__()
         self.governor = governor if governor is not None else heading.ReferenceGovernor()
@@ -124,6 +132,16 @@ class MpcController(LeafSystem):
         u0 = np.zeros(N_INPUT) if initial_input is None else np.asarray(initial_input, dtype=float)
         if u0.shape != (N_INPUT,) or not np.all(np.isfinite(u0)):
             raise ValueError(f"initial_input must be {N_INPUT} finite numbers, got {initial_input!r}")
+        if reference_grid is not None:
+            if reference_grid.sample_time != self._ts:
+                raise ValueError(f"reference_grid.sample_time ({reference_grid.sample_time:g} s) must be the MPC's "
+                                 f"sample time ({self._ts:g} s)")
+            if trajectory is not None and trajectory is not reference_grid.trajectory:
+                raise ValueError("trajectory must be the reference_grid's trajectory (or omitted)")
+            if equilibrium is not None and equilibrium != reference_grid.equilibrium:
+                raise ValueError("equilibrium must be the reference_grid's equilibrium (or omitted)")
+            trajectory, equilibrium = reference_grid.trajectory, reference_grid.equilibrium
+        self._grid = reference_grid
         self._trajectory = trajectory
         if trajectory is not None and equilibrium is None:
             equilibrium = hover_equilibrium()
@@ -179,6 +197,9 @@ class MpcController(LeafSystem):
     def _horizon_reference(self, t: float, x_r: NDArray[np.float64], a_r: NDArray[np.float64]):
         if self._trajectory is None:
             return extrapolate_reference(x_r, a_r, self._ts, self._N), a_r
+        k = self._grid.index(t) if self._grid is not None else None
+        if k is not None:  # rows k…k+N of the shared grid: x_r(k+1…k+N), a_r(k…k+N−1)
+            return self._grid.horizon(k, self._N)
         # x_r(k+i), a_r(k+i) are functions of the sample index alone when t is on the sample grid:
         # consecutive samples share N of their N + 1 trajectory evaluations, so the window of
         # samples k…k+N is shifted by one and only sample k+N is evaluated.

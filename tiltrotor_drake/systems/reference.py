@@ -11,8 +11,9 @@ slice        size     content
 24:27        3        reference acceleration (ẍ_r, ÿ_r, z̈_r) [m/s²]
 ===========  =======  ==========================================================
 
-Use :data:`REFERENCE_STATE`, :data:`REFERENCE_INPUT`, :data:`REFERENCE_ACCELERATION` (slices)
-or :func:`split_reference` rather than literal indices.
+Use :data:`REFERENCE_STATE`, :data:`REFERENCE_INPUT`, :data:`REFERENCE_ACCELERATION` (slices,
+defined in :mod:`tiltrotor_drake.model.reference_grid`) or :func:`split_reference` rather than
+literal indices.
 """
 
 from __future__ import annotations
@@ -24,16 +25,19 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from tiltrotor_drake.model import dynamics
 from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_input, reference_state
 from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.reference_grid import (  # the layout lives with the plain math
+    REFERENCE_ACCELERATION,
+    REFERENCE_INPUT,
+    REFERENCE_SIZE,
+    REFERENCE_STATE,
+    ReferenceGrid,
+)
 from tiltrotor_drake.model.trajectories import Trajectory
 
-#: Slice of the reference state x_sr (20) in the ``reference`` vector.
-REFERENCE_STATE: slice = slice(0, dynamics.NX)
-#: Slice of the reference input u_r (4).
-REFERENCE_INPUT: slice = slice(dynamics.NX, dynamics.NX + dynamics.NU)
-#: Slice of the reference acceleration (ẍ_r, ÿ_r, z̈_r) (3).
-REFERENCE_ACCELERATION: slice = slice(dynamics.NX + dynamics.NU, dynamics.NX + dynamics.NU + 3)
-#: Size of the ``reference`` vector.
-REFERENCE_SIZE: int = dynamics.NX + dynamics.NU + 3
+__all__ = [
+    "REFERENCE_ACCELERATION", "REFERENCE_INPUT", "REFERENCE_SIZE", "REFERENCE_STATE", "ReferenceSource",
+    "reference_vector", "split_reference",
+]
 
 
 def reference_vector(
@@ -132,6 +136,13 @@ class ReferenceSource(LeafSystem):
     trajectory : anything with ``evaluate(t) -> TrajectorySample``.
     params : plant parameters used for the equilibrium and u_r (default Table 1).
     equilibrium : hover equilibrium (default: solved from ``params``).
+    sample_time : the sample time t_s [s] of the controllers that read ``reference`` (offset 0),
+        or None (default). With it, ``reference`` at t = k·t_s (exactly) is a row of a
+        :class:`~tiltrotor_drake.model.reference_grid.ReferenceGrid` (:attr:`grid`, computed
+        ``chunk`` samples at a time; an MPC can share it for its horizon); at any other time it
+        is computed per call, as without it. The grid assumes a trajectory that does not change
+        during the run (not one turned live from a slider).
+    chunk : grid rows computed at a time (with ``sample_time``).
     """
 
     def __init__(
@@ -139,6 +150,8 @@ class ReferenceSource(LeafSystem):
         trajectory: Trajectory,
         params: TiltrotorParams | None = None,
         equilibrium: Equilibrium | None = None,
+        sample_time: float | None = None,
+        chunk: int = 256,
     ) -> None:
         super().__init__()
         if not hasattr(trajectory, "evaluate"):
@@ -147,6 +160,10 @@ class ReferenceSource(LeafSystem):
         self.params = params if params is not None else TiltrotorParams()
         self.equilibrium = equilibrium if equilibrium is not None else hover_equilibrium(self.params)
         self._fast = _FastReference(trajectory, self.params, self.equilibrium)
+        #: The grid of ``reference`` at t = k·t_s (None without ``sample_time``).
+        self.grid: ReferenceGrid | None = None
+        if sample_time is not None:
+            self.grid = ReferenceGrid(trajectory, self.params, self.equilibrium, sample_time, chunk)
         self._reference = self.DeclareVectorOutputPort(
             name="reference", size=REFERENCE_SIZE, calc=self._calc_reference, prerequisites_of_calc={self.time_ticket()}
         )
@@ -165,7 +182,12 @@ class ReferenceSource(LeafSystem):
         return self._reference
 
     def _vector(self, context) -> NDArray[np.float64]:
-        return self._fast.vector(context.get_time())
+        t = context.get_time()
+        if self.grid is not None:
+            k = self.grid.index(t)
+            if k is not None:
+                return self.grid.row(k)
+        return self._fast.vector(t)
 
     def _calc_reference(self, context, output: BasicVector) -> None:
         output.SetFromVector(self._vector(context))
