@@ -374,3 +374,41 @@
   replacement: '                pass'
   tests: [tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths]
   why: the fast path's one-call relaxation (_relax_to_fallback) does not widen rows below the box
+
+# ------------------------------------------------------------------ reference on the sample grid (ReferenceGrid)
+- id: refgrid-roll-off-by-one
+  file: tiltrotor_drake/model/reference_grid.py
+  original: self._compute(store[keep:n], k + keep)
+  replacement: self._compute(store[keep:n], k + keep + 1)
+  tests: [tests/test_reference_grid.py::test_grid_rows_equal_the_reference_vector]
+  why: after a roll the fresh rows of a chunk are one sample late
+- id: refgrid-yaw-acceleration-dropped
+  file: tiltrotor_drake/model/reference_grid.py
+  original: '        qdd[:, 5] = s.yaw_acceleration'
+  replacement: '        pass'
+  tests: ["tests/test_reference_grid.py::test_grid_rows_equal_the_reference_vector[waypoints]"]
+  why: u_r (2.61) of the grid ignores ψ̈_r
+- id: refgrid-nearest-row-off-grid
+  file: tiltrotor_drake/model/reference_grid.py
+  original: 'if k >= 0 and k * self.sample_time == t:'
+  replacement: 'if k >= 0:'
+  tests: [tests/test_reference_grid.py::test_reference_source_reads_the_grid_on_grid_and_computes_off_grid]
+  why: a time off the grid (a logger at another rate, Eval at any t) gets the nearest sample's reference
+- id: refgrid-horizon-starts-at-k
+  file: tiltrotor_drake/model/reference_grid.py
+  original: return rows[1:, REFERENCE_STATE].copy(), rows[:-1, REFERENCE_ACCELERATION].copy()
+  replacement: return rows[:-1, REFERENCE_STATE].copy(), rows[:-1, REFERENCE_ACCELERATION].copy()
+  tests: [tests/test_reference_grid.py::test_mpc_horizon_from_the_grid_equals_the_per_sample_path]
+  why: the MPC's horizon reference from the grid is x_r(k…k+N−1) instead of x_r(k+1…k+N)
+- id: refgrid-pinv-not-refreshed
+  file: tiltrotor_drake/model/_reference_kernel.py
+  original: '        if not same:'
+  replacement: '        if not have:'
+  tests: ["tests/test_reference_grid.py::test_grid_rows_equal_the_reference_vector[helix-facing-velocity]"]
+  why: B(q_r)⁺ of the first row reused while ψ_r turns
+- id: heading-offset-evaluate-many-is-the-base
+  file: tiltrotor_drake/systems/meshcat_scene.py
+  original: 'return dataclasses.replace(base, yaw=base.yaw + offsets[:, 0], yaw_rate=base.yaw_rate + offsets[:, 1])'
+  replacement: return base
+  tests: [tests/test_reference_grid.py::test_heading_offset_evaluate_many_keeps_the_offset]
+  why: evaluate_many of a HeadingOffset forgets the slider's offset (the base's, as __getattr__ would give)
