@@ -17,7 +17,13 @@ import numpy as np
 import pytest
 
 from tiltrotor_drake.control import daqp_c
-from tiltrotor_drake.control.mpc import ControllerKind, IncrementalMpcSettings, NonIncrementalMpcSettings, build_design, make_mpc
+from tiltrotor_drake.control.mpc import (
+    ControllerKind,
+    IncrementalMpcSettings,
+    NonIncrementalMpcSettings,
+    build_design,
+    make_mpc,
+)
 from tiltrotor_drake.control.qp import DaqpQpSolver, QpSolverSettings
 
 from .test_speed_paths import CASES, INC, _args, _samples

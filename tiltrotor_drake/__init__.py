@@ -12,6 +12,7 @@ contracts are checked by import-linter, see ``pyproject.toml``)::
 The names below are the public API; deeper paths are stable too.
 """
 
+from tiltrotor_drake import _numba_cache  # noqa: F401 — first: keys numba's cache on every kernel file
 from tiltrotor_drake.control.design import NominalDesign
 from tiltrotor_drake.experiments.scenarios import Scenario, chapter5_scenario, load_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import Results, run_scenario

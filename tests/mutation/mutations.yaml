@@ -412,3 +412,29 @@
   replacement: return base
   tests: [tests/test_reference_grid.py::test_heading_offset_evaluate_many_keeps_the_offset]
   why: evaluate_many of a HeadingOffset forgets the slider's offset (the base's, as __getattr__ would give)
+
+# ------------------------------------------------------------------ fused MPC step and controller sample (DAQP's C entry)
+- id: fused-step-warm-start-sides-swapped
+  file: tiltrotor_drake/control/fast_qp.py
+  original: '            sense[k] = 1 if lam[k] > 0 else (3 if lam[k] < 0 else 0)'
+  replacement: '            sense[k] = 3 if lam[k] > 0 else (1 if lam[k] < 0 else 0)'
+  tests: [tests/test_daqp_c.py::test_fused_warm_start_resolves_the_same_qp_in_at_most_one_iteration]
+  why: the next solve starts from the last working set with each bound on the wrong side
+- id: fused-step-warm-start-never-kept
+  file: tiltrotor_drake/control/fast_qp.py
+  original: "        opts[_O_WARM_VALID] = 1\n"
+  replacement: "        opts[_O_WARM_VALID] = 0\n"
+  tests: ["tests/test_daqp_c.py::test_fused_step_equals_the_python_path_sample_by_sample[NI frozen-every sample by DAQP]"]
+  why: the fused step cold-starts DAQP where the Python path warm-starts it (the docstring's claim)
+- id: sample-kernel-cost-without-constant
+  file: tiltrotor_drake/control/fast_mpc.py
+  original: '    out[L + 6] = qp[_R_OBJ] + qp[_R_C]'
+  replacement: '    out[L + 6] = qp[_R_OBJ]'
+  tests: ["tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[fallback-ni_ssmpc]"]
+  why: the logged cost J of the kernel path drops the constant fᵀW_y f
+- id: fused-step-check-tolerance-unset
+  file: tiltrotor_drake/control/fast_qp.py
+  original: '        self._tol[0], self._tol[1] = feasibility_tol, active_tol'
+  replacement: '        pass'
+  tests: [tests/test_speed_paths.py::test_fused_controller_update_equals_the_numpy_heading_path]
+  why: the controller kernel checks DAQP's answer with zero tolerance and throws good solutions to the soft QP

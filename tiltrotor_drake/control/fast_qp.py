@@ -693,8 +693,13 @@ class FastQp:
             if self.opts[_O_RELAX] else 0
         return c
 
-    def bind_daqp(self, iteration_limit: int, try_unconstrained: bool, warm_start: bool) -> bool:
-        """Let :meth:`step` call DAQP's C entry point on these buffers (:mod:`.daqp_c`); False if it cannot."""
+    def bind_daqp(self, iteration_limit: int, try_unconstrained: bool, warm_start: bool, feasibility_tol: float,
+                  active_tol: float) -> bool:
+        """Let :meth:`step` call DAQP's C entry point on these buffers (:mod:`.daqp_c`); False if it cannot.
+
+        The tolerances are the result check's (:class:`~tiltrotor_drake.control.qp.QpSolverSettings`).
+        """
+        self._tol[0], self._tol[1] = feasibility_tol, active_tol
         self.opts[_O_TRY_UNCONSTRAINED] = int(try_unconstrained)
         self.opts[_O_WARM] = int(warm_start)
         self.opts[_O_WARM_VALID] = 0
@@ -750,15 +755,22 @@ def daqp_step(fast: FastQp, settings, x_error, u_prev, u_ref, x_ref, acceleratio
     """
     result = np.empty(fast.result_size)
     t0 = time.perf_counter()
-    c, by, exitflag, iterations, n_active, violation, objective, feasible, _ = fast.step(
-        x_error, u_prev, u_ref, x_ref, acceleration, settings.feasibility_tol, settings.active_tol, result)
-    elapsed = time.perf_counter() - t0
+    values = fast.step(x_error, u_prev, u_ref, x_ref, acceleration, settings.feasibility_tol, settings.active_tol,
+                       result)
+    hard, c = fused_result(fast, values, result, time.perf_counter() - t0)
+    return hard, c, result
+
+
+def fused_result(fast: FastQp, values: list[float], result: NDArray[np.float64], elapsed: float
+                 ) -> tuple[QpResult, float]:
+    """(QpResult, c) from the fused step's ``out`` entries ``values`` (``QpResult.z`` is a view of ``result``)."""
+    c, by, exitflag, iterations, n_active, violation, objective, feasible, _ = values
     z = result[8:8 + fast.nz]
     if by == 0.0:
         return QpResult.new(z, QpStatus.OPTIMAL, QpBackend.DAQP, 0, elapsed, objective, int(n_active), violation,
-                            _UNCONSTRAINED), c, result
+                            _UNCONSTRAINED), c
     if by != 1.0:
-        raise RuntimeError("daqp_step needs FastQp.bind_daqp to have succeeded")
+        raise RuntimeError("the fused step needs FastQp.bind_daqp to have succeeded")
     status, detail = _DAQP_STATUS.get(int(exitflag), (QpStatus.NUMERICAL_ERROR, f"exitflag {int(exitflag)}"))
     detail = "daqp: " + detail
     if status is QpStatus.OPTIMAL and feasible == 0.0:
@@ -767,4 +779,4 @@ def daqp_step(fast: FastQp, settings, x_error, u_prev, u_ref, x_ref, acceleratio
     if not math.isfinite(violation):
         objective = math.nan
     return QpResult.new(z, status, QpBackend.DAQP, int(iterations), elapsed, objective, int(n_active), violation,
-                        detail), c, result
+                        detail), c

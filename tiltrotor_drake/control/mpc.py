@@ -571,7 +571,8 @@ class _SsMpc:
         self._fused = None
         if isinstance(self._hard, DaqpQpSolver):
             q = self._hard.settings
-            if self._fast.bind_daqp(q.iteration_limit, q.try_unconstrained, q.warm_start):
+            if self._fast.bind_daqp(q.iteration_limit, q.try_unconstrained, q.warm_start, q.feasibility_tol,
+                                    q.active_tol):
                 self._fused = self._hard
 
     def _make_fast_qp(self) -> FastQp:
@@ -833,6 +834,12 @@ class _SsMpc:
             return MpcStep.new(u_ref0 + u_err, u_err, FallbackLevel.HARD_QP, Plan.new(moves, 0), hard, None,
                                fast.pred.reshape(self.N, self.n).copy(), hard.objective + c,
                                time.perf_counter() - t0, hard.max_violation)
+        return self._after_hard_failure(hard, c, x_error, u_ref0, u_error_prev, plan, t0)
+
+    def _after_hard_failure(self, hard: QpResult, c: float, x_error, u_ref0, u_error_prev, plan: Plan | None,
+                            t0: float) -> MpcStep:
+        """Levels 1–3 of the sample whose hard QP (still in the fast buffers) failed with ``hard``."""
+        fast = self._fast
         data, P, f = fast.data, fast.P, fast.f
         name = type(self).__name__
         _log.info("%s: %s failed (%s: %s); trying %s", name, FallbackLevel.HARD_QP.name, hard.status.name,

@@ -7,20 +7,24 @@ discrete state, and holds the input between samples.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numpy.typing import NDArray
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from tiltrotor_drake.control import fast_heading, heading
+from tiltrotor_drake.control import fast_heading, fast_mpc, heading
 from tiltrotor_drake.control.mpc import (
     LOG_FIELDS,
     N_INPUT,
     N_PHYSICAL,
     ControllerKind,
+    FallbackLevel,
     IncrementalMpc,
     NonIncrementalMpc,
     Plan,
 )
+from tiltrotor_drake.control.qp import QpStatus
 from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_state
 from tiltrotor_drake.model.reference_grid import ReferenceGrid
 from tiltrotor_drake.model.trajectories import Trajectory
@@ -111,6 +115,10 @@ class MpcController(LeafSystem):
         ``trajectory`` / ``equilibrium`` are not given (they must be the grid's when given).
     """
 
+    #: Run the common sample (hard QP accepted) as one numba call (control.fast_mpc) when the MPC's hard QP
+    #: is fused with DAQP's C entry; False: always the Python path (the kernel's reference; same numbers).
+    use_sample_kernel: bool = True
+
     def __init__(
         self,
         mpc: IncrementalMpc | NonIncrementalMpc,
@@ -163,6 +171,10 @@ class MpcController(LeafSystem):
         self._control_port = self.DeclareStateOutputPort("control", self._u_index)
         self._log_port = self.DeclareStateOutputPort("mpc_log", self._log_index)
         self._prediction_port = self.DeclareStateOutputPort("mpc_prediction", self._prediction_index)
+        self._sample_kernel = None
+        if mpc._fused is not None and self.use_sample_kernel:
+            self._sample_kernel = fast_mpc.SampleKernel(mpc, self._n_memory, mpc._fused.backend.code,
+                                                        int(QpStatus.OPTIMAL), int(FallbackLevel.HARD_QP))
 
     # ---------------------------------------------------------------- ports
     def get_state_input_port(self):
@@ -228,11 +240,26 @@ class MpcController(LeafSystem):
         ref = self._reference_port.Eval(context)
         x_r, u_r, a_r = ref[REFERENCE_STATE], ref[REFERENCE_INPUT], ref[REFERENCE_ACCELERATION]
         memory = context.get_discrete_state(self._memory_index).get_value()
+        x_ref_world, acc = self._horizon_reference(context.get_time(), x_r, a_r)
+        kernel = self._sample_kernel
+        if kernel is not None and self.mpc._hard is self.mpc._fused:
+            # The common case in one numba call (control.fast_mpc): the numpy path below is its reference.
+            t0 = time.perf_counter()
+            if kernel(x, ref, memory, self._governor_vector, x_ref_world, acc.reshape(-1, 3)):
+                kernel.log[0] = time.perf_counter() - t0
+                discrete_state.get_mutable_vector(self._u_index).SetFromVector(kernel.result[0:4])
+                discrete_state.get_mutable_vector(self._memory_index).SetFromVector(kernel.memory)
+                discrete_state.get_mutable_vector(self._log_index).SetFromVector(kernel.log)
+                discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(kernel.positions)
+                return
+            # the hard QP failed: the Python path from the same hard result (soft QP, shifted plan, LQR)
+            failed = fast_mpc.hard_result(self.mpc._fast, kernel.result.copy(), time.perf_counter() - t0)
+        else:
+            failed = None
         xi, u_prev = memory[0:4], memory[4:8]
         m0 = 8 + self._M * N_INPUT
         plan = Plan(memory[8:m0].reshape(self._M, N_INPUT).copy(), int(memory[m0])) if memory[m0 + 1] > 0.5 else None
         g0 = m0 + 2
-        x_ref_world, acc = self._horizon_reference(context.get_time(), x_r, a_r)
         acc_shape = acc.shape
         # One fused kernel (control.fast_heading; the numpy reference is control.heading): the
         # error to the governed reference (the true one inside the governor's bounds) in the frame
@@ -242,7 +269,10 @@ class MpcController(LeafSystem):
         x_error, x_ref, acc, governor, psi_r = fast_heading.prepare(
             x, x_r, xi, memory[g0:], self._governor_vector, x_ref_world, acc.reshape(-1, 3))
         acc = acc.reshape(acc_shape)
-        if self._incremental:
+        if failed is not None:
+            step = self.mpc._after_hard_failure(*failed, x_error, u_r, u_prev.copy() if self._incremental else None,
+                                                plan, time.perf_counter() - failed[0].solve_time_s)
+        elif self._incremental:
             step = self.mpc.solve(x_error, u_prev, u_r, x_ref, acc, plan)
         else:
             step = self.mpc.solve(x_error, u_r, x_ref, acc, plan)
