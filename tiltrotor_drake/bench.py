@@ -70,6 +70,19 @@ def time_call(fn: Callable[[], object], number: int, repeat: int = 7) -> dict[st
     return {"median_us": statistics.median(per_call), "min_us": min(per_call), "max_us": max(per_call)}
 
 
+def machine_reference_ms(repeat: int = 5) -> float:
+    """Median wall time [ms] of a fixed pure-Python loop (10⁶ integer additions): the speed of this
+    machine's Python, printed beside the targets so figures from different machines can be compared."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        total = 0
+        for i in range(1_000_000):
+            total += i
+        times.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(times)
+
+
 def bench_plant(quick: bool = False) -> dict[str, float]:
     """TiltrotorPlant: CalcTimeDerivatives cost and the real-time factor of a 10 s open-loop hover."""
     params = TiltrotorParams()
@@ -160,7 +173,7 @@ def bench_mpc(quick: bool = False) -> dict[str, float]:
     params = TiltrotorParams()
     n_samples = 300 if quick else 3000
     samples = _mpc_samples(n_samples, params)
-    out: dict[str, float] = {}
+    out: dict[str, float] = {"machine_python_loop_ms": machine_reference_ms()}
     for kind in ControllerKind:
         design = build_design(kind, params)
         for backend in QpBackend:
@@ -255,8 +268,10 @@ class _ExclusiveTimers:
 def closed_loop_shares(duration: float = 100.0) -> dict[str, float]:
     """Where the NI-SSMPC Chapter 5 loop on DAQP spends its wall time (fractions, and ``wall_s``).
 
-    Exclusive timers wrap, before the diagram is built: the raw ``daqp.solve`` calls, the
-    rest of the MPC math (``_SsMpc._solve``), the rest of the controller's periodic update,
+    Exclusive timers wrap, before the diagram is built: the raw ``daqp.solve`` calls (the
+    Python path only), the rest of the MPC math (``_SsMpc._solve``, the Python path), the
+    controller sample kernel (``control.fast_mpc``: heading frame, hard QP with DAQP's C
+    entry, memory — the common sample), the rest of the controller's periodic update,
     the reference source, the disturbance source's Python output (none when its steps are
     events), the divergence monitor and the plant's ``DoCalcTimeDerivatives``; ``other``
     is the rest (Drake's integrator and framework, loggers). The timers themselves cost
@@ -264,6 +279,7 @@ def closed_loop_shares(duration: float = 100.0) -> dict[str, float]:
     """
     import tiltrotor_drake.control.qp as qp_module
     import tiltrotor_drake.experiments.simulate as simulate_module
+    from tiltrotor_drake.control.fast_mpc import SampleKernel
     from tiltrotor_drake.control.mpc import _SsMpc
     from tiltrotor_drake.systems.disturbances import DisturbanceSource
     from tiltrotor_drake.systems.mpc_controller import MpcController
@@ -273,6 +289,7 @@ def closed_loop_shares(duration: float = 100.0) -> dict[str, float]:
     patches = [
         (qp_module.daqp, "solve", "qp_solve_raw_daqp"),
         (_SsMpc, "_solve", "mpc_rest"),
+        (SampleKernel, "__call__", "mpc_sample_kernel"),
         (MpcController, "_update", "controller_update_rest"),
         (ReferenceSource, "_calc_reference", "reference_source"),
         (DisturbanceSource, "_calc", "disturbance_source"),

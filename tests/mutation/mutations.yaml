@@ -328,22 +328,29 @@
   alternatives:  # the speed branch (a window of samples k…k+N shifted by one)
     - {original: "return states[1:].copy(), accs[:-1].copy()", replacement: "return states[:-1].copy(), accs[:-1].copy()"}
 - id: mpc-wrapper-previous-input-forgotten
+  file: tiltrotor_drake/control/fast_mpc.py
+  original: '        out[4 + i] = res[4 + i]'
+  replacement: '        out[4 + i] = 0.0'
+  tests: ["tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[i_ssmpc-nominal]"]
+  why: I-SSMPC forgets ũ(k−1) (the controller sample kernel, every accepted hard QP)
+- id: mpc-python-path-previous-input-forgotten
   file: tiltrotor_drake/systems/mpc_controller.py
   original: new_memory[4:8] = step.u_error
   replacement: new_memory[4:8] = 0.0
-  tests: ["tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[i_ssmpc-nominal]"]
-  why: I-SSMPC forgets ũ(k−1)
+  tests: ["tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[none-i_ssmpc]"]
+  why: I-SSMPC forgets ũ(k−1) on the Python path (samples whose hard QP failed; all with use_sample_kernel off)
 - id: mpc-wrapper-integral-frozen
-  file: tiltrotor_drake/systems/mpc_controller.py
-  original: new_memory[0:4] = self.mpc.next_integral(x_error, step.u_error)
-  replacement: new_memory[0:4] = xi
+  file: tiltrotor_drake/control/fast_mpc.py
+  original: '        out[i] = xi_world[i]'
+  replacement: '        out[i] = mem[i]'
   tests: ["tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[ni_ssmpc-nominal]"]
-  why: the integral states never integrate
-  alternatives:  # the envelope branch (integrals in the heading frame)
-    - original: new_memory[0:4] = heading.integral_to_world(self.mpc.next_integral(x_error, step.u_error), psi_r)
-      replacement: new_memory[0:4] = xi
-    - original: new_memory[0:4] = xi_world  # the fused heading kernels (control/fast_heading.py)
-      replacement: new_memory[0:4] = xi
+  why: the integral states never integrate (the controller sample kernel)
+- id: mpc-python-path-integral-frozen
+  file: tiltrotor_drake/systems/mpc_controller.py
+  original: new_memory[0:4] = xi_world
+  replacement: new_memory[0:4] = xi
+  tests: ["tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[none-ni_ssmpc]"]
+  why: the integral states never integrate on the Python path
 
 # ------------------------------------------------------------------ added after the first full run
 - id: simulate-non-finite-unchecked
