@@ -162,10 +162,9 @@ def bench_mpc(quick: bool = False) -> dict[str, float]:
 
     Step timings solve a sequence of samples along the circle (:func:`_mpc_samples`; a
     third of them constrained) and report the median and 95th percentile [µs]. On the
-    DAQP path every step is followed by ``daqp.solve`` alone on the same hard QP (built
-    by the reference numpy path, untimed), so ``*_raw_daqp_median_us`` and the ratio
-    ``*_ratio_to_raw_daqp`` come from the same run; ``*_constrained_*`` restrict both to
-    the samples whose hard QP had an active constraint. The closed loops are the 100 s
+    DAQP path the raw ``daqp.solve`` of the same hard QPs is timed in the same run
+    (:func:`_daqp_step_figures`: alternating passes), so ``*_raw_daqp_median_us`` and the
+    ratio ``*_ratio_to_raw_daqp`` compare like with like. The closed loops are the 100 s
     Chapter 5 scenario with the Table 4 disturbances on ``TiltrotorPlant`` (2 s when
     ``quick``), on the DAQP and Clarabel paths, through ``run_scenario``; their MSE of
     x, y, z [m²] is reported too, and :func:`closed_loop_shares` for NI-SSMPC on DAQP.
@@ -174,47 +173,19 @@ def bench_mpc(quick: bool = False) -> dict[str, float]:
     n_samples = 300 if quick else 3000
     samples = _mpc_samples(n_samples, params)
     out: dict[str, float] = {"machine_python_loop_ms": machine_reference_ms()}
+    reps = 1 if quick else 3
     for kind in ControllerKind:
         design = build_design(kind, params)
+        base = IncrementalMpcSettings() if kind is ControllerKind.INCREMENTAL else NonIncrementalMpcSettings()
         for backend in QpBackend:
-            base = IncrementalMpcSettings() if kind is ControllerKind.INCREMENTAL else NonIncrementalMpcSettings()
             mpc = make_mpc(design, base.replace(backend=backend))
-            times, raw, constrained, numpy_path = [], [], [], []
-            cold = DaqpQpSolver(QpSolverSettings(try_unconstrained=False, warm_start=False))
-            for x_error, u_prev, u_r, x_r, a_r in samples[: (n_samples if backend is QpBackend.DAQP else n_samples // 3)]:
-                t0 = time.perf_counter()
-                if kind is ControllerKind.INCREMENTAL:
-                    step = mpc.solve(x_error, u_prev, u_r, x_r, a_r)
-                else:
-                    step = mpc.solve(x_error, u_r, x_r, a_r)
-                times.append((time.perf_counter() - t0) * 1e6)
-                if backend is QpBackend.DAQP:
-                    up = u_prev if kind is ControllerKind.INCREMENTAL else None
-                    t0 = time.perf_counter()  # the step as it was: numpy build, cold DAQP, generic checks
-                    data = mpc.qp_data(x_error, u_r, x_r, a_r, up)[0]
-                    cold.solve(data)
-                    numpy_path.append((time.perf_counter() - t0) * 1e6)
-                    raw.append(_raw_daqp_us(data))
-                    constrained.append(step.hard.n_active > 0)
-            times = times[5:]  # warm-up
             key = f"mpc_step_{kind.value}_{backend.value}"
-            out[f"{key}_median_us"] = statistics.median(times)
-            out[f"{key}_p95_us"] = float(np.percentile(times, 95))
-            if backend is QpBackend.DAQP:
-                raw, mask = np.array(raw[5:]), np.array(constrained[5:])
-                steps = np.array(times)
-                out[f"{key}_raw_daqp_median_us"] = float(np.median(raw))
-                out[f"{key}_numpy_path_median_us"] = float(np.median(numpy_path[5:]))
-                out[f"{key}_speedup_over_numpy_path"] = out[f"{key}_numpy_path_median_us"] / out[f"{key}_median_us"]
-                out[f"{key}_ratio_to_raw_daqp"] = out[f"{key}_median_us"] / out[f"{key}_raw_daqp_median_us"]
-                out[f"{key}_constrained_fraction"] = float(mask.mean())
-                if mask.any():
-                    out[f"{key}_constrained_median_us"] = float(np.median(steps[mask]))
-                    out[f"{key}_constrained_raw_daqp_median_us"] = float(np.median(raw[mask]))
-                    out[f"{key}_constrained_ratio_to_raw_daqp"] = (out[f"{key}_constrained_median_us"]
-                                                                   / out[f"{key}_constrained_raw_daqp_median_us"])
-                out[f"{key}_ratio_target"] = MPC_STEP_RATIO_TARGET
-                out[f"{key}_p95_target_us"] = MPC_STEP_P95_TARGET_US
+            if backend is not QpBackend.DAQP:
+                times = [_timed_step(mpc, kind, s) for s in samples[: n_samples // 3]][5:]
+                out[f"{key}_median_us"] = statistics.median(times)
+                out[f"{key}_p95_us"] = float(np.percentile(times, 95))
+                continue
+            out.update(_daqp_step_figures(key, design, base, kind, samples, reps))
     duration = 2.0 if quick else 100.0
     for kind in ControllerKind:
         for backend in (QpBackend.DAQP, QpBackend.CLARABEL):
@@ -234,6 +205,73 @@ def bench_mpc(quick: bool = False) -> dict[str, float]:
     out["closed_loop_nonincremental_daqp_ratio_to_target"] = (out["closed_loop_nonincremental_daqp_wall_s"]
                                                               / out["closed_loop_nonincremental_daqp_target_s"])
     out.update({f"closed_loop_share_{k}": v for k, v in closed_loop_shares(duration).items()})
+    return out
+
+
+def _timed_step(mpc, kind, sample) -> float:
+    """Wall time [µs] of one ``mpc.solve`` on ``sample`` (x̃, ũ(k−1), u_r, x_r, a_r)."""
+    x_error, u_prev, u_r, x_r, a_r = sample
+    t0 = time.perf_counter()
+    if kind is ControllerKind.INCREMENTAL:
+        mpc.solve(x_error, u_prev, u_r, x_r, a_r)
+    else:
+        mpc.solve(x_error, u_r, x_r, a_r)
+    return (time.perf_counter() - t0) * 1e6
+
+
+def _daqp_step_figures(key: str, design, base, kind, samples, reps: int) -> dict[str, float]:
+    """The DAQP step beside the raw ``daqp.solve`` of the same QPs.
+
+    Passes over the sample sequence, alternated ``reps`` times: a pass of MPC steps (a fresh
+    MPC each time, so each pass carries the warm start as a closed loop would), then a pass
+    of ``daqp.solve`` alone on each sample's hard QP (built beforehand by the numpy path).
+    Each figure is the median over every pass; ``*_constrained_*`` restrict both to the
+    samples whose hard QP had an active constraint. ``*_interleaved_*`` is the previous
+    method for comparison: the numpy path and the raw solve run between consecutive steps,
+    so each step starts with the caches they left (slower, and it is not what a pass sees).
+    """
+    out: dict[str, float] = {}
+    cold = DaqpQpSolver(QpSolverSettings(try_unconstrained=False, warm_start=False))
+    inc = kind is ControllerKind.INCREMENTAL
+    qps, numpy_path, constrained = [], [], []
+    probe = make_mpc(design, base.replace(backend=QpBackend.DAQP))
+    for x_error, u_prev, u_r, x_r, a_r in samples:
+        t0 = time.perf_counter()  # the step as it was: numpy build, cold DAQP, generic checks
+        data = probe.qp_data(x_error, u_r, x_r, a_r, u_prev if inc else None)[0]
+        result = cold.solve(data)
+        numpy_path.append((time.perf_counter() - t0) * 1e6)
+        qps.append(data)
+        constrained.append(result.n_active > 0)
+    steps, raw = [], []
+    for _ in range(reps):
+        mpc = make_mpc(design, base.replace(backend=QpBackend.DAQP))
+        steps.append([_timed_step(mpc, kind, s) for s in samples])
+        raw.append([_raw_daqp_us(d) for d in qps])
+    steps_a, raw_a = np.array(steps)[:, 5:], np.array(raw)[:, 5:]  # warm-up
+    mask = np.tile(np.array(constrained[5:]), (reps, 1))
+    out[f"{key}_median_us"] = float(np.median(steps_a))
+    out[f"{key}_p95_us"] = float(np.percentile(steps_a, 95))
+    out[f"{key}_raw_daqp_median_us"] = float(np.median(raw_a))
+    out[f"{key}_numpy_path_median_us"] = float(np.median(numpy_path[5:]))
+    out[f"{key}_speedup_over_numpy_path"] = out[f"{key}_numpy_path_median_us"] / out[f"{key}_median_us"]
+    out[f"{key}_ratio_to_raw_daqp"] = out[f"{key}_median_us"] / out[f"{key}_raw_daqp_median_us"]
+    out[f"{key}_constrained_fraction"] = float(np.mean(constrained[5:]))
+    if mask.any():
+        out[f"{key}_constrained_median_us"] = float(np.median(steps_a[mask]))
+        out[f"{key}_constrained_raw_daqp_median_us"] = float(np.median(raw_a[mask]))
+        out[f"{key}_constrained_ratio_to_raw_daqp"] = (out[f"{key}_constrained_median_us"]
+                                                       / out[f"{key}_constrained_raw_daqp_median_us"])
+    mpc = make_mpc(design, base.replace(backend=QpBackend.DAQP))
+    inter, inter_raw = [], []
+    for sample, data in zip(samples[: len(samples) // 3], qps, strict=False):
+        inter.append(_timed_step(mpc, kind, sample))
+        probe.qp_data(sample[0], sample[2], sample[3], sample[4], sample[1] if inc else None)
+        cold.solve(data)
+        inter_raw.append(_raw_daqp_us(data))
+    out[f"{key}_interleaved_median_us"] = float(np.median(inter[5:]))
+    out[f"{key}_interleaved_ratio_to_raw_daqp"] = out[f"{key}_interleaved_median_us"] / float(np.median(inter_raw[5:]))
+    out[f"{key}_ratio_target"] = MPC_STEP_RATIO_TARGET
+    out[f"{key}_p95_target_us"] = MPC_STEP_P95_TARGET_US
     return out
 
 

@@ -150,15 +150,19 @@ def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — on
                 G[0, r, c] = B[r, c]
                 S[0, r, c] = B[r, c]
         for k in range(1, N):
+            # G[k] = A·G[k−1] and, sharing the index loads, the free response f(k−1) = A·f(k−2) (f(−1) = x̂(k))
+            src = x0 if k == 1 else f[(k - 2) * n:(k - 1) * n]
             for r in range(n):
-                s0 = s1 = s2 = s3 = 0.0
+                s0 = s1 = s2 = s3 = s4 = 0.0
                 for q in range(indptr[r], indptr[r + 1]):
                     v, col = A[q], indices[q]
                     s0 += v * G[k - 1, col, 0]
                     s1 += v * G[k - 1, col, 1]
                     s2 += v * G[k - 1, col, 2]
                     s3 += v * G[k - 1, col, 3]
+                    s4 += v * src[col]
                 G[k, r, 0], G[k, r, 1], G[k, r, 2], G[k, r, 3] = s0, s1, s2, s3
+                f[(k - 1) * n + r] = s4
                 S[k, r, 0] = S[k - 1, r, 0] + s0
                 S[k, r, 1] = S[k - 1, r, 1] + s1
                 S[k, r, 2] = S[k - 1, r, 2] + s2
@@ -193,17 +197,13 @@ def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — on
                 for r in range(n):
                     for c in range(m):
                         PT[jj * m + c, i * n + r] += G[j, r, c]
-    for r in range(n):
-        s = 0.0
-        for q in range(indptr[r], indptr[r + 1]):
-            s += Av[0, q] * x0[indices[q]]
-        f[r] = s
-    for i in range(1, N):
+    first = 0 if tv else N - 1  # frozen model: f(0…N−2) came with G above
+    for i in range(first, N):
         A = Av[i] if tv else Av[0]
         for r in range(n):
             s = 0.0
             for q in range(indptr[r], indptr[r + 1]):
-                s += A[q] * f[(i - 1) * n + indices[q]]
+                s += A[q] * (x0[indices[q]] if i == 0 else f[(i - 1) * n + indices[q]])
             f[i * n + r] = s
     # cost: W_y = blkdiag(Σ_ρ, …, Σ_ρ, L) (4.12)
     if wdiag:
@@ -273,8 +273,15 @@ def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — on
             for r in range(nc):
                 row = ni + i * nc + r
                 col = i * n + r
-                for b in range(nz):
-                    C[row, b] = PT[b, col]
+                if tv == 0:  # the P row from G, S (contiguous), as PT was filled
+                    for j in range(M - 1):
+                        for c in range(m):
+                            C[row, j * m + c] = G[i - j, r, c] if j <= i else 0.0
+                    for c in range(m):
+                        C[row, (M - 1) * m + c] = S[i - M + 1, r, c] if i >= M - 1 else 0.0
+                else:
+                    for b in range(nz):
+                        C[row, b] = PT[b, col]
                 fr = f[col]
                 if r < 20:
                     rlo[row] = (x_lo[r] - x_ref[ii, r]) - fr
@@ -713,7 +720,7 @@ class FastQp:
         self.opts[_O_HAS_DAQP] = 1
         return True
 
-    def step(self, x_error, u_prev, u_ref, x_ref, acceleration, feasibility_tol: float, active_tol: float,
+    def step(self, x_error, u_prev, u_ref, x_ref, acceleration, feasibility_tol: float | None, active_tol: float | None,
              result: NDArray[np.float64]) -> list[float]:
         """Build, relax and solve the hard QP in one numba call; returns ``out`` (the ``_R_*`` entries) as floats.
 
@@ -724,9 +731,8 @@ class FastQp:
         :attr:`result_size`) receives [u_r(k) + ũ(k); ũ(k); z; P·z + f].
         """
         u_prev = self._zero if u_prev is None else u_prev
-        tol = self._tol
-        if tol[0] != feasibility_tol or tol[1] != active_tol:
-            tol[0], tol[1] = feasibility_tol, active_tol
+        if feasibility_tol is not None:  # else the tolerances bound by bind_daqp
+            self._tol[0], self._tol[1] = feasibility_tol, active_tol
         _step(self.ci, self.cf, self.wk, x_error, u_prev, u_ref.reshape(-1, 4), x_ref.reshape(-1, 20),
               acceleration.reshape(-1, 3), result)
         values = self.out.tolist()
@@ -742,21 +748,19 @@ class FastQp:
         return _check(self.ci, self.wk, z, feasibility_tol, active_tol)
 
 
-def daqp_step(fast: FastQp, settings, x_error, u_prev, u_ref, x_ref, acceleration
-              ) -> tuple[QpResult, float, NDArray[np.float64]]:
+def daqp_step(fast: FastQp, x_error, u_prev, u_ref, x_ref, acceleration) -> tuple[QpResult, float, NDArray[np.float64]]:
     """(checked hard-QP result, constant c, result vector) of one sample by :meth:`FastQp.step`, DAQP's C entry bound.
 
     The same result as :meth:`FastQp.build` followed by
     :meth:`~tiltrotor_drake.control.qp.DaqpQpSolver.solve_fast` (the tests check it), from one
-    numba call; ``solve_time_s`` is that call's wall time (build, relaxation and solve). The
-    result vector is a new array [u_r(k) + ũ(k) (4); ũ(k) (4); z (nz); P·z + f (N·n)]
-    (``QpResult.z`` is a view of it). ``settings`` is the solver's
-    :class:`~tiltrotor_drake.control.qp.QpSolverSettings`.
+    numba call with the iteration limit, warm start, shortcut and check tolerances given to
+    :meth:`FastQp.bind_daqp`; ``solve_time_s`` is that call's wall time (build, relaxation and
+    solve). The result vector is a new array [u_r(k) + ũ(k) (4); ũ(k) (4); z (nz); P·z + f (N·n)]
+    (``QpResult.z`` is a view of it).
     """
     result = np.empty(fast.result_size)
     t0 = time.perf_counter()
-    values = fast.step(x_error, u_prev, u_ref, x_ref, acceleration, settings.feasibility_tol, settings.active_tol,
-                       result)
+    values = fast.step(x_error, u_prev, u_ref, x_ref, acceleration, None, None, result)
     hard, c = fused_result(fast, values, result, time.perf_counter() - t0)
     return hard, c, result
 

@@ -427,7 +427,7 @@ class Plan:
     def new(cls, moves: NDArray[np.float64], age: int) -> Plan:
         """``Plan(moves, age)`` without the frozen dataclass's per-field ``__setattr__`` (unchecked)."""
         obj = object.__new__(cls)
-        obj.__dict__.update(moves=moves, age=age)
+        object.__setattr__(obj, "__dict__", {"moves": moves, "age": age})
         return obj
 
 
@@ -475,9 +475,10 @@ class MpcStep:
             predicted_violation=math.nan) -> MpcStep:
         """``MpcStep(...)`` without the frozen dataclass's per-field ``__setattr__`` (unchecked; one per sample)."""
         obj = object.__new__(cls)
-        obj.__dict__.update(u=u, u_error=u_error, level=level, plan=plan, hard=hard, soft=soft,
-                            predicted_states=predicted_states, cost=cost, solve_time_s=solve_time_s,
-                            predicted_violation=predicted_violation)
+        object.__setattr__(obj, "__dict__", {
+            "u": u, "u_error": u_error, "level": level, "plan": plan, "hard": hard, "soft": soft,
+            "predicted_states": predicted_states, "cost": cost, "solve_time_s": solve_time_s,
+            "predicted_violation": predicted_violation})
         return obj
 
     @property
@@ -814,7 +815,7 @@ class _SsMpc:
         fast = self._fast
         u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
         if self._hard is self._fused and self._fused is not None:
-            hard, c, result = daqp_step(fast, self._fused.settings, x_error, u_error_prev, u_ref, x_ref, acc)
+            hard, c, result = daqp_step(fast, x_error, u_error_prev, u_ref, x_ref, acc)
             if hard.success:  # result = [u; ũ(k); z; P·z + f] of the kernel
                 return MpcStep.new(result[0:4], result[4:8], FallbackLevel.HARD_QP, Plan.new(hard.z.reshape(self.M, 4), 0),
                                    hard, None, result[8 + self.nz:].reshape(self.N, self.n), hard.objective + c,

@@ -187,10 +187,11 @@ class QpResult:
     @classmethod
     def new(cls, z, status, backend, iterations, solve_time_s, objective, n_active, max_violation, detail) -> QpResult:
         """The same object as ``QpResult(...)``, made without the frozen dataclass's per-field ``__setattr__``
-        (about 1.5 µs less: the MPC makes one per sample). Arguments are taken as given, unchecked."""
+        (about 1 µs less: the MPC makes one per sample). Arguments are taken as given, unchecked."""
         obj = object.__new__(cls)
-        obj.__dict__.update(z=z, status=status, backend=backend, iterations=iterations, solve_time_s=solve_time_s,
-                            objective=objective, n_active=n_active, max_violation=max_violation, detail=detail)
+        object.__setattr__(obj, "__dict__", {
+            "z": z, "status": status, "backend": backend, "iterations": iterations, "solve_time_s": solve_time_s,
+            "objective": objective, "n_active": n_active, "max_violation": max_violation, "detail": detail})
         return obj
 
 
