@@ -198,3 +198,15 @@ def test_kill_9_then_resume_keeps_finished_rows_byte_identical(tmp_path):
     assert len(after) == 6 and all(after[name] == digest for name, digest in killed.items())
     results = pd.read_parquet(out / "results.parquet")
     assert len(results) == 6 and results["case_id"].is_unique and (results["status"] == "ok").all()
+
+
+def test_worker_warm_up_runs_each_controller_briefly():
+    """The warm-up loads the controllers' kernels with one short run per controller (and skips a broken one)."""
+    from tiltrotor_drake.experiments.scenarios import chapter5_scenario
+    from tiltrotor_drake.experiments.sweep import _warm_worker
+
+    good = [chapter5_scenario(name, duration=20.0).to_dict() for name in ("ni_ssmpc", "lqr")]
+    broken = {**good[0], "controller": {"kind": "nope"}}
+    assert _warm_worker(good) == 2
+    assert _warm_worker([*good, broken]) == 2
+    assert _warm_worker() == 0

@@ -314,15 +314,31 @@ def run_case(case: dict[str, Any]) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------- execution
-def _warm_worker() -> bool:
+#: Simulated seconds of the warm-up runs of :func:`_warm_worker` (a few controller samples).
+WARM_UP_DURATION = 0.05
+
+
+def _warm_worker(scenarios: list[dict[str, Any]] | None = None) -> int:
     """Import the toolkit, load its compiled kernels and pin BLAS to one thread on a worker.
 
     Workers are single-threaded processes: a multi-threaded BLAS in each of them would
     oversubscribe the cores (measured: 77 % parallel efficiency on 2 cores without the pin).
+    ``scenarios`` (one per controller of the sweep) are run for :data:`WARM_UP_DURATION`
+    so that the controllers' kernels (the fused QP, the controller sample, the reference
+    grid) and the nominal design are loaded before the first case, not inside it; a
+    warm-up that fails is skipped (the case itself will report why). Returns how many
+    warm-up runs completed.
     """
     threadpool_limits(limits=1)
     float_kernel()  # compiles (with a one-line message) only when numba has no cache yet
-    return True
+    done = 0
+    for data in scenarios or []:
+        try:
+            run_scenario(scenario_from_dict({**data, "duration": WARM_UP_DURATION}))
+            done += 1
+        except Exception:  # noqa: BLE001 — a warm-up only: the case reports its own failure
+            pass
+    return done
 
 
 def _cases_dir(out_dir: pathlib.Path) -> pathlib.Path:
@@ -419,7 +435,8 @@ def run_cases(
             client = Client(cluster)
         t_ready = time.perf_counter()
         try:
-            client.run(_warm_worker)
+            warm = {c["controller"]: c["scenario"] for c in todo}  # one short run per controller
+            client.run(_warm_worker, list(warm.values()))
             t_warm = time.perf_counter()
             bar = None
             if progress:
