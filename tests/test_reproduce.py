@@ -28,6 +28,10 @@ def test_reproduce_short_horizon_writes_everything(tmp_path, capsys):
     report = (tmp_path / "report.md").read_text()
     assert "Table 5" in report and "Table 6" in report and "qualitative claims" in report and "Diagnostics" in report
     assert (tmp_path / "figures" / "nominal_tracking_errors.png").exists()
+    # every figure, drawn on the runs' worker pool: 7 nominal (6 groups, the 3-D path) + 4 per controller
+    drawn = sorted(p.name for p in (tmp_path / "figures").glob("*.png"))
+    assert len(drawn) == 7 + 4 * 4 and len(set(drawn)) == len(drawn)
+    assert all((tmp_path / "figures" / f).stat().st_size > 10_000 for f in drawn)
     assert "integral-bound reading" in report and "QP solver | daqp" in report and "LQR (Appendix A.2), +30 % plant" in report
     out = capsys.readouterr().out.strip().splitlines()
     assert out[-1].startswith("Summary of ") and "not reproducible on this model" in out[-1]

@@ -184,7 +184,8 @@ def plot_path_3d(runs: Mapping[str, pd.DataFrame], title: str = "") -> Figure:
 def save_run_figures(runs: Mapping[str, pd.DataFrame], out_dir: str | pathlib.Path, prefix: str = "",
                      title: str = "", groups: Sequence[str] | None = None, settled: pd.DataFrame | None = None,
                      bounds: InputBounds | None = None, path3d: bool = True) -> list[pathlib.Path]:
-    """Write one PNG per group of :data:`GROUPS` (:data:`DEFAULT_GROUPS` by default) and the 3-D path; return their paths.
+    """Write one PNG per group of :data:`GROUPS` (:data:`DEFAULT_GROUPS` when ``groups`` is None; ``()``: none)
+    and the 3-D path (``path3d``); return their paths.
 
     ``title`` starts every figure's title (e.g. "Nominal case"); ``prefix`` starts the file names.
     """
@@ -192,7 +193,7 @@ def save_run_figures(runs: Mapping[str, pd.DataFrame], out_dir: str | pathlib.Pa
     out_dir.mkdir(parents=True, exist_ok=True)
     head = title or prefix.replace("_", " ")
     paths = []
-    for name in groups or DEFAULT_GROUPS:
+    for name in DEFAULT_GROUPS if groups is None else groups:
         if name not in GROUPS:
             raise ValueError(f"groups: unknown figure group {name!r} (one of {', '.join(GROUPS)})")
         words, signals, kind = GROUPS[name]

@@ -235,13 +235,21 @@ def _lqr_overrides(overrides: list[str]) -> list[str]:
     return [o for o in overrides if not o.startswith("controller.qp_solver=")]
 
 
+def worker_pool(jobs: int) -> concurrent.futures.ProcessPoolExecutor | None:
+    """``jobs`` fresh worker processes (spawned: pydrake objects do not fork/pickle), or None for ``jobs`` ≤ 1."""
+    if jobs <= 1:
+        return None
+    return concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+
+
 def run_protocol(out_dir: pathlib.Path, jobs: int = 1, duration: float = 100.0, overrides: list[str] | None = None,
                  progress: bool = True, controllers: Sequence[str] = RUNS, cases: Sequence[str] = tuple(CASES),
-                 diagnostics: bool = False) -> list[dict[str, Any]]:
+                 diagnostics: bool = False, pool: concurrent.futures.Executor | None = None) -> list[dict[str, Any]]:
     """Run the twelve (or the selected) Chapter 5 runs, ``jobs`` at a time, in separate processes.
 
     ``controllers``: names of :data:`RUNS`. With ``diagnostics`` the nominal runs of
-    :func:`diagnostic_runs` are added (``case`` = their label).
+    :func:`diagnostic_runs` are added (``case`` = their label). ``pool``: the worker pool to
+    run them on (:func:`worker_pool`; kept open for the figures), else one made for ``jobs``.
     """
     unknown = [c for c in controllers if c not in RUN_SETUP]
     if unknown:
@@ -267,20 +275,25 @@ def run_protocol(out_dir: pathlib.Path, jobs: int = 1, duration: float = 100.0, 
             bar.set_postfix_str(f"{r['controller']} {r['case']}: {r['status']}", refresh=False)
             bar.update(1)
 
-    if jobs <= 1:
+    own = pool is None and jobs > 1
+    if own:
+        pool = worker_pool(jobs)
+    if pool is None:
         for job in todo:
             if bar is not None:
                 bar.set_postfix_str(f"running {job['controller']} {job['case']}")
             finished(_run_one(job))
     else:
-        ctx = multiprocessing.get_context("spawn")  # pydrake objects do not fork/pickle: fresh workers
-        with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        try:
             futures = [pool.submit(_run_one, job) for job in todo]
             if bar is not None:
                 first = ", ".join(f"{j['controller']} {j['case']}" for j in todo[:jobs])
                 bar.set_postfix_str(f"running {first}")
             for future in concurrent.futures.as_completed(futures):
                 finished(future.result())
+        finally:
+            if own:
+                pool.shutdown()
         order = {(j["controller"], j["case"]): i for i, j in enumerate(todo)}
         results.sort(key=lambda r: order[(r["controller"], r["case"])])
     if bar is not None:
@@ -681,22 +694,46 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
     return path
 
 
-def write_figures(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> None:
-    """Figures 9–20 style: the four controllers together (nominal), and each controller across ±30 %."""
-    from tiltrotor_drake.experiments.plotting import DEFAULT_GROUPS, save_run_figures  # matplotlib: heavy, figures only
+def figure_tasks(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One plain task per figure (Figures 9–20 style): the four controllers together (nominal) and each
+    controller across ±30 % — run labels → saved time series, the group, names and titles."""
+    from tiltrotor_drake.experiments.plotting import DEFAULT_GROUPS  # matplotlib: heavy, figures only
 
-    frames = {(r["controller"], r["case"]): pd.read_parquet(r["frame"]) for r in results if r.get("frame")}
-    fig_dir = out_dir / "figures"
-    runs = {RUN_LABELS[c]: frames[(c, "nominal")] for c in RUNS if (c, "nominal") in frames}
-    if runs:
-        settled = settled_curve(next(iter(runs.values())))
-        save_run_figures(runs, fig_dir, prefix="nominal", title="Nominal case", settled=settled,
-                         groups=(*DEFAULT_GROUPS, "inputs_detail"))
+    frames = {(r["controller"], r["case"]): r["frame"] for r in results if r.get("frame")}
+    fig_dir = str(out_dir / "figures")
+    tasks = []
+    nominal = {RUN_LABELS[c]: frames[(c, "nominal")] for c in RUNS if (c, "nominal") in frames}
+    if nominal:
+        for group in (*DEFAULT_GROUPS, "inputs_detail", "path3d"):
+            tasks.append({"runs": nominal, "dir": fig_dir, "prefix": "nominal", "title": "Nominal case",
+                          "group": group, "settled": True})
     for c in RUNS:
         runs = {CASE_LABELS[k]: frames[(c, k)] for k in CASES if (c, k) in frames}
         if len(runs) > 1:
-            save_run_figures(runs, fig_dir, prefix=f"uncertainty_{c}", title=f"{RUN_LABELS[c]}, ±30 % on masses and inertias",
-                             groups=("tracking_errors", "attitude", "rotors_load", "inputs"), path3d=False)
+            for group in ("tracking_errors", "attitude", "rotors_load", "inputs"):
+                tasks.append({"runs": runs, "dir": fig_dir, "prefix": f"uncertainty_{c}", "group": group,
+                              "title": f"{RUN_LABELS[c]}, ±30 % on masses and inertias", "settled": False})
+    return tasks
+
+
+def render_figure(task: dict[str, Any]) -> list[str]:
+    """Worker: one figure of :func:`figure_tasks` from the saved time series; returns the PNG paths."""
+    from tiltrotor_drake.experiments.plotting import save_run_figures  # matplotlib: heavy, figures only
+
+    runs = {label: pd.read_parquet(path) for label, path in task["runs"].items()}
+    settled = settled_curve(next(iter(runs.values()))) if task["settled"] else None
+    path3d = task["group"] == "path3d"
+    paths = save_run_figures(runs, task["dir"], prefix=task["prefix"], title=task["title"], settled=settled,
+                             groups=() if path3d else (task["group"],), path3d=path3d)
+    return [str(p) for p in paths]
+
+
+def write_figures(out_dir: pathlib.Path, results: list[dict[str, Any]],
+                  pool: concurrent.futures.Executor | None = None) -> list[str]:
+    """Write every figure of :func:`figure_tasks`, on ``pool``'s workers when given (they run in parallel)."""
+    tasks = figure_tasks(out_dir, results)
+    done = pool.map(render_figure, tasks) if pool is not None else map(render_figure, tasks)
+    return [p for paths in done for p in paths]
 
 
 def cli_main(argv: list[str] | None = None) -> int:
@@ -725,15 +762,26 @@ def cli_main(argv: list[str] | None = None) -> int:
     out_dir = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix="tiltrotor_reproduce_"))
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    results = run_protocol(out_dir, jobs=args.jobs, duration=args.duration, overrides=overrides,
-                           progress=not args.no_progress, diagnostics=args.diagnostics)
-    floor = static_mse_floor(chapter5_scenario("lqr", 0.0, args.duration).disturbances.steps, args.duration)
-    mse, tv = tables(results)
-    mse.to_csv(out_dir / "mse.csv")
-    tv.to_csv(out_dir / "tv.csv")
-    claims = check_claims(results, mse, tv, floor)
-    if not args.no_figures:
-        write_figures(out_dir, results)
+    pool = worker_pool(args.jobs)  # the runs' workers also draw the figures
+    try:
+        results = run_protocol(out_dir, jobs=args.jobs, duration=args.duration, overrides=overrides,
+                               progress=not args.no_progress, diagnostics=args.diagnostics, pool=pool)
+        figures = None
+        if not args.no_figures:
+            tasks = figure_tasks(out_dir, results)
+            figures = [pool.submit(render_figure, t) for t in tasks] if pool is not None else None
+            if pool is None:
+                write_figures(out_dir, results)
+        floor = static_mse_floor(chapter5_scenario("lqr", 0.0, args.duration).disturbances.steps, args.duration)
+        mse, tv = tables(results)
+        mse.to_csv(out_dir / "mse.csv")
+        tv.to_csv(out_dir / "tv.csv")
+        claims = check_claims(results, mse, tv, floor)
+        for future in figures or []:
+            future.result()
+    finally:
+        if pool is not None:
+            pool.shutdown()
     wall = time.perf_counter() - t0
     report = write_report(out_dir, results, mse, tv, claims, wall, args.jobs,
                           protocol_context(overrides, args.duration), floor)
