@@ -99,7 +99,7 @@ def test_fused_step_equals_the_python_path_sample_by_sample(name, kind, kw, shor
     try:
         design = build_design(kind)
         base = IncrementalMpcSettings if kind is INC else NonIncrementalMpcSettings
-        qp = QpSolverSettings(try_unconstrained=shortcut)
+        qp = QpSolverSettings(try_unconstrained=shortcut, active_tol=1e-3)  # not the default: bound by bind_daqp
         fused = make_mpc(design, base(backend="daqp", qp=qp, **kw))
         other = make_mpc(design, base(backend="daqp", qp=qp, **kw))
         assert fused._fused is fused._hard  # the C path is in use

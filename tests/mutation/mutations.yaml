@@ -441,7 +441,13 @@
   why: the logged cost J of the kernel path drops the constant fᵀW_y f
 - id: fused-step-check-tolerance-unset
   file: tiltrotor_drake/control/fast_qp.py
-  original: '        self._tol[0], self._tol[1] = feasibility_tol, active_tol'
-  replacement: '        pass'
-  tests: [tests/test_speed_paths.py::test_fused_controller_update_equals_the_numpy_heading_path]
-  why: the controller kernel checks DAQP's answer with zero tolerance and throws good solutions to the soft QP
+  original: "        self._tol[0], self._tol[1] = feasibility_tol, active_tol\n        self.opts[_O_TRY_UNCONSTRAINED]"
+  replacement: "        pass\n        self.opts[_O_TRY_UNCONSTRAINED]"
+  tests: ["tests/test_daqp_c.py::test_fused_step_equals_the_python_path_sample_by_sample[NI frozen-every sample by DAQP]"]
+  why: the fused step checks DAQP's answer with zero tolerances, not the configured ones
+- id: lqr-sample-kernel-integral-frozen
+  file: tiltrotor_drake/control/fast_heading.py
+  original: '        out[4 + i] = xi[i] + sample_time * world[i]'
+  replacement: '        out[4 + i] = xi[i]'
+  tests: [tests/test_speed_paths.py::test_fused_lqr_update_equals_the_numpy_heading_path]
+  why: the LQR's one-call sample never integrates the position and heading errors

@@ -131,6 +131,36 @@ def finish(xi_heading, x_ref, predicted, psi_r):
     return xi, out, finite
 
 
+@njit(cache=True)
+def lqr_sample(x, ref, xi, g, gov, K, integrated, sample_time, out) -> bool:
+    """One LQR sample with a constant gain K (4 × 24): ``out`` = [u (4), ξ(k+1) (4), governor state (8)].
+
+    The same steps as the Python path of
+    :class:`~tiltrotor_drake.systems.controllers.LqrControllerSystem`: :func:`prepare` (the
+    governed error and ξ in the heading frame), u = u_r − K·x̃_a, ξ(k+1) = ξ(k) + t_s·R_z(ψ_r)·x̃
+    on ``integrated`` (the world-frame integrands); False when u is not finite (nothing written).
+    """
+    x_aug, _, _, d, psi_r = prepare(x, ref[0:20], xi, g, gov, np.empty((0, 20)), np.zeros((1, 3)))
+    u = np.empty(4)
+    for i in range(4):
+        s = 0.0
+        for j in range(24):
+            s += K[i, j] * x_aug[j]
+        u[i] = ref[20 + i] + (-s)
+        if not math.isfinite(u[i]):
+            return False
+    step = np.empty(4)
+    for i in range(4):
+        step[i] = x_aug[integrated[i]]
+    world = finish(step, np.empty((0, 20)), np.empty((0, 20)), psi_r)[0]
+    for i in range(4):
+        out[i] = u[i]
+        out[4 + i] = xi[i] + sample_time * world[i]
+    for i in range(8):
+        out[8 + i] = d[i]
+    return True
+
+
 def governor_vector(governor) -> np.ndarray:
     """The ``gov`` argument of :func:`prepare` for a :class:`~tiltrotor_drake.control.heading.ReferenceGovernor`."""
     phi = governor._phi

@@ -13,7 +13,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from tiltrotor_drake.control import fast_heading, heading
 from tiltrotor_drake.control.linearization import INTEGRATED_STATES
-from tiltrotor_drake.control.lqr import LqrController
+from tiltrotor_drake.control.lqr import GainSchedule, LqrController
 from tiltrotor_drake.model import dynamics
 from tiltrotor_drake.model.equilibrium import hover_equilibrium
 from tiltrotor_drake.systems.reference import REFERENCE_SIZE, split_reference
@@ -59,6 +59,9 @@ class LqrControllerSystem(LeafSystem):
     governor : :class:`~tiltrotor_drake.control.heading.ReferenceGovernor` (default: no bounds).
     """
 
+    #: Run the sample as one numba call when the gain is constant (the hover schedule); False: the Python path.
+    use_sample_kernel: bool = True
+
     def __init__(self, controller: LqrController | None = None,
                  governor: heading.ReferenceGovernor | None = None) -> None:
         super().__init__()
@@ -69,6 +72,11 @@ class LqrControllerSystem(LeafSystem):
             raise ValueError(f"controller must be an LqrController, got {type(self.controller).__name__}")
         self.sample_time = self.controller.settings.sample_time
         self._integrated = np.array(INTEGRATED_STATES)
+        # A constant gain (the hover schedule) lets the whole sample be one numba call.
+        self._constant_gain = None
+        if self.use_sample_kernel and self.controller.settings.schedule is GainSchedule.HOVER:
+            self._constant_gain = np.ascontiguousarray(self.controller.K_hover, dtype=float)
+        self._out = np.zeros(16)
         self._state = self.DeclareVectorInputPort(name="state", size=dynamics.NX)
         self._reference = self.DeclareVectorInputPort(name="reference", size=REFERENCE_SIZE)
         u0 = hover_equilibrium(self.controller.params).u
@@ -90,8 +98,19 @@ class LqrControllerSystem(LeafSystem):
 
     def _update(self, context, discrete_state) -> None:
         x = self._state.Eval(context)
-        x_r, u_r, acc = split_reference(self._reference.Eval(context))
+        ref = self._reference.Eval(context)
         xi = context.get_discrete_state(self._xi_index).get_value()
+        if self._constant_gain is not None:  # one numba call (control.fast_heading.lqr_sample); the path below is its reference
+            out = self._out
+            if not fast_heading.lqr_sample(x, ref, xi, context.get_discrete_state(self._governor_index).get_value(),
+                                           self._governor_vector, self._constant_gain, self._integrated,
+                                           self.sample_time, out):
+                raise RuntimeError(f"LqrControllerSystem: non-finite control at t = {context.get_time():.6g} s")
+            discrete_state.get_mutable_vector(self._xi_index).SetFromVector(out[4:8])
+            discrete_state.get_mutable_vector(self._u_index).SetFromVector(out[0:4])
+            discrete_state.get_mutable_vector(self._governor_index).SetFromVector(out[8:16])
+            return
+        x_r, u_r, acc = split_reference(ref)
         # The governed error and ξ in the heading frame of the governed reference, a_r rotated alike
         # (one fused kernel, control.fast_heading; the numpy reference is control.heading).
         x_aug, _, acc_h, governor, psi_r = fast_heading.prepare(
