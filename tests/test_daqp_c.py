@@ -28,7 +28,12 @@ from tiltrotor_drake.control.qp import DaqpQpSolver, QpSolverSettings
 
 from .test_speed_paths import CASES, INC, _args, _samples
 
-pytestmark = pytest.mark.skipif(not daqp_c.available(), reason="DAQP C path not available for this daqp release")
+
+
+def test_the_pinned_daqp_release_has_the_c_path():
+    """pyproject.toml pins daqp to a release in ABI_VERSIONS: the fast path must be on in CI."""
+    assert daqp_c.installed_version() in daqp_c.ABI_VERSIONS
+    assert daqp_c.available() and daqp_c.quadprog_address()
 
 
 @numba.njit(cache=False)
