@@ -74,9 +74,8 @@ def sample(ci, cf, wk, k, x, ref, memory, gov, states, accs, res, out) -> bool:
     u_prev = np.zeros(4)
     if opts[_O_INCREMENTAL] != 0:
         u_prev[:] = mem[4:8]
-    u_ref = np.empty((1, 4))
-    u_ref[0, :] = ref[20:24]
-    _step(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc, res)
+    u_ref = ref[20:24].copy()
+    _step(ci, cf, wk, x_error, u_prev, u_ref, x_ref.ravel(), acc.ravel(), res)
     qp = _seg(wk, ci, _B_out)  # the step's results (_R_*)
     by = qp[_R_BY]
     if not (by == 0.0 or (by == 1.0 and qp[_R_EXIT] == 1.0 and qp[_R_FEAS] == 1.0)):

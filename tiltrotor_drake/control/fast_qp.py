@@ -15,13 +15,22 @@ every bound and row (all multipliers zero satisfy the KKT conditions); then no s
 is called. :meth:`FastQp.check` is :func:`~tiltrotor_drake.control.qp.check_solution`
 on the buffers, and also writes the predicted states P·z + f.
 
-Layout: all constants in one float array ``cf``, all buffers in one float array ``wk``,
-sizes and offsets in one integer array ``ci`` (four arguments per call keep numba's
-argument unboxing cheap); :attr:`FastQp.views` are numpy views of the buffers.
+:meth:`FastQp.step` (with :meth:`FastQp.bind_daqp`) is the whole hard QP of a sample in
+one numba call: build, relaxation, shortcut, DAQP's C entry ``daqp_quadprog``
+(:mod:`.daqp_c`) warm-started from the last working set, check, and the sample's result
+vector [u; ũ(k); z; P·z + f]; :func:`daqp_step` and :func:`fused_result` turn it into
+the :class:`~tiltrotor_drake.control.qp.QpResult` that ``build`` + ``DaqpQpSolver.solve_fast``
+would give (the tests check they are equal).
+
+Layout: all constants in one float array ``cf``, all buffers (the DAQP result struct and
+working-set flags included) in one float array ``wk``, sizes, offsets, flags and DAQP's
+addresses in one integer array ``ci`` (few arguments per call keep numba's argument
+unboxing cheap); :attr:`FastQp.views` are numpy views of the buffers.
 
 With a fallback gain (``MpcSettings.box_relaxation = "fallback"``, the default), the build
-then relaxes the state rows to the fallback LQR's plan (:func:`fallback_plan`,
-:func:`relax_rows_to_plan`), in numpy, exactly as the reference path does.
+then relaxes the state rows to the fallback LQR's plan (:func:`_relax_to_fallback`, the
+numba twin of :func:`fallback_plan` + :func:`relax_rows_to_plan`, which the reference
+path uses).
 """
 
 from __future__ import annotations
@@ -89,7 +98,11 @@ def _seg(arr, ci, k):
 
 
 @numba.njit(cache=True, fastmath=_FM)
-def _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc):  # noqa: C901 — one kernel on purpose
+def _build(ci, cf, wk, x_error, u_prev, u_ref_flat, x_ref_flat, acc_flat):  # noqa: C901 — one kernel on purpose
+    # the references arrive flat (a held value is one row): rows of 4, 20 and 3
+    u_ref = u_ref_flat.reshape((u_ref_flat.size // 4, 4))
+    x_ref = x_ref_flat.reshape((x_ref_flat.size // 20, 20))
+    acc = acc_flat.reshape((acc_flat.size // 3, 3))
     n, m, N, M, nz = ci[_H_N], 4, ci[_H_HN], ci[_H_M], ci[_H_NZ]
     nc, T, tv, mode = ci[_H_NC], ci[_H_T], ci[_H_TV], ci[_H_MODE]
     wdiag, nnz, ni, nrows, nA, nx = ci[_H_WDIAG], ci[_H_NNZ], ci[_H_NI], ci[_H_NROWS], ci[_H_NA], ci[_H_NX]
@@ -537,14 +550,14 @@ def _step(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc, res):
     feas_tol, active_tol = tol[0], tol[1]
     incremental = opts[_O_INCREMENTAL] != 0
     out[_R_C] = _build(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc)
-    out[_R_RELAXED] = _relax(ci, cf, wk, x_error, u_prev, u_ref[0], incremental) if opts[_O_RELAX] else 0
+    out[_R_RELAXED] = _relax(ci, cf, wk, x_error, u_prev, u_ref[0:4], incremental) if opts[_O_RELAX] else 0
     if opts[_O_TRY_UNCONSTRAINED]:
         ok, objective, n_active, violation = _unconstrained(ci, wk, feas_tol, active_tol)
         if ok:
             opts[_O_WARM_VALID] = 0
             out[_R_BY], out[_R_EXIT], out[_R_ITER], out[_R_ACTIVE] = 0.0, 1.0, 0.0, n_active
             out[_R_VIOL], out[_R_OBJ], out[_R_FEAS] = violation, objective, 1.0
-            _write_result(ci, wk, _seg(wk, ci, _B_z), u_prev, u_ref[0], incremental, res)
+            _write_result(ci, wk, _seg(wk, ci, _B_z), u_prev, u_ref[0:4], incremental, res)
             return
     if not opts[_O_HAS_DAQP]:
         out[_R_BY] = 2.0
@@ -580,7 +593,7 @@ def _step(ci, cf, wk, x_error, u_prev, u_ref, x_ref, acc, res):
     violation, n_active, feasible = _check(ci, wk, zd, feas_tol, active_tol)
     out[_R_BY], out[_R_EXIT], out[_R_ITER], out[_R_ACTIVE] = 1.0, exitflag, iterations, n_active
     out[_R_VIOL], out[_R_OBJ], out[_R_FEAS] = violation, dres[daqp_c.RESULT_FVAL], 1.0 if feasible else 0.0
-    _write_result(ci, wk, zd, u_prev, u_ref[0], incremental, res)
+    _write_result(ci, wk, zd, u_prev, u_ref[0:4], incremental, res)
 
 
 class FastQp:
@@ -692,11 +705,12 @@ class FastQp:
         float arrays: x̃(k) (24), ũ(k−1) (4) or None, u_r (4) or (M, 4), x_r (20) or (N, 20),
         a_r (3) or (N, 3); a held (1-D) value applies to every sample of the horizon.
         """
-        # Held (1-D) references as one-row 2-D views: one compiled signature for every caller.
+        # The references flat (ravel of C-contiguous arrays is a view): one compiled signature for every caller.
         u_prev = self._zero if u_prev is None else u_prev
-        u_ref = u_ref.reshape(-1, 4)
-        c = _build(self.ci, self.cf, self.wk, x_error, u_prev, u_ref, x_ref.reshape(-1, 20), acceleration.reshape(-1, 3))
-        self.relaxed_rows = _relax(self.ci, self.cf, self.wk, x_error, u_prev, u_ref[0], self._incremental) \
+        u_ref = u_ref if u_ref.ndim == 1 else u_ref.ravel()
+        c = _build(self.ci, self.cf, self.wk, x_error, u_prev, u_ref, x_ref if x_ref.ndim == 1 else x_ref.ravel(),
+                   acceleration if acceleration.ndim == 1 else acceleration.ravel())
+        self.relaxed_rows = _relax(self.ci, self.cf, self.wk, x_error, u_prev, u_ref[0:4], self._incremental) \
             if self.opts[_O_RELAX] else 0
         return c
 
@@ -733,8 +747,9 @@ class FastQp:
         u_prev = self._zero if u_prev is None else u_prev
         if feasibility_tol is not None:  # else the tolerances bound by bind_daqp
             self._tol[0], self._tol[1] = feasibility_tol, active_tol
-        _step(self.ci, self.cf, self.wk, x_error, u_prev, u_ref.reshape(-1, 4), x_ref.reshape(-1, 20),
-              acceleration.reshape(-1, 3), result)
+        _step(self.ci, self.cf, self.wk, x_error, u_prev, u_ref if u_ref.ndim == 1 else u_ref.ravel(),
+              x_ref if x_ref.ndim == 1 else x_ref.ravel(), acceleration if acceleration.ndim == 1 else acceleration.ravel(),
+              result)
         values = self.out.tolist()
         self.relaxed_rows = int(values[_R_RELAXED])
         return values

@@ -792,17 +792,18 @@ class _SsMpc:
 
     # ------------------------------------------------------------------ one sample
     def _fast_inputs(self, x_error, u_ref, x_ref, acceleration, u_error_prev):
-        """The sample's vectors as float arrays, shapes checked like :meth:`qp_data` (no copies)."""
-        x_error = np.asarray(x_error, dtype=float)
+        """The sample's vectors as C-contiguous float arrays (copies only when they are not), shapes checked
+        like :meth:`qp_data` (the kernels then see one array layout: one compiled signature)."""
+        x_error = np.ascontiguousarray(x_error, dtype=float)
         if x_error.shape != (N_ERROR,):
             raise ValueError(f"x_error must have {N_ERROR} entries, got shape {x_error.shape}")
-        u_ref = np.asarray(u_ref, dtype=float)
+        u_ref = np.ascontiguousarray(u_ref, dtype=float)
         if u_ref.shape != (self.m,) and u_ref.shape != (self.M, self.m):
             u_ref = _stack(u_ref, self.M, self.m, "u_ref")
-        x_ref = np.asarray(x_ref, dtype=float)
+        x_ref = np.ascontiguousarray(x_ref, dtype=float)
         if x_ref.shape != (N_PHYSICAL,) and x_ref.shape != (self.N, N_PHYSICAL):
             x_ref = _stack(x_ref, self.N, N_PHYSICAL, "x_ref")
-        acc = np.asarray(acceleration, dtype=float)
+        acc = np.ascontiguousarray(acceleration, dtype=float)
         if acc.shape != (3,) and acc.shape != (self.N, 3):
             if self._time_varying:
                 _stack(acc, self.N, 3, "acceleration")
@@ -986,7 +987,7 @@ class IncrementalMpc(_SsMpc):
         Shapes as in :meth:`qp_data`; the returned ``u`` = u_r(k) + ũ(k) (4.16) [N, N·m]
         is the input to apply, ``u_error`` the ũ(k) to pass as ``u_error_prev`` next time.
         """
-        return self._solve(x_error, u_ref, x_ref, acceleration, np.asarray(u_error_prev, dtype=float), plan)
+        return self._solve(x_error, u_ref, x_ref, acceleration, np.ascontiguousarray(u_error_prev, dtype=float), plan)
 
 
 Mpc = IncrementalMpc | NonIncrementalMpc

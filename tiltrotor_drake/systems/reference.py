@@ -1,15 +1,8 @@
 """The reference source: x_sr (2.60), u_r (2.61) and the reference acceleration along a trajectory.
 
-Layout of the concatenated ``reference`` output (what every controller's ``reference``
-input expects), :data:`REFERENCE_SIZE` = 27 entries:
-
-===========  =======  ==========================================================
-slice        size     content
-===========  =======  ==========================================================
-0:20         20       reference state x_sr (2.60), order of (2.53) [m, rad, m/s, rad/s]
-20:24        4        reference input u_r (2.61) (f_r, f_l [N], τ_r, τ_l [N·m])
-24:27        3        reference acceleration (ẍ_r, ÿ_r, z̈_r) [m/s²]
-===========  =======  ==========================================================
+The concatenated ``reference`` output (what every controller's ``reference`` input
+expects) has :data:`REFERENCE_SIZE` = 27 entries, x_sr (20), u_r (4), a_r (3); the table of
+its layout is in :mod:`tiltrotor_drake.model.reference_grid`, which defines the slices.
 
 Use :data:`REFERENCE_STATE`, :data:`REFERENCE_INPUT`, :data:`REFERENCE_ACCELERATION` (slices,
 defined in :mod:`tiltrotor_drake.model.reference_grid`) or :func:`split_reference` rather than
