@@ -46,3 +46,16 @@ def test_kernel_and_python_path_log_the_same_closed_loop(monkeypatch, name, rela
         if column == "solve_time_s":
             continue
         np.testing.assert_allclose(fused[column], python[column], rtol=0, atol=1e-9, err_msg=column)
+
+
+def test_an_uncached_sample_kernel_is_announced_once(monkeypatch, capsys):
+    from tiltrotor_drake.control import fast_mpc
+    from tiltrotor_drake.model import kernel
+
+    monkeypatch.setattr(fast_mpc, "_announced", False)
+    monkeypatch.setattr(kernel, "_is_cached", lambda dispatcher: False)
+    assert fast_mpc.announce_compile() and not fast_mpc.announce_compile()
+    assert capsys.readouterr().err.count(fast_mpc.COMPILE_MESSAGE) == 1
+    monkeypatch.setattr(fast_mpc, "_announced", False)
+    monkeypatch.setattr(kernel, "_is_cached", lambda dispatcher: True)
+    assert not fast_mpc.announce_compile()

@@ -17,6 +17,8 @@ the two sample by sample.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
@@ -119,6 +121,23 @@ def sample(ci, cf, wk, k, x, ref, memory, gov, states, accs, res, out) -> bool:
     return True
 
 
+#: Said once on stderr when the MPC kernels have no on-disk cache yet (no silent wait on a fresh install).
+COMPILE_MESSAGE = "tiltrotor_drake: compiling the MPC kernels once (the first sample waits for it, ~20 s); cached afterwards"
+_announced = False
+
+
+def announce_compile() -> bool:
+    """Print :data:`COMPILE_MESSAGE` once per process when the controller sample kernel is not cached; True if printed."""
+    global _announced
+    from tiltrotor_drake.model.kernel import _is_cached
+
+    if _announced or _is_cached(sample):
+        return False
+    _announced = True
+    print(COMPILE_MESSAGE, file=sys.stderr, flush=True)
+    return True
+
+
 class SampleKernel:
     """Constants and output of :func:`sample` for one MPC (``mpc``: an I- or NI-SSMPC whose hard QP is fused).
 
@@ -127,6 +146,7 @@ class SampleKernel:
     """
 
     def __init__(self, mpc, n_memory: int, backend_code: int, optimal_code: int, level_code: int) -> None:
+        announce_compile()
         A0 = mpc.design.A_basis[0]
         B24 = mpc.design.B[:24] if mpc.n == 24 else A0[:24, 24:]
         k = np.zeros(_K_SIZE)
