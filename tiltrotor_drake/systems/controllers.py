@@ -106,9 +106,9 @@ class LqrControllerSystem(LeafSystem):
                                            self._governor_vector, self._constant_gain, self._integrated,
                                            self.sample_time, out):
                 raise RuntimeError(f"LqrControllerSystem: non-finite control at t = {context.get_time():.6g} s")
-            discrete_state.get_mutable_vector(self._xi_index).SetFromVector(out[4:8])
-            discrete_state.get_mutable_vector(self._u_index).SetFromVector(out[0:4])
-            discrete_state.get_mutable_vector(self._governor_index).SetFromVector(out[8:16])
+            discrete_state.set_value(self._xi_index, out[4:8])  # one pybind call per group
+            discrete_state.set_value(self._u_index, out[0:4])
+            discrete_state.set_value(self._governor_index, out[8:16])
             return
         x_r, u_r, acc = split_reference(ref)
         # The governed error and ξ in the heading frame of the governed reference, a_r rotated alike

@@ -247,10 +247,10 @@ class MpcController(LeafSystem):
             t0 = time.perf_counter()
             if kernel(x, ref, memory, self._governor_vector, x_ref_world, acc.reshape(-1, 3)):
                 kernel.log[0] = time.perf_counter() - t0
-                discrete_state.get_mutable_vector(self._u_index).SetFromVector(kernel.result[0:4])
-                discrete_state.get_mutable_vector(self._memory_index).SetFromVector(kernel.memory)
-                discrete_state.get_mutable_vector(self._log_index).SetFromVector(kernel.log)
-                discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(kernel.positions)
+                discrete_state.set_value(self._u_index, kernel.result[0:4])  # one pybind call per group
+                discrete_state.set_value(self._memory_index, kernel.memory)
+                discrete_state.set_value(self._log_index, kernel.log)
+                discrete_state.set_value(self._prediction_index, kernel.positions)
                 return
             # the hard QP failed: the Python path from the same hard result (soft QP, shifted plan, LQR)
             failed = fast_mpc.hard_result(self.mpc._fast, kernel.result.copy(), time.perf_counter() - t0)

@@ -138,7 +138,7 @@ def TiltrotorPlant_(T):
                     )
             else:
                 xdot = dynamics.state_derivative(x, u, self.params, f_ext)
-            derivatives.get_mutable_vector().SetFromVector(xdot)
+            derivatives.SetFromVector(xdot)  # one pybind call (get_mutable_vector() first costs another)
 
         def _raise_if_nonfinite(self, time, x, u, f_ext):
             for name, value in (("state", x), ("control input", u), ("disturbance input", f_ext)):
