@@ -75,6 +75,8 @@ class MpcController(LeafSystem):
         Per-sample log in the order of :data:`~tiltrotor_drake.control.mpc.LOG_FIELDS`
         (solve time [s], backend code, QP status, iterations, active constraints,
         fallback level, cost, soft-QP status, predicted violation), held between samples.
+        The solve time is the MPC step's (``mpc.solve``) on the Python path and the whole
+        one-call sample's (heading frame, QP, memory) when the sample kernel ran.
     mpc_prediction : 3·N
         Predicted positions x_r(k+i) + x̃(k+i) of the applied plan, i = 1…N, as
         [x, y, z] per sample [m] (the reference positions on fallback levels 2–3).
