@@ -147,13 +147,12 @@ class SampleKernel:
 
     def __init__(self, mpc, n_memory: int, backend_code: int, optimal_code: int, level_code: int) -> None:
         announce_compile()
-        A0 = mpc.design.A_basis[0]
-        B24 = mpc.design.B[:24] if mpc.n == 24 else A0[:24, 24:]
+        A, B, lo, hi = mpc.integral_rows()
         k = np.zeros(_K_SIZE)
-        k[_K_A:_K_B] = A0[20:24, :24].reshape(-1)
-        k[_K_B:_K_LO] = np.asarray(B24[20:24], dtype=float).reshape(-1)
-        k[_K_LO:_K_HI] = mpc._x_lo[20:24]
-        k[_K_HI:_K_CLAMP] = mpc._x_hi[20:24]
+        k[_K_A:_K_B] = A.reshape(-1)
+        k[_K_B:_K_LO] = B.reshape(-1)
+        k[_K_LO:_K_HI] = lo
+        k[_K_HI:_K_CLAMP] = hi
         k[_K_CLAMP] = 1.0 if mpc._clamp_integral else 0.0
         k[_K_BACKEND], k[_K_OPTIMAL], k[_K_LEVEL] = backend_code, optimal_code, level_code
         self.k = k

@@ -734,19 +734,17 @@ class FastQp:
         self.opts[_O_HAS_DAQP] = 1
         return True
 
-    def step(self, x_error, u_prev, u_ref, x_ref, acceleration, feasibility_tol: float | None, active_tol: float | None,
-             result: NDArray[np.float64]) -> list[float]:
+    def step(self, x_error, u_prev, u_ref, x_ref, acceleration, result: NDArray[np.float64]) -> list[float]:
         """Build, relax and solve the hard QP in one numba call; returns ``out`` (the ``_R_*`` entries) as floats.
 
         The shortcut (:meth:`solve_unconstrained`, when enabled) leaves z in :attr:`z`; DAQP
         (when bound, :meth:`bind_daqp`) leaves it in ``views["zd"]``; ``out[_R_BY]`` says which
         (0, 1; 2: neither ran, the caller solves the QP in :attr:`data` itself). The predicted
         states P·z + f are in :attr:`pred`. When a solver ran, ``result`` (length
-        :attr:`result_size`) receives [u_r(k) + ũ(k); ũ(k); z; P·z + f].
+        :attr:`result_size`) receives [u_r(k) + ũ(k); ũ(k); z; P·z + f]. The iteration limit,
+        warm start, shortcut and check tolerances are those given to :meth:`bind_daqp`.
         """
         u_prev = self._zero if u_prev is None else u_prev
-        if feasibility_tol is not None:  # else the tolerances bound by bind_daqp
-            self._tol[0], self._tol[1] = feasibility_tol, active_tol
         _step(self.ci, self.cf, self.wk, x_error, u_prev, u_ref if u_ref.ndim == 1 else u_ref.ravel(),
               x_ref if x_ref.ndim == 1 else x_ref.ravel(), acceleration if acceleration.ndim == 1 else acceleration.ravel(),
               result)
@@ -775,7 +773,7 @@ def daqp_step(fast: FastQp, x_error, u_prev, u_ref, x_ref, acceleration) -> tupl
     """
     result = np.empty(fast.result_size)
     t0 = time.perf_counter()
-    values = fast.step(x_error, u_prev, u_ref, x_ref, acceleration, None, None, result)
+    values = fast.step(x_error, u_prev, u_ref, x_ref, acceleration, result)
     hard, c = fused_result(fast, values, result, time.perf_counter() - t0)
     return hard, c, result
 

@@ -770,6 +770,18 @@ class _SsMpc:
         G = np.column_stack([self.cost_terms(P, free_response(A, e, self.N))[1] for e in np.eye(self.n)])
         return -np.linalg.solve(H, G)[: self.m]
 
+    def integral_rows(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """(A (4, 24), B (4, 4), lower, upper): the integral rows of A_z(0) and B_z and the integral box, sliced once
+        (used by :meth:`next_integral` and the controller sample kernel, :mod:`.fast_mpc`)."""
+        rows = getattr(self, "_integral_rows", None)
+        if rows is None:
+            A0 = self.design.A_basis[0]
+            B24 = self.design.B[:N_ERROR] if self.n == N_ERROR else A0[:N_ERROR, N_ERROR:]
+            r = slice(N_PHYSICAL, N_ERROR)
+            rows = self._integral_rows = (np.ascontiguousarray(A0[r, :N_ERROR]), np.ascontiguousarray(B24[r]),
+                                          self._x_lo[N_PHYSICAL:].copy(), self._x_hi[N_PHYSICAL:].copy())
+        return rows
+
     def next_integral(self, x_error: ArrayLike, u_error: ArrayLike) -> NDArray[np.float64]:
         """ξ(k+1) (4) from the integral rows of the sampled model: ξ(k+1) = [A_z x̃(k) + B_z ũ(k)]_{20:24}.
 
@@ -777,14 +789,7 @@ class _SsMpc:
         is x̃(k) (24) including ξ(k), ``u_error`` the applied ũ(k) (4). With
         ``IntegralLimit.ANTI_WINDUP`` the result is clipped to the integral-state bounds.
         """
-        rows = getattr(self, "_integral_rows", None)
-        if rows is None:  # the integral rows of A_z(0) and B_z, sliced once
-            A0 = self.design.A_basis[0]
-            B24 = self.design.B[:N_ERROR] if self.n == N_ERROR else A0[:N_ERROR, N_ERROR:]
-            r = slice(N_PHYSICAL, N_ERROR)
-            rows = self._integral_rows = (np.ascontiguousarray(A0[r, :N_ERROR]), np.ascontiguousarray(B24[r]),
-                                          self._x_lo[N_PHYSICAL:].copy(), self._x_hi[N_PHYSICAL:].copy())
-        A, B, lo, hi = rows
+        A, B, lo, hi = self.integral_rows()
         xi = A @ np.asarray(x_error, dtype=float) + B @ np.asarray(u_error, dtype=float)
         if self._clamp_integral:
             np.minimum(np.maximum(xi, lo, out=xi), hi, out=xi)
