@@ -172,6 +172,42 @@ def test_governor_does_not_touch_the_chapter_5_run():
     pd.testing.assert_frame_equal(on.frame[cols], off.frame[cols], check_exact=True)
 
 
+def test_the_envelope_lqr_is_the_mpcs_fallback_law():
+    """The LQR column of the envelope flies the MPC designs' fallback gain (ũ = −K·x̃), bit for bit."""
+    from tiltrotor_drake.control.design import NominalDesign
+    from tiltrotor_drake.control.lqr import LqrController
+    from tiltrotor_drake.control.mpc import ControllerKind
+    from tiltrotor_drake.systems.closed_loop import MakeController, MakeNominalDesign
+
+    scenario = scenario_from_dict(dict(envelope.envelope_cases(0.1)[0]["scenario"], controller={"kind": "lqr"}))
+    design = MakeNominalDesign(scenario)
+    assert isinstance(design, NominalDesign)
+    flown = MakeController(scenario, scenario.trajectory.build(), design).controller
+    assert isinstance(flown, LqrController)
+    for kind in ControllerKind:
+        np.testing.assert_array_equal(flown.K_hover, design.mpc_design(kind).lqr_gain)
+
+
+@pytest.mark.slow
+def test_an_ni_ssmpc_whose_law_is_the_lqr_flies_the_lqr_case_identically():
+    """NI-SSMPC with L = the Riccati solution, M = N and no state box is the LQR while no input bound
+    binds: on an envelope case (1 N x step at ψ_r = 3 rad) its run equals the LQR's, so the MPC wrapper
+    (heading frame, integral, governor, memory) adds nothing of its own to the envelope's MPC-vs-LQR gaps."""
+    case = envelope.envelope_cases(0.3)[3]
+    runs = {}
+    for label, controller in (("lqr", {"kind": "lqr"}),
+                              ("ni", {"kind": "ni_ssmpc", "qp_solver": "daqp", "terminal_cost": "riccati",
+                                      "control_horizon": 5, "state_constraints": False})):
+        r = run_scenario(scenario_from_dict(dict(case["scenario"], controller=controller)))
+        assert r.status == "ok", r.reason
+        runs[label] = r
+    cols = ["x", "y", "z", "psi"] + list(INPUT_NAMES)
+    a, b = runs["lqr"].frame[cols].to_numpy(), runs["ni"].frame[cols].to_numpy()
+    assert np.abs(a[:, 4:] - runs["lqr"].frame[[f"{u}_ref" for u in INPUT_NAMES]].to_numpy()).max() > 0.05  # it moves
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-6)
+    assert runs["ni"].metrics["position_rmse_m"] == pytest.approx(runs["lqr"].metrics["position_rmse_m"], rel=1e-6)
+
+
 # ----------------------------------------------------------------------------- the envelope grid
 def test_envelope_grid_has_every_dimension_and_validates():
     cases = envelope.envelope_cases()
@@ -208,6 +244,30 @@ def test_success_matrix_marks_divergence_tracking_and_final_error():
     assert "| b | ✗ 0.900 / 0.200 | – | – |" in text
 
 
+def _row(case_id, sample, controller, status, rmse):
+    return {"case_id": f"{case_id}_{controller}", "sample": sample, "controller": controller, "status": status,
+            "reason": "", "in:case": case_id, "in:group": "g", "in:rmse_limit": math.nan,
+            "m:position_rmse_m": rmse, "m:final_position_error_m": 0.001, "m:max_load_swing_rad": 0.1}
+
+
+def test_the_report_lists_the_cases_where_an_mpc_is_above_the_lqr():
+    """An MPC above the LQR (its fallback law) is listed with the ratio; equal, below, or a case the LQR
+    did not complete is not; the counts are over the MPC's completed cases."""
+    frame = pd.DataFrame([
+        _row("a", 0, "lqr", "ok", 0.05), _row("a", 0, "i_ssmpc", "ok", 0.06), _row("a", 0, "ni_ssmpc", "ok", 0.04),
+        _row("b", 1, "lqr", "diverged", 9.0), _row("b", 1, "i_ssmpc", "ok", 0.9), _row("b", 1, "ni_ssmpc", "ok", 0.8),
+        _row("c", 2, "lqr", "ok", 0.1), _row("c", 2, "i_ssmpc", "ok", 0.1), _row("c", 2, "ni_ssmpc", "diverged", 5.0),
+    ])
+    table = envelope.summarize(frame)
+    above = envelope.above_lqr(table)
+    assert list(zip(above.case, above.controller)) == [("a", "i_ssmpc")]
+    assert above.ratio.iloc[0] == pytest.approx(0.06 / 0.05, rel=1e-12)
+    text = envelope.above_lqr_text(table)
+    assert "I-SSMPC: 1 of 3 completed cases; largest excess 10.00 mm (a), largest ratio 1.200." in text
+    assert "NI-SSMPC: 0 of 2 completed cases." in text
+    assert "| a | I-SSMPC | 0.06000 | 0.05000 | 1.200 |" in text
+
+
 @pytest.mark.slow
 def test_envelope_command_runs_the_grid_on_dask(tmp_path):
     from tiltrotor_drake.cli import main
@@ -217,5 +277,6 @@ def test_envelope_command_runs_the_grid_on_dask(tmp_path):
     table = pd.read_csv(tmp_path / "envelope.csv")
     assert len(table) == 63 and set(table.controller) == set(CONTROLLERS)
     assert {"status", "reason", "position_rmse_m", "final_error_m", "max_load_swing_rad"} <= set(table.columns)
-    assert "| case | LQR | I-SSMPC | NI-SSMPC |" in (tmp_path / "envelope.md").read_text()
+    report = (tmp_path / "envelope.md").read_text()
+    assert "| case | LQR | I-SSMPC | NI-SSMPC |" in report and "above the LQR's (its own fallback law)" in report
     assert len(list((tmp_path / "cases").glob("*.parquet"))) == 63  # the sweep's resumable rows

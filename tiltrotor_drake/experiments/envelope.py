@@ -12,7 +12,8 @@ through the sweep machinery (:func:`tiltrotor_drake.experiments.sweep.run_cases`
   t = 0 on the −30 % plant (the load swings outside the ±30° box).
 
 ``envelope.csv`` has one row per case and controller (status, reason, position RMSE,
-final error, max load swing, whether it succeeded); ``envelope.md`` the success matrix.
+final error, max load swing, whether it succeeded); ``envelope.md`` the success matrix and the
+cases where an MPC's RMSE is above the LQR's, which flies the MPCs' fallback law (:func:`above_lqr`).
 A case succeeds when the run completes, ends within :data:`FINAL_ERROR_M` of the
 reference and, when it starts on the reference, tracks it with a position RMSE below its
 limit (:data:`RMSE_M`; :data:`STEP_RMSE_M` for the hovers with a step disturbance).
@@ -169,14 +170,59 @@ def success_matrix(table: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def above_lqr(table: pd.DataFrame) -> pd.DataFrame:
+    """The completed cases where an MPC's position RMSE is above the LQR's: one row per case and MPC
+    (``case``, ``controller``, ``position_rmse_m``, ``lqr_rmse_m``, ``ratio``), in grid order.
+
+    The LQR column flies the MPCs' own fallback law ũ = −K·x̃ (the same Riccati gain as
+    ``MpcDesign.lqr_gain``), so these are the cases where an MPC is worse than its fallback. Measured
+    cause on the default grid (notes/envgap_report.md): the I-SSMPC's N = 5, M = 1 horizon with the LMI's
+    terminal weight (L ⪰ the Riccati solution, up to 31× along some directions), not its constraints.
+    """
+    rows = []
+    ok = table[table.status == "ok"]
+    for _, group in ok.sort_values("sample").groupby("sample", sort=True):
+        lqr = group[group.controller == "lqr"]
+        if not len(lqr):
+            continue
+        base = float(lqr.iloc[0]["position_rmse_m"])
+        for _, r in group[group.controller != "lqr"].iterrows():
+            if r["position_rmse_m"] > base:
+                rows.append({"case": r["case"], "controller": r["controller"], "position_rmse_m": r["position_rmse_m"],
+                             "lqr_rmse_m": base, "ratio": r["position_rmse_m"] / base})
+    return pd.DataFrame(rows, columns=["case", "controller", "position_rmse_m", "lqr_rmse_m", "ratio"])
+
+
+def above_lqr_text(table: pd.DataFrame) -> str:
+    """The Markdown section of :func:`above_lqr` (one line per controller with no such case)."""
+    above = above_lqr(table)
+    lines = ["## Where an MPC's position RMSE is above the LQR's (its own fallback law)", ""]
+    for c in CONTROLLERS:
+        if c == "lqr" or not (table.controller == c).any():
+            continue
+        rows = above[above.controller == c]
+        n = int(((table.controller == c) & (table.status == "ok")).sum())
+        worst = rows.loc[(rows.position_rmse_m - rows.lqr_rmse_m).idxmax()] if len(rows) else None
+        lines.append(f"{LABELS[c]}: {len(rows)} of {n} completed cases" + (
+            f"; largest excess {1e3 * (worst.position_rmse_m - worst.lqr_rmse_m):.2f} mm ({worst.case}), "
+            f"largest ratio {rows.ratio.max():.3f}." if worst is not None else "."))
+    if len(above):
+        lines += ["", "| case | controller | RMSE [m] | LQR RMSE [m] | ratio |", "|---|---|---|---|---|"]
+        lines += [f"| {r.case} | {LABELS[r.controller]} | {r.position_rmse_m:.5f} | {r.lqr_rmse_m:.5f} | {r.ratio:.3f} |"
+                  for r in above.itertuples()]
+    return "\n".join(lines)
+
+
 def write_report(table: pd.DataFrame, out_dir: pathlib.Path, note: str = "") -> pathlib.Path:
-    """envelope.md: the success matrix and the success count per controller."""
+    """envelope.md: the success matrix, the success count per controller and the cases where an MPC's
+    RMSE is above the LQR's (:func:`above_lqr`)."""
     counts = ", ".join(f"{LABELS[c]} {int(table[table.controller == c].success.sum())}/{int((table.controller == c).sum())}"
                        for c in CONTROLLERS if (table.controller == c).any())
     text = ["# Flight envelope", "", note, "",
             f"Cells: ✓/✗ position RMSE [m] / final error [m]. Success: the run completes, ends within "
             f"{FINAL_ERROR_M} m of the reference and, when it starts on the reference, its position RMSE "
-            f"is below {RMSE_M} m ({STEP_RMSE_M} m with the 1 N step).", "", success_matrix(table), "", f"Successes: {counts}."]
+            f"is below {RMSE_M} m ({STEP_RMSE_M} m with the 1 N step).", "", success_matrix(table), "", f"Successes: {counts}.",
+            "", above_lqr_text(table)]
     path = out_dir / "envelope.md"
     path.write_text("\n".join(text) + "\n")
     return path
