@@ -78,6 +78,18 @@ def design_numbers() -> dict:
         ev = np.linalg.eigvals(np.linalg.solve(S, L)).real
         out[f"{name}: ||L_LMI - P_DARE||_F/||P_DARE||_F"] = float(np.linalg.norm(L - S) / np.linalg.norm(S))
         out[f"{name}: eig(P_DARE^-1 L_LMI) min..max"] = [float(ev.min()), float(ev.max())]
+    # The terminal weight's certificate over the acceleration box (3.45): max eig of
+    # (A_i + B K_t)ᵀ L (A_i + B K_t) − L + Q + K_tᵀ R K_t over the 8 vertices (≤ 0: a decrease at every vertex).
+    from tiltrotor_drake.control.linearization import box_vertices
+
+    Q28 = d.weights.state_weight(ModelKind.INCREMENTAL)
+    for name, L, Kt in (("LMI L", inc.terminal_weight, inc.terminal_gain), ("DARE P", S28, -K28)):
+        worst = -np.inf
+        for a in box_vertices():
+            A, B = d.error_model.model(a, ModelKind.INCREMENTAL)
+            Acl = A + B @ Kt
+            worst = max(worst, float(np.linalg.eigvalsh(Acl.T @ L @ Acl - L + Q28 + Kt.T @ R @ Kt).max()))
+        out[f"I: {name}, max eig of the decrease condition over the 8 vertices"] = worst
     gains = {}
     for label, design, cls, m, terminal in (
         ("NI (LMI, N5 M2)", non, NonIncrementalMpcSettings, 2, None),
@@ -204,7 +216,7 @@ def fly(case_ids: list[int], info: dict, variants: dict[str, dict] = VARIANTS) -
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser()
-    p.add_argument("--cases", default="all", help="comma-separated envelope case indices, or 'all'")
+    p.add_argument("--cases", default="all", help="comma-separated envelope case indices, 'all' or 'none'")
     p.add_argument("--variants", default="all", help="comma-separated variant labels, or 'all'")
     p.add_argument("--out", default="/tmp/envgap")
     args = p.parse_args(argv)
@@ -218,6 +230,8 @@ def main(argv=None) -> int:
     print(lin.round(6).to_string(index=False))
     lin.to_csv(out / "linear_step.csv", index=False)
     (out / "design.json").write_text(json.dumps(info["numbers"], indent=1))
+    if args.cases == "none":
+        return 0
     ids = list(range(21)) if args.cases == "all" else [int(c) for c in args.cases.split(",")]
     variants = VARIANTS if args.variants == "all" else {k: VARIANTS[k] for k in args.variants.split(",")}
     flown = fly(ids, info, variants)
