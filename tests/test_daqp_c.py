@@ -29,7 +29,6 @@ from tiltrotor_drake.control.qp import DaqpQpSolver, QpSolverSettings
 from .test_speed_paths import CASES, INC, _args, _samples
 
 
-
 def test_the_pinned_daqp_release_has_the_c_path():
     """pyproject.toml pins daqp to a release in ABI_VERSIONS: the fast path must be on in CI."""
     assert daqp_c.installed_version() in daqp_c.ABI_VERSIONS

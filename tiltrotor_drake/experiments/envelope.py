@@ -176,7 +176,7 @@ def above_lqr(table: pd.DataFrame) -> pd.DataFrame:
 
     The LQR column flies the MPCs' own fallback law ũ = −K·x̃ (the same Riccati gain as
     ``MpcDesign.lqr_gain``), so these are the cases where an MPC is worse than its fallback. Measured
-    cause on the default grid (notes/envgap_report.md): the I-SSMPC's N = 5, M = 1 horizon with the LMI's
+    cause on the default grid (docs/envelope_gap/README.md): the I-SSMPC's N = 5, M = 1 horizon with the LMI's
     terminal weight (L ⪰ the Riccati solution, up to 33× along some directions), not its constraints.
     """
     rows = []

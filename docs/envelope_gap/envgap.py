@@ -1,4 +1,4 @@
-"""Why the I-SSMPC's position RMSE is above the LQR's on 9 of the 21 envelope cases (notes/envgap_report.md).
+"""Why the I-SSMPC's position RMSE is above the LQR's on 10 of the 21 envelope cases (docs/envelope_gap/README.md).
 
 Three parts, every number computed here:
 
@@ -16,7 +16,7 @@ x̃ is the error to the true reference (not the governed one) in the reference's
 ξ = Σ t_s·(p − p_r, ψ − ψ_r) in the world frame rotated into it; ũ = u (applied, after the saturation)
 − u_r; Δũ(k) = ũ(k) − ũ(k−1), ũ(−1) = 0. Same definition for every controller.
 
-Usage: PYTHONPATH=. python notes_scripts/envgap.py [--cases 0,3,...] [--out DIR]
+Usage: python docs/envelope_gap/envgap.py [--cases 0,3,...] [--out DIR]
 """
 
 from __future__ import annotations
