@@ -339,6 +339,18 @@
   replacement: new_memory[4:8] = 0.0
   tests: ["tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[none-i_ssmpc]"]
   why: I-SSMPC forgets ũ(k−1) on the Python path (samples whose hard QP failed; all with use_sample_kernel off)
+- id: mpc-kernel-grid-horizon-from-k
+  file: tiltrotor_drake/control/fast_mpc.py
+  original: 'rows[1:, x0:x1].copy()'
+  replacement: 'rows[:-1, x0:x1].copy()'
+  tests: ["tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[none-i_ssmpc]"]
+  why: the controller kernel reads the horizon reference x_r(k…k+N−1) from the grid instead of x_r(k+1…k+N)
+- id: mpc-kernel-memory-not-the-current
+  file: tiltrotor_drake/systems/mpc_controller.py
+  original: '            memory = discrete_state.get_mutable_value(self._memory_index)'
+  replacement: '            memory = discrete_state.get_mutable_value(self._memory_index) * 0.0'
+  tests: ["tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[none-ni_ssmpc]"]
+  why: the kernel path reads a memory that is not the controller's current one (the preloaded update values)
 - id: mpc-wrapper-integral-frozen
   file: tiltrotor_drake/control/fast_mpc.py
   original: '        out[i] = xi_world[i]'

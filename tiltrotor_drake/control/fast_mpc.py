@@ -45,11 +45,14 @@ from tiltrotor_drake.control.fast_qp import (
     _step,
     fused_result,
 )
+from tiltrotor_drake.model.reference_grid import REFERENCE_ACCELERATION, REFERENCE_STATE
 
 # Constants vector ``k`` of :func:`sample`: the integral rows of A_z(0) (4 × 24) and B_z (4 × 4), the integral
-# box and its clamp flag, then the log codes.
+# box and its clamp flag, the log codes, then the columns of x_r and a_r in a reference grid row (given at run
+# time: a compiled constant would not see a change of reference_grid.py, which is no kernel file).
 _K_A, _K_B, _K_LO, _K_HI, _K_CLAMP, _K_BACKEND, _K_OPTIMAL, _K_LEVEL = 0, 96, 112, 116, 120, 121, 122, 123
-_K_SIZE = 124
+_K_COLUMNS = 124
+_K_SIZE = 128
 #: Entries of the log (``LOG_FIELDS`` of control.mpc) written by :func:`sample`.
 _LOG_SIZE = 9
 
@@ -121,6 +124,15 @@ def sample(ci, cf, wk, k, x, ref, memory, gov, states, accs, res, out) -> bool:
     return True
 
 
+@njit(cache=True)
+def sample_on_grid(ci, cf, wk, k, x, ref, memory, gov, rows, res, out) -> bool:
+    """:func:`sample` with the horizon reference taken from ``rows``: the reference grid's rows k…k+N
+    (N + 1, 27; :meth:`~tiltrotor_drake.model.reference_grid.ReferenceGrid.rows`), i.e. x_r(k+1…k+N) and
+    a_r(k…k+N−1), copied here as :meth:`~tiltrotor_drake.model.reference_grid.ReferenceGrid.horizon` does."""
+    x0, x1, a0, a1 = int(k[_K_COLUMNS]), int(k[_K_COLUMNS + 1]), int(k[_K_COLUMNS + 2]), int(k[_K_COLUMNS + 3])
+    return sample(ci, cf, wk, k, x, ref, memory, gov, rows[1:, x0:x1].copy(), rows[:-1, a0:a1].copy(), res, out)
+
+
 #: Said once on stderr when the MPC kernels have no on-disk cache yet (no silent wait on a fresh install).
 COMPILE_MESSAGE = "tiltrotor_drake: compiling the MPC kernels once (the first sample waits for it, ~20 s); cached afterwards"
 _announced = False
@@ -155,6 +167,8 @@ class SampleKernel:
         k[_K_HI:_K_CLAMP] = hi
         k[_K_CLAMP] = 1.0 if mpc._clamp_integral else 0.0
         k[_K_BACKEND], k[_K_OPTIMAL], k[_K_LEVEL] = backend_code, optimal_code, level_code
+        k[_K_COLUMNS:_K_SIZE] = (REFERENCE_STATE.start, REFERENCE_STATE.stop,
+                                 REFERENCE_ACCELERATION.start, REFERENCE_ACCELERATION.stop)
         self.k = k
         self.fast = mpc._fast
         self.n_memory = n_memory
@@ -167,6 +181,11 @@ class SampleKernel:
     def __call__(self, x, ref, memory, gov, states, accs) -> bool:
         f = self.fast
         return sample(f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, states, accs, self.result, self.out)
+
+    def on_grid(self, x, ref, memory, gov, rows) -> bool:
+        """The same sample with the horizon reference from the grid's rows k…k+N (:func:`sample_on_grid`)."""
+        f = self.fast
+        return sample_on_grid(f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, rows, self.result, self.out)
 
 
 def hard_result(fast, result: NDArray[np.float64], elapsed: float):

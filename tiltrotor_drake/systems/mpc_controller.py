@@ -240,14 +240,23 @@ class MpcController(LeafSystem):
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = self._state_port.Eval(context)
         ref = self._reference_port.Eval(context)
-        x_r, u_r, a_r = ref[REFERENCE_STATE], ref[REFERENCE_INPUT], ref[REFERENCE_ACCELERATION]
-        memory = context.get_discrete_state(self._memory_index).get_value()
-        x_ref_world, acc = self._horizon_reference(context.get_time(), x_r, a_r)
+        t = context.get_time()
         kernel = self._sample_kernel
         if kernel is not None and self.mpc._hard is self.mpc._fused:
             # The common case in one numba call (control.fast_mpc): the numpy path below is its reference.
+            # Drake hands the update its discrete state preloaded with the context's (LeafSystem's dispatch
+            # must): the memory is read there, one pybind call. On the grid, the kernel slices the horizon
+            # reference from the grid's rows k…k+N itself.
+            memory = discrete_state.get_mutable_value(self._memory_index)
+            grid = self._grid
+            k = grid.index(t) if grid is not None else None
             t0 = time.perf_counter()
-            if kernel(x, ref, memory, self._governor_vector, x_ref_world, acc.reshape(-1, 3)):
+            if k is not None:
+                accepted = kernel.on_grid(x, ref, memory, self._governor_vector, grid.rows(k, self._N + 1))
+            else:
+                x_ref_world, acc = self._horizon_reference(t, ref[REFERENCE_STATE], ref[REFERENCE_ACCELERATION])
+                accepted = kernel(x, ref, memory, self._governor_vector, x_ref_world, acc.reshape(-1, 3))
+            if accepted:
                 kernel.log[0] = time.perf_counter() - t0
                 discrete_state.set_value(self._u_index, kernel.result[0:4])  # one pybind call per group
                 discrete_state.set_value(self._memory_index, kernel.memory)
@@ -258,6 +267,9 @@ class MpcController(LeafSystem):
             failed = fast_mpc.hard_result(self.mpc._fast, kernel.result.copy(), time.perf_counter() - t0)
         else:
             failed = None
+        x_r, u_r, a_r = ref[REFERENCE_STATE], ref[REFERENCE_INPUT], ref[REFERENCE_ACCELERATION]
+        memory = context.get_discrete_state(self._memory_index).get_value()
+        x_ref_world, acc = self._horizon_reference(t, x_r, a_r)
         xi, u_prev = memory[0:4], memory[4:8]
         m0 = 8 + self._M * N_INPUT
         plan = Plan(memory[8:m0].reshape(self._M, N_INPUT).copy(), int(memory[m0])) if memory[m0 + 1] > 0.5 else None
