@@ -443,13 +443,21 @@ _LOGGER_KEYS = {"state": "state", "reference": "reference", "control": "command"
                 "mpc_prediction": "prediction"}
 
 
+class _Log:
+    """A logged signal's rows and times, as a VectorLog reads (data(), sample_times())."""
+
+    def __init__(self, signal, ctx):
+        self.data = lambda: signal.data(ctx)
+        self.sample_times = lambda: signal.sample_times(ctx)
+
+
 def _run_diagram(mpc, trajectory, x0, duration, disturbances=None, log_period=None, use_future_reference=False):
     loop = _closed_loop(mpc, trajectory, duration, disturbances, log_period, use_future_reference)
     sim = Simulator(loop.diagram)
     ctx = sim.get_mutable_context()
     loop.set_initial_state(ctx, x0)
     sim.AdvanceTo(duration)
-    logs = {k: loop.loggers[v].logger.FindLog(ctx) for k, v in _LOGGER_KEYS.items()}
+    logs = {k: _Log(loop.loggers[v], ctx) for k, v in _LOGGER_KEYS.items()}
     return logs, loop.controller, loop.controller.GetMyContextFromRoot(ctx)
 
 

@@ -8,8 +8,9 @@
         time                                      disturbances (steps, gusts) ───────┘
 
 Every system is named (``plant``, ``reference``, ``controller``, ``saturation``,
-``disturbances``) and vector loggers record the state, reference, applied and
-commanded inputs, disturbance and the controller's per-step log at the logging period.
+``disturbances``) and one vector logger (``logger``, behind the Multiplexer ``logged_signals``)
+records the state, reference, applied and commanded inputs, disturbance and the controller's
+per-step log at the logging period (the sensor loop adds its own loggers).
 :func:`MakeClosedLoopDiagram` returns a typed :class:`ClosedLoop`; the nominal design
 (equilibrium, error model, weights, MPC designs) is built once per scenario
 (:class:`~tiltrotor_drake.control.design.NominalDesign`) and handed to every part.
@@ -29,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import LogVectorOutput, Saturation, VectorLogSink
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer, Saturation, VectorLogSink
 
 from tiltrotor_drake.control import mpc
 from tiltrotor_drake.control.design import NominalDesign
@@ -86,10 +87,21 @@ REFERENCE_COLUMNS: list[str] = (
 # ----------------------------------------------------------------------------- the result
 @dataclass(frozen=True, eq=False)
 class LoggedSignal:
-    """One vector logger and the names of its rows (the Results frame's columns)."""
+    """A logged signal: the vector logger that records it, the names of its rows (the Results
+    frame's columns) and where those rows are in the logger's data (``start``; the closed loop's
+    own signals share one logger behind a Multiplexer, see :func:`MakeClosedLoopDiagram`)."""
 
     logger: VectorLogSink
     columns: list[str]
+    start: int = 0
+
+    def data(self, root_context: Context) -> np.ndarray:
+        """This signal's rows of the log (len(columns), samples)."""
+        return self.logger.FindLog(root_context).data()[self.start:self.start + len(self.columns)]
+
+    def sample_times(self, root_context: Context) -> np.ndarray:
+        """The log's sample times [s]."""
+        return self.logger.FindLog(root_context).sample_times()
 
 
 @dataclass(eq=False)
@@ -106,7 +118,8 @@ class ClosedLoop:
     loggers : logger name → :class:`LoggedSignal`, in the order of the Results frame:
         ``state``, ``reference``, ``input`` (applied), ``command``, then when present
         ``disturbance``, ``controller`` (the MPC log), and the sensor loop's
-        ``estimate``, ``camera``, ``link_sensors``, ``link_control``.
+        ``estimate``, ``camera``, ``link_sensors``, ``link_control``. The loop's own signals share one
+        logger (each signal's rows: :meth:`LoggedSignal.data`).
     log_period : the loggers' period [s].
     systems : the sensor loop's systems by name (``estimator``, ``<sensor>_sensor``,
         ``sensor_link``, ``control_link``).
@@ -141,11 +154,11 @@ class ClosedLoop:
 
     def frame(self, root_context: Context) -> pd.DataFrame:
         """The logged signals as one DataFrame (``time`` then :attr:`columns`); shorter logs are NaN-padded."""
-        times = self.loggers["state"].logger.FindLog(root_context).sample_times()
+        times = self.loggers["state"].sample_times(root_context)
         n = len(times)
         columns: dict[str, np.ndarray] = {"time": times}
         for signal in self.loggers.values():
-            data = signal.logger.FindLog(root_context).data()
+            data = signal.data(root_context)
             m = min(n, data.shape[1])
             for i, name in enumerate(signal.columns):
                 col = np.full(n, np.nan)
@@ -356,23 +369,31 @@ def MakeClosedLoopDiagram(
     if disturbance is not None:
         builder.Connect(disturbance, plant.GetInputPort("disturbance"))
 
-    def log(port, columns: list[str]) -> LoggedSignal:
-        return LoggedSignal(LogVectorOutput(port, builder, period), list(columns))
-
-    loggers = {
-        "state": log(plant.GetOutputPort("state"), STATE_NAMES),
-        "reference": log(reference.GetOutputPort("reference"), REFERENCE_COLUMNS),
-        "input": log(applied, INPUT_NAMES),
-        "command": log(command, [f"{u}_cmd" for u in INPUT_NAMES]),
-    }
+    # The loop's own signals go through one Multiplexer into one logger: every subsystem costs the
+    # simulator on every step (time and state changes are propagated to each subsystem's context), and six
+    # loggers made the 100 s Chapter 5 run about 10 % slower than one (measured).
+    logged = [("state", plant.GetOutputPort("state"), STATE_NAMES),
+              ("reference", reference.GetOutputPort("reference"), REFERENCE_COLUMNS),
+              ("input", applied, INPUT_NAMES),
+              ("command", command, [f"{u}_cmd" for u in INPUT_NAMES])]
     if disturbance is not None:
-        loggers["disturbance"] = log(disturbance, [f"F_{c}" for c in COORDINATE_NAMES])
+        logged.append(("disturbance", disturbance, [f"F_{c}" for c in COORDINATE_NAMES]))
     if controller.HasOutputPort("mpc_log"):
-        loggers["controller"] = log(controller.GetOutputPort("mpc_log"), mpc.LOG_FIELDS)
+        logged.append(("controller", controller.GetOutputPort("mpc_log"), mpc.LOG_FIELDS))
     if log_prediction and controller.HasOutputPort("mpc_prediction"):
         n = controller.GetOutputPort("mpc_prediction").size() // 3
-        loggers["prediction"] = log(controller.GetOutputPort("mpc_prediction"),
-                                    [f"pred_{a}_{i}" for i in range(1, n + 1) for a in "xyz"])
+        logged.append(("prediction", controller.GetOutputPort("mpc_prediction"),
+                       [f"pred_{a}_{i}" for i in range(1, n + 1) for a in "xyz"]))
+    mux = builder.AddNamedSystem("logged_signals", Multiplexer([port.size() for _, port, _ in logged]))
+    for i, (_, port, _) in enumerate(logged):
+        builder.Connect(port, mux.get_input_port(i))
+    logger = LogVectorOutput(mux.get_output_port(), builder, period)
+    logger.set_name("logger")
+    loggers: dict[str, LoggedSignal] = {}
+    start = 0
+    for name, port, columns in logged:
+        loggers[name] = LoggedSignal(logger, list(columns), start)
+        start += port.size()
     if loop is not None:  # sensors, estimate, link counters
         for name, (logger, columns) in loop.loggers.items():
             loggers[name] = LoggedSignal(logger, list(columns))
