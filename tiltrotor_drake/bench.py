@@ -328,29 +328,24 @@ def closed_loop_shares(duration: float = 100.0) -> dict[str, float]:
         (qp_module.daqp, "solve", "qp_solve_raw_daqp"),
         (_SsMpc, "_solve", "mpc_rest"),
         (SampleKernel, "__call__", "mpc_sample_kernel"),
+        (SampleKernel, "on_grid", "mpc_sample_kernel"),
         (MpcController, "_update", "controller_update_rest"),
         (ReferenceSource, "_calc_reference", "reference_source"),
         (DisturbanceSource, "_calc", "disturbance_source"),
         (DisturbanceSource, "_calc_state_and_gusts", "disturbance_source"),
         (TiltrotorPlant, "DoCalcTimeDerivatives", "plant_derivative"),
+        (simulate_module._Monitor, "__call__", "divergence_monitor"),
     ]
     saved = [(owner, attr, getattr(owner, attr)) for owner, attr, _ in patches]
-    original_set_monitor = Simulator.set_monitor
-
-    def set_monitor(simulator, monitor):
-        return original_set_monitor(simulator, timers.wrap("divergence_monitor", monitor))
-
     try:
         for owner, attr, name in patches:
             setattr(owner, attr, timers.wrap(name, getattr(owner, attr)))
-        Simulator.set_monitor = set_monitor
         scenario = chapter5_scenario("ni_ssmpc", duration=duration)
         scenario.controller.qp_solver = "daqp"
         result = simulate_module.run_scenario(scenario)
     finally:
         for owner, attr, fn in saved:
             setattr(owner, attr, fn)
-        Simulator.set_monitor = original_set_monitor
     wall = result.wall_time
     shares = {name: total / wall for name, total in timers.totals.items()}
     shares["other"] = max(0.0, 1.0 - sum(shares.values()))

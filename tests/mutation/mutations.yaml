@@ -70,7 +70,7 @@
   file: tiltrotor_drake/experiments/simulate.py
   original: |2-
                 stop.update(status="diverged", reason=f"position {dev:.1f} m from the reference at t = {t:.3f} s")
-                return EventStatus.ReachedTermination(diagram, stop["reason"])
+                return False
   replacement: |2-
                 stop.update(status="diverged", reason=f"position {dev:.1f} m from the reference at t = {t:.3f} s")
                 raise RuntimeError(stop["reason"])

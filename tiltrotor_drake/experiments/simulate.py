@@ -18,7 +18,6 @@ from typing import Any
 
 import pandas as pd
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
-from pydrake.systems.framework import EventStatus
 from tqdm import tqdm
 
 from tiltrotor_drake.errors import ArgumentParser, UsageError, nonnegative_float, positive_or_inf
@@ -38,7 +37,8 @@ from tiltrotor_drake.systems.meshcat_scene import (
 #: or an angle exceeds DIVERGED_ANGLE_RAD: far outside anything the controllers can recover.
 DIVERGED_POSITION_M = 25.0
 DIVERGED_ANGLE_RAD = 2.5
-#: Simulated time between two checks of the divergence monitor [s].
+#: Simulated time between two checks of the divergence monitor [s] (rounded to a whole number of
+#: controller samples: the run advances in chunks that end on sample times and checks after each).
 MONITOR_PERIOD_S = 0.1
 #: φ, θ, α_r, α_l, γ₁, γ₂ (ψ may wind up freely).
 _MONITORED_ANGLES = (3, 4, 6, 7, 8, 9)
@@ -164,37 +164,12 @@ def run_scenario(
     stop = {"status": "ok", "reason": ""}
     t_start = time.perf_counter()
 
-    # The monitor runs after every integrator step; its checks run every MONITOR_PERIOD_S of
-    # simulated time (the thresholds are far outside anything recoverable, and the plant's
-    # NaN guard stops a blow-up at once).
-    next_check = [-math.inf]
-    succeeded = EventStatus.Succeeded()
-    state_port = plant.get_state_output_port()
-
-    def monitor(context):
-        t = context.get_time()
-        if t < next_check[0]:
-            return succeeded
-        next_check[0] = t + MONITOR_PERIOD_S
-        x = state_port.Eval(plant.GetMyContextFromRoot(context))
-        if not math.isfinite(float(x.sum())):
-            stop.update(status="diverged", reason=f"non-finite state at t = {t:.3f} s")
-            return EventStatus.ReachedTermination(diagram, stop["reason"])
-        ref = reference.evaluate(t).position
-        dev = max(abs(float(x[0] - ref[0])), abs(float(x[1] - ref[1])), abs(float(x[2] - ref[2])))
-        if dev > DIVERGED_POSITION_M:
-            stop.update(status="diverged", reason=f"position {dev:.1f} m from the reference at t = {t:.3f} s")
-            return EventStatus.ReachedTermination(diagram, stop["reason"])
-        ang = max(abs(float(x[i])) for i in _MONITORED_ANGLES)
-        if ang > DIVERGED_ANGLE_RAD:
-            stop.update(status="diverged", reason=f"angle {ang:.2f} rad at t = {t:.3f} s")
-            return EventStatus.ReachedTermination(diagram, stop["reason"])
-        if time.perf_counter() - t_start > wall_time_limit:
-            stop.update(status="timeout", reason=f"wall-clock limit {wall_time_limit:g} s reached at t = {t:.3f} s")
-            return EventStatus.ReachedTermination(diagram, stop["reason"])
-        return succeeded
-
-    simulator.set_monitor(monitor)
+    # The divergence monitor runs between chunks of AdvanceTo that end on the controller's sample times
+    # (k·n·t_s, n·t_s ≈ MONITOR_PERIOD_S, computed as Drake computes its periodic event times): the
+    # integrator stops there anyway, so the chunks change no step, and no Python monitor runs after
+    # every integrator step (one call per step cost ~3 % of a run, measured). Its thresholds are far
+    # outside anything recoverable, and the plant's NaN guard stops a blow-up at once.
+    monitor = _Monitor(diagram, plant, reference, stop, t_start, wall_time_limit)
     scene = loop.scene
     buttons = _LiveButtons(meshcat, scene, scenario, record) if live_controls and scene is not None else None
     recording = scene is not None and (record is not None or buttons is not None)
@@ -206,17 +181,20 @@ def run_scenario(
         bar = tqdm(total=scenario.duration, unit="sim-s", desc=scenario.name, file=sys.stderr,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]")
     try:
-        chunk = 0.1 if buttons is not None else 1.0  # buttons answer within 0.1 s of flight
-        t = 0.0
+        ts = scenario.controller.sample_time
+        per_chunk = max(1, round(MONITOR_PERIOD_S / ts))  # samples per chunk; buttons answer within one
+        t, k = 0.0, 0
         t_sim_start, warned = time.perf_counter(), not math.isfinite(wall_time_limit)
+        monitor(root)  # the initial state too
         while t < scenario.duration - 1e-12 and stop["status"] == "ok":
             if buttons is not None:
                 recording = buttons.Poll(simulator, root, recording)
-            t = min(scenario.duration, t + chunk)
+            k += per_chunk
+            t = min(scenario.duration, float(k) * ts)
             status = simulator.AdvanceTo(t)
             if bar is not None:
                 bar.update(root.get_time() - bar.n)
-            if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+            if status.reason() == status.ReturnReason.kReachedTerminationCondition or not monitor(root):
                 break
             elapsed = time.perf_counter() - t_sim_start
             if not warned and (elapsed > 2.0 or t >= 0.05 * scenario.duration):
@@ -246,6 +224,36 @@ def run_scenario(
     frame = loop.frame(root)
     metrics = compute_metrics(frame, input_bounds(scenario)) if len(frame) > 1 else {}
     return Results(scenario, frame, metrics, stop["status"], stop["reason"], wall, root.get_time(), extras=extras)
+
+
+class _Monitor:
+    """The divergence and wall-clock checks of :func:`run_scenario`, called between its chunks of
+    AdvanceTo: False (and ``stop`` says why) when the run must stop."""
+
+    def __init__(self, diagram, plant, reference, stop: dict, t_start: float, wall_time_limit: float) -> None:
+        self.diagram, self.plant, self.reference, self.stop = diagram, plant, reference, stop
+        self.t_start, self.wall_time_limit = t_start, wall_time_limit
+        self.state_port = plant.get_state_output_port()
+
+    def __call__(self, root) -> bool:
+        stop, t = self.stop, root.get_time()
+        x = self.state_port.Eval(self.plant.GetMyContextFromRoot(root))
+        if not math.isfinite(float(x.sum())):
+            stop.update(status="diverged", reason=f"non-finite state at t = {t:.3f} s")
+            return False
+        ref = self.reference.evaluate(t).position
+        dev = max(abs(float(x[0] - ref[0])), abs(float(x[1] - ref[1])), abs(float(x[2] - ref[2])))
+        if dev > DIVERGED_POSITION_M:
+            stop.update(status="diverged", reason=f"position {dev:.1f} m from the reference at t = {t:.3f} s")
+            return False
+        ang = max(abs(float(x[i])) for i in _MONITORED_ANGLES)
+        if ang > DIVERGED_ANGLE_RAD:
+            stop.update(status="diverged", reason=f"angle {ang:.2f} rad at t = {t:.3f} s")
+            return False
+        if time.perf_counter() - self.t_start > self.wall_time_limit:
+            stop.update(status="timeout", reason=f"wall-clock limit {self.wall_time_limit:g} s reached at t = {t:.3f} s")
+            return False
+        return True
 
 
 class _LiveButtons:
