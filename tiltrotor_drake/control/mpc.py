@@ -43,16 +43,18 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake.control.fast_qp import FastQp, daqp_step, fallback_plan, relax_rows_to_plan
+from tiltrotor_drake.control.fast_qp import FastQp, _step, fallback_plan, fused_result, relax_rows_to_plan
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
 from tiltrotor_drake.control.qp import (
+    _UNCONSTRAINED,
     DaqpQpSolver,
     QpBackend,
     QpData,
     QpResult,
     QpSolverSettings,
+    QpStatus,
     check_solution,
     make_qp_solver,
 )
@@ -126,6 +128,15 @@ class FallbackLevel(enum.IntEnum):
     SOFT_QP = 1
     SHIFTED_PLAN = 2
     LQR = 3
+
+
+#: Bound once for the per-sample fast path of :meth:`_SsMpc._solve` (frozen dataclasses built without
+#: their per-field ``__setattr__``, as ``QpResult.new``, ``Plan.new`` and ``MpcStep.new`` do).
+_new_object = object.__new__
+_set_attribute = object.__setattr__
+_OPTIMAL = QpStatus.OPTIMAL
+_DAQP = QpBackend.DAQP
+_HARD_QP = FallbackLevel.HARD_QP
 
 
 class ControllerKind(enum.Enum):
@@ -819,14 +830,43 @@ class _SsMpc:
         t0 = time.perf_counter()
         x_error, u_ref, x_ref, acc = self._fast_inputs(x_error, u_ref, x_ref, acceleration, u_error_prev)
         fast = self._fast
-        u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
         if self._hard is self._fused and self._fused is not None:
-            hard, c, result = daqp_step(fast, x_error, u_error_prev, u_ref, x_ref, acc)
-            if hard.success:  # result = [u; ũ(k); z; P·z + f] of the kernel
-                return MpcStep.new(result[0:4], result[4:8], FallbackLevel.HARD_QP, Plan.new(hard.z.reshape(self.M, 4), 0),
-                                   hard, None, result[8 + self.nz:].reshape(self.N, self.n), hard.objective + c,
+            # fast_qp.daqp_step (FastQp.step, fused_result) inlined: the same result, three Python calls less
+            # per sample. result = [u; ũ(k); z; P·z + f] of the kernel, a new array each sample (views of it
+            # are returned).
+            result = np.empty(fast.result_size)
+            t1 = time.perf_counter()
+            _step(fast.ci, fast.cf, fast.wk, x_error, fast._zero if u_error_prev is None else u_error_prev,
+                  u_ref if u_ref.ndim == 1 else u_ref.ravel(), x_ref if x_ref.ndim == 1 else x_ref.ravel(),
+                  acc if acc.ndim == 1 else acc.ravel(), result)
+            values = fast.out.tolist()
+            elapsed = time.perf_counter() - t1
+            fast.relaxed_rows = int(values[8])
+            nz = self.nz
+            if values[1] == 0.0:  # the shortcut (fused_result's first branch, QpResult.new and MpcStep.new inline)
+                c, _, _, _, n_active, violation, objective, _, _ = values
+                z = result[8:8 + nz]
+                hard = _new_object(QpResult)
+                _set_attribute(hard, "__dict__", {
+                    "z": z, "status": _OPTIMAL, "backend": _DAQP, "iterations": 0, "solve_time_s": elapsed,
+                    "objective": objective, "n_active": int(n_active), "max_violation": violation,
+                    "detail": _UNCONSTRAINED})
+                plan = _new_object(Plan)
+                _set_attribute(plan, "__dict__", {"moves": z.reshape(self.M, 4), "age": 0})
+                step = _new_object(MpcStep)
+                _set_attribute(step, "__dict__", {
+                    "u": result[0:4], "u_error": result[4:8], "level": _HARD_QP, "plan": plan, "hard": hard,
+                    "soft": None, "predicted_states": result[8 + nz:].reshape(self.N, self.n), "cost": objective + c,
+                    "solve_time_s": time.perf_counter() - t0, "predicted_violation": violation})
+                return step
+            hard, c = fused_result(fast, values, result, elapsed)
+            if hard.status is _OPTIMAL:
+                return MpcStep.new(result[0:4], result[4:8], _HARD_QP, Plan.new(hard.z.reshape(self.M, 4), 0),
+                                   hard, None, result[8 + nz:].reshape(self.N, self.n), hard.objective + c,
                                    time.perf_counter() - t0, hard.max_violation)
+            u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
         else:
+            u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
             c = fast.build(x_error, u_error_prev, u_ref, x_ref, acc)
             solve_fast = getattr(self._hard, "solve_fast", None)  # DAQP (a test may swap the solver)
             if solve_fast is not None:
