@@ -17,8 +17,10 @@ import numpy as np
 import pytest
 
 from tiltrotor_drake.control import daqp_c
+from tiltrotor_drake.control.fast_qp import daqp_step
 from tiltrotor_drake.control.mpc import (
     ControllerKind,
+    FallbackLevel,
     IncrementalMpcSettings,
     NonIncrementalMpcSettings,
     build_design,
@@ -134,6 +136,61 @@ def test_fused_step_equals_the_python_path_sample_by_sample(name, kind, kw, shor
         assert ran_daqp >= 2  # DAQP ran
         if not shortcut:
             assert warm_reused >= 2  # warm-started from the previous sample's working set
+    finally:
+        logging.disable(logging.NOTSET)
+
+
+def _same(a, b):
+    """Bit-identical and of the same type (arrays: dtype, shape and bytes; floats: their bytes)."""
+    if isinstance(a, np.ndarray):
+        return type(b) is np.ndarray and a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    if isinstance(a, float):
+        return type(b) is float and np.float64(a).tobytes() == np.float64(b).tobytes()  # −0.0 is not 0.0
+    return type(a) is type(b) and a == b
+
+
+_QP_FIELDS = ("z", "status", "backend", "iterations", "objective", "n_active", "max_violation", "detail")
+
+
+@pytest.mark.parametrize("qp", [QpSolverSettings(), QpSolverSettings(try_unconstrained=False),
+                                QpSolverSettings(iteration_limit=1)], ids=["shortcut", "every sample by DAQP", "failing"])
+@pytest.mark.parametrize("name, kind, kw", [c for c in CASES if c[0] in ("NI frozen", "I M=3 time-varying tail")],
+                         ids=["NI frozen", "I M=3 time-varying tail"])
+def test_the_inlined_fused_branch_of_solve_equals_daqp_step_field_by_field(name, kind, kw, qp):
+    """_SsMpc._solve runs daqp_step (FastQp.step + fused_result) inline: every field of the step is the one
+    daqp_step's result vector and QpResult give (solve times aside), of the same type."""
+    logging.disable(logging.WARNING)
+    try:
+        design = build_design(kind)
+        base = IncrementalMpcSettings if kind is INC else NonIncrementalMpcSettings
+        fused = make_mpc(design, base(backend="daqp", qp=qp, **kw))
+        other = make_mpc(design, base(backend="daqp", qp=qp, **kw))  # its own warm-start state, the same sequence
+        shortcut = by_daqp = failed = 0
+        for sample in _samples(16, constrained_every=2):
+            x_error, u_r, x_ref, acc, u_prev = _args(kind, kw, sample)
+            step = fused._solve(x_error, u_r, x_ref, acc, u_prev, None)
+            x_e, u_r2, x_ref2, acc2 = other._fast_inputs(x_error, u_r, x_ref, acc, u_prev)
+            hard, c, result = daqp_step(other._fast, x_e, u_prev, u_r2, x_ref2, acc2)
+            for name_ in _QP_FIELDS:
+                assert _same(getattr(step.hard, name_), getattr(hard, name_)), name_
+            assert type(step.hard.solve_time_s) is float and type(step.solve_time_s) is float
+            assert fused._fast.relaxed_rows == other._fast.relaxed_rows
+            if not hard.success:
+                assert step.level is not FallbackLevel.HARD_QP
+                failed += 1
+                continue
+            shortcut += hard.iterations == 0
+            by_daqp += hard.iterations > 0
+            assert step.level is FallbackLevel.HARD_QP and step.soft is None
+            assert _same(step.u, result[0:4]) and _same(step.u_error, result[4:8])
+            assert _same(step.plan.moves, hard.z.reshape(fused.M, 4)) and _same(step.plan.age, 0)
+            assert _same(step.predicted_states, result[8 + fused.nz:].reshape(fused.N, fused.n))
+            assert _same(step.cost, hard.objective + c) and _same(step.predicted_violation, hard.max_violation)
+            assert step.hard.z.base is step.u.base and step.plan.moves.base is step.u.base  # views of one vector
+        if qp.iteration_limit > 1:
+            assert by_daqp >= 2 and (shortcut >= 2) is qp.try_unconstrained
+        else:
+            assert failed >= 2  # the failure branch after the inlined step
     finally:
         logging.disable(logging.NOTSET)
 
