@@ -48,6 +48,7 @@ from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind,
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
 from tiltrotor_drake.control.qp import (
+    _DAQP_STATUS,
     _UNCONSTRAINED,
     DaqpQpSolver,
     QpBackend,
@@ -137,6 +138,8 @@ _set_attribute = object.__setattr__
 _OPTIMAL = QpStatus.OPTIMAL
 _DAQP = QpBackend.DAQP
 _HARD_QP = FallbackLevel.HARD_QP
+#: fused_result's detail of a checked DAQP optimum (exit flag 1).
+_DAQP_OPTIMAL = "daqp: " + _DAQP_STATUS[1][1]
 
 
 class ControllerKind(enum.Enum):
@@ -843,14 +846,21 @@ class _SsMpc:
             elapsed = time.perf_counter() - t1
             fast.relaxed_rows = int(values[8])
             nz = self.nz
-            if values[1] == 0.0:  # the shortcut (fused_result's first branch, QpResult.new and MpcStep.new inline)
-                c, _, _, _, n_active, violation, objective, _, _ = values
+            c, by, exitflag, iterations, n_active, violation, objective, feasible, _ = values
+            if by == 0.0:  # the shortcut
+                iterations, detail = 0, _UNCONSTRAINED
+            elif by == 1.0 and exitflag == 1.0 and feasible != 0.0:  # DAQP's optimum, checked
+                iterations, detail = int(iterations), _DAQP_OPTIMAL
+                if not math.isfinite(violation):
+                    objective = math.nan
+            else:
+                detail = None
+            if detail is not None:  # fused_result's OPTIMAL results, QpResult.new, Plan.new and MpcStep.new inline
                 z = result[8:8 + nz]
                 hard = _new_object(QpResult)
                 _set_attribute(hard, "__dict__", {
-                    "z": z, "status": _OPTIMAL, "backend": _DAQP, "iterations": 0, "solve_time_s": elapsed,
-                    "objective": objective, "n_active": int(n_active), "max_violation": violation,
-                    "detail": _UNCONSTRAINED})
+                    "z": z, "status": _OPTIMAL, "backend": _DAQP, "iterations": iterations, "solve_time_s": elapsed,
+                    "objective": objective, "n_active": int(n_active), "max_violation": violation, "detail": detail})
                 plan = _new_object(Plan)
                 _set_attribute(plan, "__dict__", {"moves": z.reshape(self.M, 4), "age": 0})
                 step = _new_object(MpcStep)
@@ -859,11 +869,7 @@ class _SsMpc:
                     "soft": None, "predicted_states": result[8 + nz:].reshape(self.N, self.n), "cost": objective + c,
                     "solve_time_s": time.perf_counter() - t0, "predicted_violation": violation})
                 return step
-            hard, c = fused_result(fast, values, result, elapsed)
-            if hard.status is _OPTIMAL:
-                return MpcStep.new(result[0:4], result[4:8], _HARD_QP, Plan.new(hard.z.reshape(self.M, 4), 0),
-                                   hard, None, result[8 + nz:].reshape(self.N, self.n), hard.objective + c,
-                                   time.perf_counter() - t0, hard.max_violation)
+            hard, c = fused_result(fast, values, result, elapsed)  # not OPTIMAL (those are the cases above)
             u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
         else:
             u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
