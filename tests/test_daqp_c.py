@@ -153,7 +153,8 @@ _QP_FIELDS = ("z", "status", "backend", "iterations", "objective", "n_active", "
 
 
 @pytest.mark.parametrize("qp", [QpSolverSettings(), QpSolverSettings(try_unconstrained=False),
-                                QpSolverSettings(iteration_limit=1)], ids=["shortcut", "every sample by DAQP", "failing"])
+                                QpSolverSettings(iteration_limit=1), QpSolverSettings(feasibility_tol=1e-300)],
+                         ids=["shortcut", "every sample by DAQP", "iteration limit", "check failed"])
 @pytest.mark.parametrize("name, kind, kw", [c for c in CASES if c[0] in ("NI frozen", "I M=3 time-varying tail")],
                          ids=["NI frozen", "I M=3 time-varying tail"])
 def test_the_inlined_fused_branch_of_solve_equals_daqp_step_field_by_field(name, kind, kw, qp):
@@ -187,10 +188,10 @@ def test_the_inlined_fused_branch_of_solve_equals_daqp_step_field_by_field(name,
             assert _same(step.predicted_states, result[8 + fused.nz:].reshape(fused.N, fused.n))
             assert _same(step.cost, hard.objective + c) and _same(step.predicted_violation, hard.max_violation)
             assert step.hard.z.base is step.u.base and step.plan.moves.base is step.u.base  # views of one vector
-        if qp.iteration_limit > 1:
+        if qp.iteration_limit > 1 and qp.feasibility_tol > 1e-300:
             assert by_daqp >= 2 and (shortcut >= 2) is qp.try_unconstrained
         else:
-            assert failed >= 2  # the failure branch after the inlined step
+            assert failed >= 2  # the failure branch after the inlined step (DAQP's optimum fails the check)
     finally:
         logging.disable(logging.NOTSET)
 
