@@ -250,3 +250,50 @@ def test_fused_warm_start_resolves_the_same_qp_in_at_most_one_iteration(kind):
         assert again.hard.iterations <= 1
         checked += 1
     assert checked >= 2
+
+
+@pytest.mark.parametrize("kind", [ControllerKind.NONINCREMENTAL, ControllerKind.INCREMENTAL], ids=["NI", "I"])
+def test_step_inputs_are_converted_and_checked_as_before(kind):
+    """_fast_inputs: lists, float32, integer, strided and (N, ·) references give the step of their C-contiguous
+    float64 copies; such arrays pass through uncopied; wrong shapes raise the shape errors."""
+    base = IncrementalMpcSettings if kind is INC else NonIncrementalMpcSettings
+    design = build_design(kind)
+    mpc = make_mpc(design, base(backend="daqp", prediction="time_varying"))
+    ref = make_mpc(design, base(backend="daqp", prediction="time_varying"))
+    N, M = mpc.N, mpc.M
+    x_error, u_prev, u_r, x_r, x_ref, a_r, acc_tv = _samples(2, constrained_every=2)[1]
+    u_seq = np.tile(u_r, (M, 1)) + 1e-3
+    wide = np.zeros((N, 40))
+    wide[:, ::2] = x_ref  # a strided (N, 20) view
+    variants = [
+        (list(x_error), list(u_r), list(x_r), list(a_r)),
+        (x_error.astype(np.float32), u_r.astype(np.float32), x_r, a_r.astype(np.float32)),
+        (np.concatenate([x_error, x_error])[::2], u_seq, wide[:, ::2], acc_tv),
+        (x_error, u_seq.T.copy().T, x_ref.tolist(), np.asfortranarray(acc_tv)),
+        (np.round(100 * x_error).astype(int), np.array([1, 2, 3, 4]), x_r, a_r),
+    ]
+    for args in variants:
+        contiguous = [np.array(a, dtype=np.float64, order="C") for a in args]  # C-contiguous float64 copies
+        converted = mpc._fast_inputs(*args, None)
+        for a, b in zip(converted, contiguous, strict=True):
+            assert a.dtype == np.float64 and a.flags.c_contiguous and _same(a, b)
+        again = mpc._fast_inputs(*contiguous, None)
+        assert all(a is b for a, b in zip(again, contiguous, strict=True))  # no copy of ready arrays
+        extra = (u_prev,) if kind is INC else ()
+        x_e, rest = args[0], args[1:]
+        step = mpc.solve(x_e, *extra, *rest)
+        expected = ref.solve(contiguous[0], *extra, *contiguous[1:])
+        for name_ in _QP_FIELDS:
+            assert _same(getattr(step.hard, name_), getattr(expected.hard, name_)), name_
+        assert _same(step.u, expected.u) and _same(step.predicted_states, expected.predicted_states)
+    errors = [
+        ((x_error[:23], u_r, x_r, a_r), f"x_error must have 24 entries, got shape {(23,)}"),
+        ((x_error, u_r[:3], x_r, a_r), f"u_ref must have shape {(4,)} or {(M, 4)}, got {(3,)}"),
+        ((x_error, u_seq.T, x_r, a_r), f"u_ref must have shape {(4,)} or {(M, 4)}, got {(4, M)}"),
+        ((x_error, u_r, x_ref[:, :19], a_r), f"x_ref must have shape {(20,)} or {(N, 20)}, got {(N, 19)}"),
+        ((x_error, u_r, x_r, a_r[:2]), f"acceleration must have shape {(3,)} or {(N, 3)}, got {(2,)}"),
+    ]
+    for args, message in errors:
+        with pytest.raises(ValueError) as info:
+            mpc._fast_inputs(*args, None)
+        assert str(info.value) == message

@@ -138,6 +138,9 @@ _set_attribute = object.__setattr__
 _OPTIMAL = QpStatus.OPTIMAL
 _DAQP = QpBackend.DAQP
 _HARD_QP = FallbackLevel.HARD_QP
+_contiguous = np.ascontiguousarray
+_FLOAT64 = np.dtype(np.float64)
+_X_ERROR_SHAPE = (N_ERROR,)
 #: fused_result's detail of a checked DAQP optimum (exit flag 1).
 _DAQP_OPTIMAL = "daqp: " + _DAQP_STATUS[1][1]
 
@@ -542,6 +545,8 @@ class _SsMpc:
         N, M, m = settings.prediction_horizon, settings.control_horizon, N_INPUT
         n = design.num_states
         self.N, self.M, self.n, self.m, self.nz = N, M, n, m, M * m
+        #: The accepted shapes of u_r, x_r and a_r (held or per sample), checked by :meth:`_fast_inputs`.
+        self._input_shapes = ((m,), (M, m)), ((N_PHYSICAL,), (N, N_PHYSICAL)), ((3,), (N, 3))
         self._time_varying = settings.prediction is PredictionModel.TIME_VARYING
         # Weights: Σ_ρ on samples 1…N−1, L on sample N (4.12); W_u = blkdiag(Σ_λ, …) (3.13).
         W = np.array(design.state_weight)
@@ -813,17 +818,18 @@ class _SsMpc:
     def _fast_inputs(self, x_error, u_ref, x_ref, acceleration, u_error_prev):
         """The sample's vectors as C-contiguous float arrays (copies only when they are not), shapes checked
         like :meth:`qp_data` (the kernels then see one array layout: one compiled signature)."""
-        x_error = np.ascontiguousarray(x_error, dtype=float)
-        if x_error.shape != (N_ERROR,):
+        x_error = _contiguous(x_error, _FLOAT64)
+        if x_error.shape != _X_ERROR_SHAPE:
             raise ValueError(f"x_error must have {N_ERROR} entries, got shape {x_error.shape}")
-        u_ref = np.ascontiguousarray(u_ref, dtype=float)
-        if u_ref.shape != (self.m,) and u_ref.shape != (self.M, self.m):
+        u_shapes, x_shapes, a_shapes = self._input_shapes
+        u_ref = _contiguous(u_ref, _FLOAT64)
+        if u_ref.shape not in u_shapes:
             u_ref = _stack(u_ref, self.M, self.m, "u_ref")
-        x_ref = np.ascontiguousarray(x_ref, dtype=float)
-        if x_ref.shape != (N_PHYSICAL,) and x_ref.shape != (self.N, N_PHYSICAL):
+        x_ref = _contiguous(x_ref, _FLOAT64)
+        if x_ref.shape not in x_shapes:
             x_ref = _stack(x_ref, self.N, N_PHYSICAL, "x_ref")
-        acc = np.ascontiguousarray(acceleration, dtype=float)
-        if acc.shape != (3,) and acc.shape != (self.N, 3):
+        acc = _contiguous(acceleration, _FLOAT64)
+        if acc.shape not in a_shapes:
             if self._time_varying:
                 _stack(acc, self.N, 3, "acceleration")
             raise ValueError(f"acceleration must have shape (3,) or ({self.N}, 3), got {acc.shape}")
