@@ -1044,7 +1044,7 @@ class IncrementalMpc(_SsMpc):
         Shapes as in :meth:`qp_data`; the returned ``u`` = u_r(k) + ũ(k) (4.16) [N, N·m]
         is the input to apply, ``u_error`` the ũ(k) to pass as ``u_error_prev`` next time.
         """
-        return self._solve(x_error, u_ref, x_ref, acceleration, np.ascontiguousarray(u_error_prev, dtype=float), plan)
+        return self._solve(x_error, u_ref, x_ref, acceleration, _contiguous(u_error_prev, _FLOAT64), plan)
 
 
 Mpc = IncrementalMpc | NonIncrementalMpc
