@@ -17,8 +17,10 @@ import numpy as np
 import pytest
 
 from tiltrotor_drake.control import daqp_c
+from tiltrotor_drake.control.fast_qp import daqp_step
 from tiltrotor_drake.control.mpc import (
     ControllerKind,
+    FallbackLevel,
     IncrementalMpcSettings,
     NonIncrementalMpcSettings,
     build_design,
@@ -138,6 +140,62 @@ def test_fused_step_equals_the_python_path_sample_by_sample(name, kind, kw, shor
         logging.disable(logging.NOTSET)
 
 
+def _same(a, b):
+    """Bit-identical and of the same type (arrays: dtype, shape and bytes; floats: their bytes)."""
+    if isinstance(a, np.ndarray):
+        return type(b) is np.ndarray and a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    if isinstance(a, float):
+        return type(b) is float and np.float64(a).tobytes() == np.float64(b).tobytes()  # −0.0 is not 0.0
+    return type(a) is type(b) and a == b
+
+
+_QP_FIELDS = ("z", "status", "backend", "iterations", "objective", "n_active", "max_violation", "detail")
+
+
+@pytest.mark.parametrize("qp", [QpSolverSettings(), QpSolverSettings(try_unconstrained=False),
+                                QpSolverSettings(iteration_limit=1), QpSolverSettings(feasibility_tol=1e-300)],
+                         ids=["shortcut", "every sample by DAQP", "iteration limit", "check failed"])
+@pytest.mark.parametrize("name, kind, kw", [c for c in CASES if c[0] in ("NI frozen", "I M=3 time-varying tail")],
+                         ids=["NI frozen", "I M=3 time-varying tail"])
+def test_the_inlined_fused_branch_of_solve_equals_daqp_step_field_by_field(name, kind, kw, qp):
+    """_SsMpc._solve runs daqp_step (FastQp.step + fused_result) inline: every field of the step is the one
+    daqp_step's result vector and QpResult give (solve times aside), of the same type."""
+    logging.disable(logging.WARNING)
+    try:
+        design = build_design(kind)
+        base = IncrementalMpcSettings if kind is INC else NonIncrementalMpcSettings
+        fused = make_mpc(design, base(backend="daqp", qp=qp, **kw))
+        other = make_mpc(design, base(backend="daqp", qp=qp, **kw))  # its own warm-start state, the same sequence
+        shortcut = by_daqp = failed = 0
+        for sample in _samples(16, constrained_every=2):
+            x_error, u_r, x_ref, acc, u_prev = _args(kind, kw, sample)
+            step = fused._solve(x_error, u_r, x_ref, acc, u_prev, None)
+            x_e, u_r2, x_ref2, acc2 = other._fast_inputs(x_error, u_r, x_ref, acc, u_prev)
+            hard, c, result = daqp_step(other._fast, x_e, u_prev, u_r2, x_ref2, acc2)
+            for name_ in _QP_FIELDS:
+                assert _same(getattr(step.hard, name_), getattr(hard, name_)), name_
+            assert type(step.hard.solve_time_s) is float and type(step.solve_time_s) is float
+            assert fused._fast.relaxed_rows == other._fast.relaxed_rows
+            if not hard.success:
+                assert step.level is not FallbackLevel.HARD_QP
+                failed += 1
+                continue
+            shortcut += hard.iterations == 0
+            by_daqp += hard.iterations > 0
+            assert step.level is FallbackLevel.HARD_QP and step.soft is None
+            assert _same(step.u, result[0:4]) and _same(step.u_error, result[4:8])
+            assert _same(step.plan.moves, hard.z.reshape(fused.M, 4)) and _same(step.plan.age, 0)
+            assert _same(step.predicted_states, result[8 + fused.nz:].reshape(fused.N, fused.n))
+            assert _same(step.cost, hard.objective + c) and _same(step.predicted_violation, hard.max_violation)
+            assert step.hard.z.base is step.u.base and step.plan.moves.base is step.u.base  # views of one vector
+        if qp.iteration_limit > 1 and qp.feasibility_tol > 1e-300:
+            assert by_daqp >= 2 and (shortcut >= 2) is qp.try_unconstrained
+        else:
+            assert failed >= 2  # the failure branch after the inlined step (DAQP's optimum fails the check)
+    finally:
+        logging.disable(logging.NOTSET)
+
+
 def test_result_vectors_are_new_arrays_each_sample():
     mpc = make_mpc(build_design(ControllerKind.NONINCREMENTAL), NonIncrementalMpcSettings(backend="daqp"))
     s1, s2 = _samples(2)
@@ -192,3 +250,50 @@ def test_fused_warm_start_resolves_the_same_qp_in_at_most_one_iteration(kind):
         assert again.hard.iterations <= 1
         checked += 1
     assert checked >= 2
+
+
+@pytest.mark.parametrize("kind", [ControllerKind.NONINCREMENTAL, ControllerKind.INCREMENTAL], ids=["NI", "I"])
+def test_step_inputs_are_converted_and_checked_as_before(kind):
+    """_fast_inputs: lists, float32, integer, strided and (N, ·) references give the step of their C-contiguous
+    float64 copies; such arrays pass through uncopied; wrong shapes raise the shape errors."""
+    base = IncrementalMpcSettings if kind is INC else NonIncrementalMpcSettings
+    design = build_design(kind)
+    mpc = make_mpc(design, base(backend="daqp", prediction="time_varying"))
+    ref = make_mpc(design, base(backend="daqp", prediction="time_varying"))
+    N, M = mpc.N, mpc.M
+    x_error, u_prev, u_r, x_r, x_ref, a_r, acc_tv = _samples(2, constrained_every=2)[1]
+    u_seq = np.tile(u_r, (M, 1)) + 1e-3
+    wide = np.zeros((N, 40))
+    wide[:, ::2] = x_ref  # a strided (N, 20) view
+    variants = [
+        (list(x_error), list(u_r), list(x_r), list(a_r)),
+        (x_error.astype(np.float32), u_r.astype(np.float32), x_r, a_r.astype(np.float32)),
+        (np.concatenate([x_error, x_error])[::2], u_seq, wide[:, ::2], acc_tv),
+        (x_error, u_seq.T.copy().T, x_ref.tolist(), np.asfortranarray(acc_tv)),
+        (np.round(100 * x_error).astype(int), np.array([1, 2, 3, 4]), x_r, a_r),
+    ]
+    for args in variants:
+        contiguous = [np.array(a, dtype=np.float64, order="C") for a in args]  # C-contiguous float64 copies
+        converted = mpc._fast_inputs(*args, None)
+        for a, b in zip(converted, contiguous, strict=True):
+            assert a.dtype == np.float64 and a.flags.c_contiguous and _same(a, b)
+        again = mpc._fast_inputs(*contiguous, None)
+        assert all(a is b for a, b in zip(again, contiguous, strict=True))  # no copy of ready arrays
+        extra = (u_prev,) if kind is INC else ()
+        x_e, rest = args[0], args[1:]
+        step = mpc.solve(x_e, *extra, *rest)
+        expected = ref.solve(contiguous[0], *extra, *contiguous[1:])
+        for name_ in _QP_FIELDS:
+            assert _same(getattr(step.hard, name_), getattr(expected.hard, name_)), name_
+        assert _same(step.u, expected.u) and _same(step.predicted_states, expected.predicted_states)
+    errors = [
+        ((x_error[:23], u_r, x_r, a_r), f"x_error must have 24 entries, got shape {(23,)}"),
+        ((x_error, u_r[:3], x_r, a_r), f"u_ref must have shape {(4,)} or {(M, 4)}, got {(3,)}"),
+        ((x_error, u_seq.T, x_r, a_r), f"u_ref must have shape {(4,)} or {(M, 4)}, got {(4, M)}"),
+        ((x_error, u_r, x_ref[:, :19], a_r), f"x_ref must have shape {(20,)} or {(N, 20)}, got {(N, 19)}"),
+        ((x_error, u_r, x_r, a_r[:2]), f"acceleration must have shape {(3,)} or {(N, 3)}, got {(2,)}"),
+    ]
+    for args, message in errors:
+        with pytest.raises(ValueError) as info:
+            mpc._fast_inputs(*args, None)
+        assert str(info.value) == message

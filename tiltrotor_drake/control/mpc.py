@@ -43,16 +43,19 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake.control.fast_qp import FastQp, daqp_step, fallback_plan, relax_rows_to_plan
+from tiltrotor_drake.control.fast_qp import FastQp, _step, fallback_plan, fused_result, relax_rows_to_plan
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
 from tiltrotor_drake.control.qp import (
+    _DAQP_STATUS,
+    _UNCONSTRAINED,
     DaqpQpSolver,
     QpBackend,
     QpData,
     QpResult,
     QpSolverSettings,
+    QpStatus,
     check_solution,
     make_qp_solver,
 )
@@ -126,6 +129,20 @@ class FallbackLevel(enum.IntEnum):
     SOFT_QP = 1
     SHIFTED_PLAN = 2
     LQR = 3
+
+
+#: Bound once for the per-sample fast path of :meth:`_SsMpc._solve` (frozen dataclasses built without
+#: their per-field ``__setattr__``, as ``QpResult.new``, ``Plan.new`` and ``MpcStep.new`` do).
+_new_object = object.__new__
+_set_attribute = object.__setattr__
+_OPTIMAL = QpStatus.OPTIMAL
+_DAQP = QpBackend.DAQP
+_HARD_QP = FallbackLevel.HARD_QP
+_contiguous = np.ascontiguousarray
+_FLOAT64 = np.dtype(np.float64)
+_X_ERROR_SHAPE = (N_ERROR,)
+#: fused_result's detail of a checked DAQP optimum (exit flag 1).
+_DAQP_OPTIMAL = "daqp: " + _DAQP_STATUS[1][1]
 
 
 class ControllerKind(enum.Enum):
@@ -528,6 +545,8 @@ class _SsMpc:
         N, M, m = settings.prediction_horizon, settings.control_horizon, N_INPUT
         n = design.num_states
         self.N, self.M, self.n, self.m, self.nz = N, M, n, m, M * m
+        #: The accepted shapes of u_r, x_r and a_r (held or per sample), checked by :meth:`_fast_inputs`.
+        self._input_shapes = ((m,), (M, m)), ((N_PHYSICAL,), (N, N_PHYSICAL)), ((3,), (N, 3))
         self._time_varying = settings.prediction is PredictionModel.TIME_VARYING
         # Weights: Σ_ρ on samples 1…N−1, L on sample N (4.12); W_u = blkdiag(Σ_λ, …) (3.13).
         W = np.array(design.state_weight)
@@ -799,17 +818,18 @@ class _SsMpc:
     def _fast_inputs(self, x_error, u_ref, x_ref, acceleration, u_error_prev):
         """The sample's vectors as C-contiguous float arrays (copies only when they are not), shapes checked
         like :meth:`qp_data` (the kernels then see one array layout: one compiled signature)."""
-        x_error = np.ascontiguousarray(x_error, dtype=float)
-        if x_error.shape != (N_ERROR,):
+        x_error = _contiguous(x_error, _FLOAT64)
+        if x_error.shape != _X_ERROR_SHAPE:
             raise ValueError(f"x_error must have {N_ERROR} entries, got shape {x_error.shape}")
-        u_ref = np.ascontiguousarray(u_ref, dtype=float)
-        if u_ref.shape != (self.m,) and u_ref.shape != (self.M, self.m):
+        u_shapes, x_shapes, a_shapes = self._input_shapes
+        u_ref = _contiguous(u_ref, _FLOAT64)
+        if u_ref.shape not in u_shapes:
             u_ref = _stack(u_ref, self.M, self.m, "u_ref")
-        x_ref = np.ascontiguousarray(x_ref, dtype=float)
-        if x_ref.shape != (N_PHYSICAL,) and x_ref.shape != (self.N, N_PHYSICAL):
+        x_ref = _contiguous(x_ref, _FLOAT64)
+        if x_ref.shape not in x_shapes:
             x_ref = _stack(x_ref, self.N, N_PHYSICAL, "x_ref")
-        acc = np.ascontiguousarray(acceleration, dtype=float)
-        if acc.shape != (3,) and acc.shape != (self.N, 3):
+        acc = _contiguous(acceleration, _FLOAT64)
+        if acc.shape not in a_shapes:
             if self._time_varying:
                 _stack(acc, self.N, 3, "acceleration")
             raise ValueError(f"acceleration must have shape (3,) or ({self.N}, 3), got {acc.shape}")
@@ -819,14 +839,46 @@ class _SsMpc:
         t0 = time.perf_counter()
         x_error, u_ref, x_ref, acc = self._fast_inputs(x_error, u_ref, x_ref, acceleration, u_error_prev)
         fast = self._fast
-        u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
         if self._hard is self._fused and self._fused is not None:
-            hard, c, result = daqp_step(fast, x_error, u_error_prev, u_ref, x_ref, acc)
-            if hard.success:  # result = [u; ũ(k); z; P·z + f] of the kernel
-                return MpcStep.new(result[0:4], result[4:8], FallbackLevel.HARD_QP, Plan.new(hard.z.reshape(self.M, 4), 0),
-                                   hard, None, result[8 + self.nz:].reshape(self.N, self.n), hard.objective + c,
-                                   time.perf_counter() - t0, hard.max_violation)
+            # fast_qp.daqp_step (FastQp.step, fused_result) inlined: the same result, three Python calls less
+            # per sample. result = [u; ũ(k); z; P·z + f] of the kernel, a new array each sample (views of it
+            # are returned).
+            result = np.empty(fast.result_size)
+            t1 = time.perf_counter()
+            _step(fast.ci, fast.cf, fast.wk, x_error, fast._zero if u_error_prev is None else u_error_prev,
+                  u_ref if u_ref.ndim == 1 else u_ref.ravel(), x_ref if x_ref.ndim == 1 else x_ref.ravel(),
+                  acc if acc.ndim == 1 else acc.ravel(), result)
+            values = fast.out.tolist()
+            elapsed = time.perf_counter() - t1
+            fast.relaxed_rows = int(values[8])
+            nz = self.nz
+            c, by, exitflag, iterations, n_active, violation, objective, feasible, _ = values
+            if by == 0.0:  # the shortcut
+                iterations, detail = 0, _UNCONSTRAINED
+            elif by == 1.0 and exitflag == 1.0 and feasible != 0.0:  # DAQP's optimum, checked
+                iterations, detail = int(iterations), _DAQP_OPTIMAL
+                if not math.isfinite(violation):
+                    objective = math.nan
+            else:
+                detail = None
+            if detail is not None:  # fused_result's OPTIMAL results, QpResult.new, Plan.new and MpcStep.new inline
+                z = result[8:8 + nz]
+                hard = _new_object(QpResult)
+                _set_attribute(hard, "__dict__", {
+                    "z": z, "status": _OPTIMAL, "backend": _DAQP, "iterations": iterations, "solve_time_s": elapsed,
+                    "objective": objective, "n_active": int(n_active), "max_violation": violation, "detail": detail})
+                plan = _new_object(Plan)
+                _set_attribute(plan, "__dict__", {"moves": z.reshape(self.M, 4), "age": 0})
+                step = _new_object(MpcStep)
+                _set_attribute(step, "__dict__", {
+                    "u": result[0:4], "u_error": result[4:8], "level": _HARD_QP, "plan": plan, "hard": hard,
+                    "soft": None, "predicted_states": result[8 + nz:].reshape(self.N, self.n), "cost": objective + c,
+                    "solve_time_s": time.perf_counter() - t0, "predicted_violation": violation})
+                return step
+            hard, c = fused_result(fast, values, result, elapsed)  # not OPTIMAL (those are the cases above)
+            u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
         else:
+            u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
             c = fast.build(x_error, u_error_prev, u_ref, x_ref, acc)
             solve_fast = getattr(self._hard, "solve_fast", None)  # DAQP (a test may swap the solver)
             if solve_fast is not None:
@@ -992,7 +1044,7 @@ class IncrementalMpc(_SsMpc):
         Shapes as in :meth:`qp_data`; the returned ``u`` = u_r(k) + ũ(k) (4.16) [N, N·m]
         is the input to apply, ``u_error`` the ũ(k) to pass as ``u_error_prev`` next time.
         """
-        return self._solve(x_error, u_ref, x_ref, acceleration, np.ascontiguousarray(u_error_prev, dtype=float), plan)
+        return self._solve(x_error, u_ref, x_ref, acceleration, _contiguous(u_error_prev, _FLOAT64), plan)
 
 
 Mpc = IncrementalMpc | NonIncrementalMpc
