@@ -43,7 +43,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake.control.fast_qp import FastQp, _step, fallback_plan, fused_result, relax_rows_to_plan
+from tiltrotor_drake.control.fast_qp import _R_RELAXED, FastQp, _step, fallback_plan, fused_result, relax_rows_to_plan
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
@@ -850,7 +850,7 @@ class _SsMpc:
                   acc if acc.ndim == 1 else acc.ravel(), result)
             values = fast.out.tolist()
             elapsed = time.perf_counter() - t1
-            fast.relaxed_rows = int(values[8])
+            fast.relaxed_rows = int(values[_R_RELAXED])
             nz = self.nz
             c, by, exitflag, iterations, n_active, violation, objective, feasible, _ = values
             if by == 0.0:  # the shortcut
