@@ -169,7 +169,8 @@ def run_scenario(
     # integrator stops there anyway, so the chunks change no step, and no Python monitor runs after
     # every integrator step (one call per step cost ~3 % of a run, measured). Its thresholds are far
     # outside anything recoverable, and the plant's NaN guard stops a blow-up at once.
-    monitor = _Monitor(diagram, plant, reference, stop, t_start, wall_time_limit)
+    monitor = _Monitor(plant.GetMyContextFromRoot(root), plant, reference, loop.reference.grid, stop, t_start,
+                       wall_time_limit)
     scene = loop.scene
     buttons = _LiveButtons(meshcat, scene, scenario, record) if live_controls and scene is not None else None
     recording = scene is not None and (record is not None or buttons is not None)
@@ -228,20 +229,23 @@ def run_scenario(
 
 class _Monitor:
     """The divergence and wall-clock checks of :func:`run_scenario`, called between its chunks of
-    AdvanceTo: False (and ``stop`` says why) when the run must stop."""
+    AdvanceTo: False (and ``stop`` says why) when the run must stop. The reference position is read
+    from the reference source's grid on sample times (``grid``, or None: evaluated)."""
 
-    def __init__(self, diagram, plant, reference, stop: dict, t_start: float, wall_time_limit: float) -> None:
-        self.diagram, self.plant, self.reference, self.stop = diagram, plant, reference, stop
+    def __init__(self, plant_context, plant, reference, grid, stop: dict, t_start: float,
+                 wall_time_limit: float) -> None:
+        self.plant_context, self.reference, self.grid, self.stop = plant_context, reference, grid, stop
         self.t_start, self.wall_time_limit = t_start, wall_time_limit
         self.state_port = plant.get_state_output_port()
 
     def __call__(self, root) -> bool:
         stop, t = self.stop, root.get_time()
-        x = self.state_port.Eval(self.plant.GetMyContextFromRoot(root))
+        x = self.state_port.Eval(self.plant_context)
         if not math.isfinite(float(x.sum())):
             stop.update(status="diverged", reason=f"non-finite state at t = {t:.3f} s")
             return False
-        ref = self.reference.evaluate(t).position
+        k = self.grid.index(t) if self.grid is not None else None  # the chunks end on the sample grid
+        ref = self.grid.row(k)[0:3] if k is not None else self.reference.evaluate(t).position
         dev = max(abs(float(x[0] - ref[0])), abs(float(x[1] - ref[1])), abs(float(x[2] - ref[2])))
         if dev > DIVERGED_POSITION_M:
             stop.update(status="diverged", reason=f"position {dev:.1f} m from the reference at t = {t:.3f} s")
