@@ -18,3 +18,12 @@ def test_bench_reports_both_plants() -> None:
                 "multibody_real_time_factor", "euler_lagrange_real_time_factor"):
         assert result[key] > 0.0, key
     assert all(isinstance(v, float) for v in result.values())  # flat numbers for `tiltrotor bench`
+
+
+def test_the_python_plant_floor_is_below_the_plant() -> None:
+    """The floor variants do less than the plant: empty < reads < TiltrotorPlant (same diagram and steps)."""
+    from tiltrotor_drake.bench import python_plant_floor
+    from tiltrotor_drake.model.params import TiltrotorParams
+
+    out = python_plant_floor(TiltrotorParams(), quick=True)
+    assert 0.0 < out["python_plant_floor_empty_us"] < out["python_plant_floor_reads_us"] < out["plant_in_diagram_derivative_us"]

@@ -19,8 +19,8 @@ from collections.abc import Callable
 import daqp
 import numpy as np
 from numpy.typing import NDArray
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from tiltrotor_drake.control.linearization import NX_AUGMENTED, ModelKind, default_weights
@@ -119,6 +119,60 @@ def bench_plant(quick: bool = False) -> dict[str, float]:
     wall = time.perf_counter() - t0
     out["plant_open_loop_rtf"] = duration / wall
     out["plant_open_loop_steps"] = float(sim.get_integrator().get_num_steps_taken())
+    out.update(python_plant_floor(params, quick))
+    return out
+
+
+class _FloorPlant(LeafSystem):
+    """The plant's ports and state (control 4, disturbance 10, 20 continuous states) with a derivative that
+    does no math: only the write (``reads=False``), or the plant's four reads and the write."""
+
+    def __init__(self, reads: bool) -> None:
+        super().__init__()
+        self._control = self.DeclareVectorInputPort("control", 4)
+        self._disturbance = self.DeclareVectorInputPort("disturbance", 10)
+        self.DeclareContinuousState(10, 10, 0)
+        self._reads, self._zero = reads, np.zeros(20)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        if self._reads:
+            context.get_continuous_state_vector().CopyToVector()
+            self._control.Eval(context)
+            if self._disturbance.HasValue(context):
+                self._disturbance.Eval(context)
+        derivatives.SetFromVector(self._zero)
+
+
+def python_plant_floor(params: TiltrotorParams, quick: bool = False) -> dict[str, float]:
+    """Cost per derivative evaluation [µs] of a Python plant inside a Drake diagram, integrated as the closed
+    loop integrates (RK3; fixed 12 ms steps here so that every variant takes the same steps): a derivative
+    that does nothing (Drake's integrator and the call into Python), one that also reads the state and both
+    inputs as ``TiltrotorPlant`` does, and ``TiltrotorPlant`` itself, each fed by constant sources (u*, no
+    disturbance). The first two are the floor under the plant's share of a closed loop."""
+    eq = hover_equilibrium(params)
+    out: dict[str, float] = {}
+    duration = 3.0 if quick else 30.0
+    for key, system in (("python_plant_floor_empty_us", _FloorPlant(False)),
+                        ("python_plant_floor_reads_us", _FloorPlant(True)),
+                        ("plant_in_diagram_derivative_us", TiltrotorPlant(params))):
+        builder = DiagramBuilder()
+        plant = builder.AddSystem(system)
+        builder.Connect(builder.AddSystem(ConstantVectorSource(np.asarray(eq.u))).get_output_port(),
+                        plant.get_input_port(0))
+        builder.Connect(builder.AddSystem(ConstantVectorSource(np.zeros(10))).get_output_port(), plant.get_input_port(1))
+        diagram = builder.Build()
+        sim = Simulator(diagram)
+        ResetIntegratorFromFlags(sim, "runge_kutta3", 0.012)
+        sim.get_mutable_integrator().set_fixed_step_mode(True)
+        plant.GetMyMutableContextFromRoot(sim.get_mutable_context()).SetContinuousState(eq.state((0.0, 0.0, 2.0)))
+        sim.Initialize()
+        best = math.inf
+        for _ in range(3 if quick else 5):
+            integrator = sim.get_integrator()
+            n0, t0 = integrator.get_num_derivative_evaluations(), time.perf_counter()
+            sim.AdvanceTo(sim.get_context().get_time() + duration)
+            best = min(best, (time.perf_counter() - t0) / (integrator.get_num_derivative_evaluations() - n0))
+        out[key] = best * 1e6
     return out
 
 
