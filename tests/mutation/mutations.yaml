@@ -76,6 +76,12 @@
                 raise RuntimeError(stop["reason"])
   tests: [tests/test_divergence.py::test_position_limit]
   why: divergence monitor raises instead of reporting `diverged`
+- id: simulate-monitor-reference-off-by-one
+  file: tiltrotor_drake/experiments/simulate.py
+  original: 'ref = self.grid.row(k)[0:3] if k is not None'
+  replacement: 'ref = self.grid.row(k)[1:4] if k is not None'
+  tests: [tests/test_divergence.py::test_position_limit]
+  why: the monitor compares the position with the wrong reference columns (its grid path)
 - id: simulate-position-limit-30m
   file: tiltrotor_drake/experiments/simulate.py
   original: DIVERGED_POSITION_M = 25.0
