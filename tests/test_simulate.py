@@ -2,6 +2,7 @@
 
 import json
 import pathlib
+import time
 
 import numpy as np
 import pandas as pd
@@ -216,3 +217,42 @@ def test_wall_time_limit_warns_early_when_the_run_will_not_fit():
     with pytest.warns(WallTimeLimitWarning, match="more than wall_time_limit = 1.5 s"):
         results = run_scenario(scenario)
     assert results.status == "timeout" and results.simulated_time < 1000.0
+
+
+def test_a_slow_first_chunk_is_not_extrapolated_into_a_false_wall_time_warning(monkeypatch):
+    """The first chunk carries one-time costs (kernels loaded or compiled on the first sample): the early
+    warning measures the real-time factor after it. Here the first AdvanceTo takes 0.6 s more; the 10 s run
+    then needs well under a second more, far below its 5 s limit, and must not warn."""
+    import warnings
+
+    from pydrake.systems.analysis import Simulator
+
+    from tiltrotor_drake.experiments.simulate import WallTimeLimitWarning
+
+    original, calls = Simulator.AdvanceTo, []
+
+    def slow_first(self, t):
+        calls.append(t)
+        if len(calls) == 1:
+            time.sleep(0.6)
+        return original(self, t)
+
+    monkeypatch.setattr(Simulator, "AdvanceTo", slow_first)
+    scenario = chapter5_scenario("lqr", duration=10.0)
+    scenario.wall_time_limit = 5.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", WallTimeLimitWarning)
+        results = run_scenario(scenario)
+    assert results.status == "ok" and len(calls) > 2
+
+
+def test_the_last_chunk_ends_on_the_duration():
+    """Chunks end on k·t_s; when that product is an ulp short of the duration (15 · 0.03 = 0.44999…), the run
+    still ends on the duration and logs its last sample."""
+    scenario = chapter5_scenario("lqr", duration=0.45)
+    scenario.controller.sample_time = 0.03
+    scenario.logging.period = 0.05
+    results = run_scenario(scenario)
+    assert results.status == "ok"
+    assert results.simulated_time == 0.45
+    assert results.frame["time"].iloc[-1] == pytest.approx(0.45, abs=1e-12)

@@ -139,11 +139,12 @@ _announced = False
 
 
 def announce_compile() -> bool:
-    """Print :data:`COMPILE_MESSAGE` once per process when the controller sample kernel is not cached; True if printed."""
+    """Print :data:`COMPILE_MESSAGE` once per process when a controller sample kernel (:func:`sample`,
+    :func:`sample_on_grid`) is not cached; True if printed."""
     global _announced
     from tiltrotor_drake.model.kernel import _is_cached
 
-    if _announced or _is_cached(sample):
+    if _announced or (_is_cached(sample) and _is_cached(sample_on_grid)):
         return False
     _announced = True
     print(COMPILE_MESSAGE, file=sys.stderr, flush=True)

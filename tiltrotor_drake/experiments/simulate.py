@@ -138,6 +138,10 @@ def run_scenario(
     simulation at this multiple of real time (0: as fast as possible; a run slower than
     real time is not slowed further).
 
+    The divergence and wall-clock checks run between chunks of ``AdvanceTo`` that end on controller
+    sample times (and on the initial state); the Simulator itself has no monitor, so advancing
+    ``Results.extras["simulator"]`` further runs without them.
+
     ``live_controls`` (with ``meshcat``): sliders in the Meshcat controls panel push the
     vehicle and turn the reference heading (see
     :class:`~tiltrotor_drake.systems.meshcat_scene.LiveControls`), a button pauses and
@@ -185,27 +189,37 @@ def run_scenario(
         ts = scenario.controller.sample_time
         per_chunk = max(1, round(MONITOR_PERIOD_S / ts))  # samples per chunk; buttons answer within one
         t, k = 0.0, 0
-        t_sim_start, warned = time.perf_counter(), not math.isfinite(wall_time_limit)
+        # The real-time factor for the early warning is measured from the end of the first chunk: that chunk
+        # carries the one-time costs (kernels loaded or compiled on the first sample), which must not be
+        # extrapolated over the whole run.
+        rate_start, warned = None, not math.isfinite(wall_time_limit)
         monitor(root)  # the initial state too
         while t < scenario.duration - 1e-12 and stop["status"] == "ok":
             if buttons is not None:
                 recording = buttons.Poll(simulator, root, recording)
             k += per_chunk
-            t = min(scenario.duration, float(k) * ts)
+            t = float(k) * ts
+            if t > scenario.duration - 1e-12:  # the last chunk ends on the duration, not an ulp short of it
+                t = scenario.duration
             status = simulator.AdvanceTo(t)
             if bar is not None:
                 bar.update(root.get_time() - bar.n)
             if status.reason() == status.ReturnReason.kReachedTerminationCondition or not monitor(root):
                 break
-            elapsed = time.perf_counter() - t_sim_start
+            now = time.perf_counter()
+            if rate_start is None:
+                rate_start = (now, t)
+                continue
+            elapsed, flown = now - rate_start[0], t - rate_start[1]
             if not warned and (elapsed > 2.0 or t >= 0.05 * scenario.duration):
                 warned = True
-                planned = (time.perf_counter() - t_start) + elapsed / t * (scenario.duration - t)
+                planned = (now - t_start) + elapsed / flown * (scenario.duration - t)
                 if planned > wall_time_limit:
                     warnings.warn(WallTimeLimitWarning(
-                        f"at the measured real-time factor ({t / elapsed:.2g}) the {scenario.duration:g} s run needs "
-                        f"about {planned:.0f} s of wall-clock time, more than wall_time_limit = {wall_time_limit:g} s: "
-                        f"it will stop early with status 'timeout' (raise --wall-time-limit)"), stacklevel=2)
+                        f"at the measured real-time factor ({flown / max(elapsed, 1e-9):.2g}) the {scenario.duration:g} s run "
+                        f"needs about {planned:.0f} s of wall-clock time, more than wall_time_limit = "
+                        f"{wall_time_limit:g} s: it will stop early with status 'timeout' (raise --wall-time-limit)"),
+                        stacklevel=2)
     except Exception as err:  # the plant's NaN guard, a solver error…: the run failed, say why
         stop.update(status="failed", reason=f"{type(err).__name__}: {str(err).splitlines()[0]}")
     finally:
