@@ -43,7 +43,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake.control.fast_qp import _R_RELAXED, FastQp, _step, fallback_plan, fused_result, relax_rows_to_plan
+from tiltrotor_drake.control.fast_qp import FastQp, fallback_plan, fused_result, relax_rows_to_plan
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
@@ -840,17 +840,13 @@ class _SsMpc:
         x_error, u_ref, x_ref, acc = self._fast_inputs(x_error, u_ref, x_ref, acceleration, u_error_prev)
         fast = self._fast
         if self._hard is self._fused and self._fused is not None:
-            # fast_qp.daqp_step (FastQp.step, fused_result) inlined: the same result, three Python calls less
+            # fast_qp.daqp_step with fused_result's OPTIMAL cases inlined: the same result, fewer Python calls
             # per sample. result = [u; ũ(k); z; P·z + f] of the kernel, a new array each sample (views of it
             # are returned).
             result = np.empty(fast.result_size)
             t1 = time.perf_counter()
-            _step(fast.ci, fast.cf, fast.wk, x_error, fast._zero if u_error_prev is None else u_error_prev,
-                  u_ref if u_ref.ndim == 1 else u_ref.ravel(), x_ref if x_ref.ndim == 1 else x_ref.ravel(),
-                  acc if acc.ndim == 1 else acc.ravel(), result)
-            values = fast.out.tolist()
+            values = fast.step(x_error, u_error_prev, u_ref, x_ref, acc, result)
             elapsed = time.perf_counter() - t1
-            fast.relaxed_rows = int(values[_R_RELAXED])
             nz = self.nz
             c, by, exitflag, iterations, n_active, violation, objective, feasible, _ = values
             if by == 0.0:  # the shortcut

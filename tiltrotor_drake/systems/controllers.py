@@ -99,12 +99,13 @@ class LqrControllerSystem(LeafSystem):
     def _update(self, context, discrete_state) -> None:
         x = self._state.Eval(context)
         ref = self._reference.Eval(context)
-        xi = context.get_discrete_state(self._xi_index).get_value()
+        # Drake hands the update its discrete state preloaded with the context's: read there, one pybind call each.
+        xi = discrete_state.get_value(self._xi_index)
+        governor_state = discrete_state.get_value(self._governor_index)
         if self._constant_gain is not None:  # one numba call (control.fast_heading.lqr_sample); the path below is its reference
             out = self._out
-            if not fast_heading.lqr_sample(x, ref, xi, context.get_discrete_state(self._governor_index).get_value(),
-                                           self._governor_vector, self._constant_gain, self._integrated,
-                                           self.sample_time, out):
+            if not fast_heading.lqr_sample(x, ref, xi, governor_state, self._governor_vector, self._constant_gain,
+                                           self._integrated, self.sample_time, out):
                 raise RuntimeError(f"LqrControllerSystem: non-finite control at t = {context.get_time():.6g} s")
             discrete_state.set_value(self._xi_index, out[4:8])  # one pybind call per group
             discrete_state.set_value(self._u_index, out[0:4])
@@ -114,12 +115,11 @@ class LqrControllerSystem(LeafSystem):
         # The governed error and ξ in the heading frame of the governed reference, a_r rotated alike
         # (one fused kernel, control.fast_heading; the numpy reference is control.heading).
         x_aug, _, acc_h, governor, psi_r = fast_heading.prepare(
-            x, x_r, xi, context.get_discrete_state(self._governor_index).get_value(), self._governor_vector,
-            _NO_HORIZON, acc.reshape(1, 3))
+            x, x_r, xi, governor_state, self._governor_vector, _NO_HORIZON, acc.reshape(1, 3))
         u = u_r + self.controller.compute(x_aug, acc_h[0])
         if not np.all(np.isfinite(u)):
             raise RuntimeError(f"LqrControllerSystem: non-finite control at t = {context.get_time():.6g} s")
         xi_step = fast_heading.finish(x_aug[self._integrated], _NO_HORIZON, _NO_HORIZON, psi_r)[0]
-        discrete_state.get_mutable_vector(self._xi_index).SetFromVector(xi + self.sample_time * xi_step)
-        discrete_state.get_mutable_vector(self._u_index).SetFromVector(u)
-        discrete_state.get_mutable_vector(self._governor_index).SetFromVector(governor)
+        discrete_state.set_value(self._xi_index, xi + self.sample_time * xi_step)
+        discrete_state.set_value(self._u_index, u)
+        discrete_state.set_value(self._governor_index, governor)
