@@ -143,3 +143,16 @@ except Exception as err:
 def test_bad_params_type_raises():
     with pytest.raises(ValueError, match="params"):
         TiltrotorPlant("default")
+
+
+def test_mass_matrix_that_is_not_positive_definite_raises_naming_it(params):
+    """The kernel's Cholesky factor reports a non-PD M (code 3): the plant raises, it does not return the
+    half-written derivative. Negative masses make M indefinite with every input finite."""
+    plant = TiltrotorPlant(params)
+    context = plant.CreateDefaultContext()
+    plant.SetState(context, hover_equilibrium(params).state((0.0, 0.0, 1.0)))
+    plant.get_control_input_port().FixValue(context, np.ones(4))
+    plant._p = plant._p.copy()
+    plant._p[0:4] = -np.abs(plant._p[0:4])
+    with pytest.raises(NonFiniteValueError, match="mass matrix is not positive definite"):
+        plant.EvalTimeDerivatives(context)

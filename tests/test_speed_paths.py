@@ -519,6 +519,11 @@ def test_checked_kernel_equals_the_generic_model_and_flags_non_finite_values():
     assert kernel.checked_state_derivative(x, u, huge * 1.0, p, mu, out) in (0, 2)
     big = np.full(10, 1e308)  # the sum overflows although every entry is finite: the slow path decides
     assert kernel.checked_state_derivative(x, u, big, p, mu, out) == 1
+    indefinite = p.copy()
+    indefinite[0:4] = -indefinite[0:4]  # negative masses: M is not positive definite, every input finite
+    assert kernel.checked_state_derivative(x, u, f, indefinite, mu, out) == 3
+    with pytest.raises(ValueError, match="not positive definite"):
+        kernel.state_derivative(x, u, f, indefinite, mu)
 
 
 def test_nominal_design_is_built_once_per_parameters_and_read_only():

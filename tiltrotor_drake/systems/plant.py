@@ -132,6 +132,11 @@ def TiltrotorPlant_(T):
                     raise NonFiniteValueError(
                         f"TiltrotorPlant: {err} at t = {context.get_time():.6g} s, state {x}"
                     ) from None
+                if code == 3:
+                    raise NonFiniteValueError(
+                        f"TiltrotorPlant: mass matrix is not positive definite (non-finite state?) at "
+                        f"t = {context.get_time():.6g} s, state {x}"
+                    )
                 if code == 2:
                     raise NonFiniteValueError(
                         _describe_nonfinite("state derivative", xdot, context.get_time())
