@@ -64,3 +64,35 @@ def test_save_run_figures_writes_the_groups(tmp_path):
     assert sorted(p.name for p in paths) == sorted([f"p_{g}.png" for g in plotting.DEFAULT_GROUPS] + ["p_path3d.png"])
     with pytest.raises(ValueError, match="groups"):
         plotting.save_run_figures({"a": _frame()}, tmp_path, groups=("nope",))
+
+
+@pytest.mark.parametrize("signals, kind", [(("x", "y", "z", "psi"), "error"), (("phi", "theta", "psi"), "value"),
+                                           (("x",), "value"), (INPUT_NAMES, "input")])
+def test_fixed_layout_keeps_every_label_inside_the_figure_and_off_the_other_panels(signals, kind):
+    """The margins are fixed (no tight_layout): with wide tick labels (−0.00012…, an offset text on 1234.5 m)
+    and two legend rows, no panel's labels leave the figure or reach another panel, the legend or the title."""
+    import matplotlib.pyplot as plt
+
+    wide = _frame()
+    for c in COORDINATE_NAMES[3:]:
+        wide[c] = -0.00012 + 1e-5 * np.sin(wide["time"])
+    wide["x"] = 1234.5 + 0.01 * np.sin(wide["time"])
+    runs = {name: wide for name in ("LQR (Appendix A.2)", "LQR (Riccati)", "I-SSMPC", "NI-SSMPC")}
+    settled = wide[["time", *[c for c in signals if c in wide]]]
+    fig = plotting.plot_signals(runs, signals, title="a title as long as the protocol's titles are", kind=kind,
+                                settled=settled)
+    renderer = fig.canvas.get_renderer()
+    fig.draw(renderer)
+    width, height = fig.bbox.width, fig.bbox.height
+    panels = [ax for ax in fig.axes if ax.get_visible()]
+    boxes = [ax.get_tightbbox(renderer) for ax in panels]
+    for ax, box in zip(panels, boxes):
+        assert box.x0 >= 0 and box.y0 >= 0 and box.x1 <= width and box.y1 <= height, (ax.get_ylabel(), box)
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            assert not boxes[i].overlaps(boxes[j]), (panels[i].get_ylabel(), panels[j].get_ylabel())
+    for text in (fig.legends[0], fig._suptitle):
+        box = text.get_window_extent(renderer)
+        assert box.y1 <= height and box.x0 >= 0 and box.x1 <= width
+        assert not any(box.overlaps(b) for b in boxes), text
+    plt.close(fig)

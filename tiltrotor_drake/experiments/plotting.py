@@ -150,8 +150,58 @@ def plot_signals(runs: Mapping[str, pd.DataFrame], signals: Sequence[str], title
                bbox_to_anchor=(0.5, 1 - 0.32 / height))
     if title:
         fig.suptitle(title, fontsize=11, y=1 - 0.04 / height)
-    fig.tight_layout(rect=(0, 0, 1, 1 - (0.22 + 0.16 * legend_rows) / height))
+    _fixed_layout(fig, axes, rows, cols, top=0.62 + 0.16 * legend_rows)
     return fig
+
+
+#: Margins and gaps of :func:`plot_signals`' panels [in] besides the y tick labels (measured, see
+#: :func:`_fixed_layout`): the right edge, the x label and ticks below, an offset text ("1e−5") above each panel.
+_RIGHT_IN, _BOTTOM_IN, _HGAP_IN = 0.2, 0.6, 0.3
+
+
+def _ytick_label_width(fig: Figure, ax, renderer) -> float:
+    """Width [in] of the widest y tick label ``ax`` will draw, from its locator and formatter (no Tick objects)."""
+    from matplotlib.font_manager import FontProperties
+
+    axis = ax.yaxis
+    lo, hi = sorted(ax.get_ylim())  # autoscales now, as drawing would
+    locs = [v for v in axis.get_major_locator()() if lo - 1e-9 * abs(hi - lo) <= v <= hi + 1e-9 * abs(hi - lo)]
+    labels = axis.get_major_formatter().format_ticks(locs) if locs else []
+    font = FontProperties(size=plt.rcParams["ytick.labelsize"])
+    if renderer is None:  # a canvas that cannot measure text: 0.62 em per character
+        return max((len(t) for t in labels), default=0) * 0.62 * font.get_size_in_points() / 72
+    return max((renderer.get_text_width_height_descent(t, font, ismath=False)[0] for t in labels), default=0.0) / fig.dpi
+
+
+def _fixed_layout(fig: Figure, axes, rows: int, cols: int, top: float) -> None:
+    """Place the panels with margins in inches (``top``: the room for the title and the legend).
+
+    ``tight_layout`` measured every artist to find them and cost a third of each figure's time (it lays
+    every tick out once more before the figure is drawn). Here only the y tick labels are measured (their
+    text, from each panel's locator and formatter); the room for the y label, the ticks and the x labels
+    is fixed from the rc font sizes."""
+    try:
+        renderer = fig.canvas.get_renderer()
+    except AttributeError:
+        renderer = None
+    rc = plt.rcParams
+    points = (rc["ytick.major.size"] + rc["ytick.major.pad"] + rc["axes.labelpad"]) / 72
+    from matplotlib.font_manager import FontProperties
+
+    label = 1.25 * FontProperties(size=rc["axes.labelsize"]).get_size_in_points() / 72  # the rotated y label
+    width, height = fig.get_size_inches()
+    bottom, top = _BOTTOM_IN / height, 1 - top / height
+    axes_h = (height * (top - bottom) - (rows - 1) * _HGAP_IN) / rows
+    fig.subplots_adjust(bottom=bottom, top=top, hspace=_HGAP_IN / axes_h)  # first: the y ticks depend on the height
+    need = [0.0] * cols
+    for k, ax in enumerate(axes):
+        if ax.get_visible():
+            need[k % cols] = max(need[k % cols], _ytick_label_width(fig, ax, renderer))
+    need = [w + points + label + 0.1 for w in need]
+    left, right = need[0] / width, 1 - _RIGHT_IN / width
+    wgap = need[1] + 0.15 if cols > 1 else 0.0
+    axes_w = (width * (right - left) - (cols - 1) * wgap) / cols
+    fig.subplots_adjust(left=left, right=right, wspace=wgap / axes_w)
 
 
 def plot_path_3d(runs: Mapping[str, pd.DataFrame], title: str = "") -> Figure:
