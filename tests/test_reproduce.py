@@ -191,3 +191,57 @@ def test_help_says_what_the_exit_status_means(capsys):
     assert info.value.code == 0
     text = " ".join(capsys.readouterr().out.split())
     assert "Exit status 0 means the protocol ran" in text and "not that every claim held" in text
+
+
+def test_figures_become_ready_when_all_their_runs_have_finished(tmp_path):
+    """ready_figure_tasks: the nominal figures once the four nominal runs are in, a controller's ±30 % figures
+    once its three cases are, each task once; together they are figure_tasks of the whole protocol."""
+    expected = {(c, k) for k in reproduce.CASES for c in reproduce.RUNS}
+    results = [{"controller": c, "case": k, "frame": str(tmp_path / f"{c}_{k}.parquet")}
+               for k in reproduce.CASES for c in reproduce.RUNS]
+    submitted, arrived, seen = set(), [], []
+    for r in results:
+        arrived.append(r)
+        ready = reproduce.ready_figure_tasks(tmp_path, arrived, expected, submitted)
+        finished = {(x["controller"], x["case"]) for x in arrived}
+        for task in ready:
+            needed = ({(c, "nominal") for c in reproduce.RUNS} if task["prefix"] == "nominal"
+                      else {(task["prefix"].removeprefix("uncertainty_"), k) for k in reproduce.CASES})
+            assert needed <= finished, task["prefix"]
+            assert len(task["runs"]) == len(needed)  # drawn with all of its runs
+        seen += [(t["prefix"], t["group"]) for t in ready]
+        if len(arrived) == len(reproduce.RUNS):  # the nominal case is complete
+            assert {p for p, _ in seen} == {"nominal"}
+    whole = [(t["prefix"], t["group"]) for t in reproduce.figure_tasks(tmp_path, results)]
+    assert sorted(seen) == sorted(whole) and len(seen) == len(set(seen))
+    assert reproduce.ready_figure_tasks(tmp_path, results, set(), submitted) == []  # nothing twice
+
+
+@pytest.mark.slow
+def test_worker_pool_forks_preloaded_workers():
+    """The protocol's workers are forks of a server that has imported the toolkit (not fresh interpreters)."""
+    import multiprocessing
+
+    from tiltrotor_drake.experiments import workers
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        pytest.skip("no fork server on this platform")
+    pool = reproduce.worker_pool(2)
+    try:
+        assert pool.submit(workers.preloaded).result(timeout=120) is True
+    finally:
+        pool.shutdown()
+    assert reproduce.worker_pool(1) is None
+
+
+@pytest.mark.parametrize("argv, starts", [(["--jobs", "1"], False), (["--jobs=3"], True), ([], True),
+                                          (["-h"], False), (["--jobs", "x"], False)])
+def test_cli_starts_the_fork_server_early_only_for_parallel_runs(monkeypatch, argv, starts):
+    from tiltrotor_drake import cli
+    from tiltrotor_drake.experiments import workers
+
+    calls = []
+    monkeypatch.setattr(workers, "start_fork_server", lambda: calls.append(1))
+    cli._early_workers("reproduce", argv)
+    cli._early_workers("run", argv)  # other commands never
+    assert calls == ([1] if starts else [])

@@ -92,15 +92,33 @@ DELEGATED: dict[str, tuple[str, str]] = {
     "terminal-cost": ("tiltrotor_drake.control.terminal_cost", "solve / show the terminal-cost LMI (3.47)"),
     "run": ("tiltrotor_drake.experiments.simulate", "run one scenario, by name or YAML path, optionally live in Meshcat"),
     "reproduce": ("tiltrotor_drake.experiments.reproduce",
-                  "run the Chapter 5 protocol (9 runs) and compare with Tables 5 and 6"),
+                  "run the Chapter 5 protocol (12 runs and 4 diagnostic runs) and compare with Tables 5 and 6"),
     "sweep": ("tiltrotor_drake.experiments.sweep", "run a Monte-Carlo sweep on Dask"),
     "envelope": ("tiltrotor_drake.experiments.envelope",
                  "fly the flight-envelope grid (headings, initial errors, plants) for the three controllers on Dask"),
 }
 
 
+def _early_workers(command: str, argv: list[str]) -> None:
+    """``reproduce`` with more than one job: start its workers' fork server before the protocol is imported
+    here, so that the server's imports and this process's overlap (:mod:`tiltrotor_drake.experiments.workers`)."""
+    if command != "reproduce" or {"-h", "--help"} & set(argv):
+        return
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--jobs", default="2")
+    try:
+        jobs = int(pre.parse_known_args(argv)[0].jobs)
+    except (ValueError, SystemExit):
+        return  # the protocol's own parser reports it
+    if jobs > 1:
+        from tiltrotor_drake.experiments import workers  # light: multiprocessing only
+
+        workers.start_fork_server()
+
+
 def _delegate(command: str, argv: list[str]) -> int:
     module = DELEGATED[command][0]
+    _early_workers(command, argv)
     try:
         target = importlib.import_module(module).cli_main
     except (ImportError, AttributeError) as err:

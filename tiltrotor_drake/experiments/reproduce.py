@@ -31,7 +31,6 @@ import concurrent.futures
 import datetime
 import json
 import math
-import multiprocessing
 import pathlib
 import subprocess
 import sys
@@ -45,6 +44,7 @@ import pandas as pd
 
 from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.errors import ArgumentParser, positive_float, positive_int
+from tiltrotor_drake.experiments import workers
 from tiltrotor_drake.experiments.outputs import check_output_dir
 from tiltrotor_drake.experiments.scenarios import _parse_enum, chapter5_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import run_scenario
@@ -236,20 +236,21 @@ def _lqr_overrides(overrides: list[str]) -> list[str]:
 
 
 def worker_pool(jobs: int) -> concurrent.futures.ProcessPoolExecutor | None:
-    """``jobs`` fresh worker processes (spawned: pydrake objects do not fork/pickle), or None for ``jobs`` ≤ 1."""
-    if jobs <= 1:
-        return None
-    return concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+    """``jobs`` worker processes forked from a server that has imported the toolkit (spawned where there is
+    none; :mod:`tiltrotor_drake.experiments.workers`), or None for ``jobs`` ≤ 1. They get plain configs."""
+    return workers.pool(jobs)
 
 
 def run_protocol(out_dir: pathlib.Path, jobs: int = 1, duration: float = 100.0, overrides: list[str] | None = None,
                  progress: bool = True, controllers: Sequence[str] = RUNS, cases: Sequence[str] = tuple(CASES),
-                 diagnostics: bool = False, pool: concurrent.futures.Executor | None = None) -> list[dict[str, Any]]:
+                 diagnostics: bool = False, pool: concurrent.futures.Executor | None = None,
+                 on_result: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
     """Run the twelve (or the selected) Chapter 5 runs, ``jobs`` at a time, in separate processes.
 
     ``controllers``: names of :data:`RUNS`. With ``diagnostics`` the nominal runs of
     :func:`diagnostic_runs` are added (``case`` = their label). ``pool``: the worker pool to
     run them on (:func:`worker_pool`; kept open for the figures), else one made for ``jobs``.
+    ``on_result``: called with each result as it arrives (e.g. to start the figures whose runs are done).
     """
     unknown = [c for c in controllers if c not in RUN_SETUP]
     if unknown:
@@ -271,6 +272,8 @@ def run_protocol(out_dir: pathlib.Path, jobs: int = 1, duration: float = 100.0, 
 
     def finished(r: dict[str, Any]) -> None:
         results.append(r)
+        if on_result is not None:
+            on_result(r)
         if bar is not None:
             bar.set_postfix_str(f"{r['controller']} {r['case']}: {r['status']}", refresh=False)
             bar.update(1)
@@ -716,6 +719,22 @@ def figure_tasks(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> list[d
     return tasks
 
 
+def ready_figure_tasks(out_dir: pathlib.Path, results: list[dict[str, Any]], expected: set[tuple[str, str]],
+                       submitted: set[tuple[str, str]]) -> list[dict[str, Any]]:
+    """The tasks of :func:`figure_tasks` not in ``submitted`` (their (prefix, group); updated) whose runs have
+    all finished: the nominal figures once every expected nominal run is in ``results``, a controller's ±30 %
+    figures once its three cases are."""
+    finished = {(r["controller"], r["case"]) for r in results}
+    needs = {"nominal": {(c, "nominal") for c in RUNS}} | {f"uncertainty_{c}": {(c, k) for k in CASES} for c in RUNS}
+    tasks = []
+    for task in figure_tasks(out_dir, results):
+        key = (task["prefix"], task["group"])
+        if key not in submitted and (needs.get(task["prefix"], set()) & expected) <= finished:
+            submitted.add(key)
+            tasks.append(task)
+    return tasks
+
+
 def render_figure(task: dict[str, Any]) -> list[str]:
     """Worker: one figure of :func:`figure_tasks` from the saved time series; returns the PNG paths."""
     from tiltrotor_drake.experiments.plotting import save_run_figures  # matplotlib: heavy, figures only
@@ -764,20 +783,31 @@ def cli_main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     pool = worker_pool(args.jobs)  # the runs' workers also draw the figures
     try:
+        # A figure is queued as soon as its runs are done, so that the workers draw while the last runs finish.
+        figures, submitted, arrived = [], set(), []
+        expected = {(c, k) for k in CASES for c in RUNS}
+
+        def start_figures(result: dict[str, Any]) -> None:
+            arrived.append(result)
+            if pool is not None and not args.no_figures:
+                figures.extend(pool.submit(render_figure, t)
+                               for t in ready_figure_tasks(out_dir, arrived, expected, submitted))
+
         results = run_protocol(out_dir, jobs=args.jobs, duration=args.duration, overrides=overrides,
-                               progress=not args.no_progress, diagnostics=args.diagnostics, pool=pool)
-        figures = None
+                               progress=not args.no_progress, diagnostics=args.diagnostics, pool=pool,
+                               on_result=start_figures)
         if not args.no_figures:
-            tasks = figure_tasks(out_dir, results)
-            figures = [pool.submit(render_figure, t) for t in tasks] if pool is not None else None
-            if pool is None:
+            if pool is not None:
+                figures.extend(pool.submit(render_figure, t)
+                               for t in ready_figure_tasks(out_dir, results, set(), submitted))
+            else:
                 write_figures(out_dir, results)
         floor = static_mse_floor(chapter5_scenario("lqr", 0.0, args.duration).disturbances.steps, args.duration)
         mse, tv = tables(results)
         mse.to_csv(out_dir / "mse.csv")
         tv.to_csv(out_dir / "tv.csv")
         claims = check_claims(results, mse, tv, floor)
-        for future in figures or []:
+        for future in figures:
             future.result()
     finally:
         if pool is not None:
