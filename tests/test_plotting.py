@@ -96,3 +96,29 @@ def test_fixed_layout_keeps_every_label_inside_the_figure_and_off_the_other_pane
         assert box.y1 <= height and box.x0 >= 0 and box.x1 <= width
         assert not any(box.overlaps(b) for b in boxes), text
     plt.close(fig)
+
+
+@pytest.mark.parametrize("group", [*plotting.GROUPS, "path3d"])
+def test_figure_columns_are_all_a_figure_reads(group):
+    """A figure drawn from only figure_columns(group) (what the protocol reads from each saved run) has the
+    same lines as one drawn from the whole frames."""
+    import matplotlib.pyplot as plt
+
+    full = {"A": _frame(0.1), "B": _frame(0.0)}
+    wide = {k: f.assign(extra=1.0) for k, f in full.items()}
+    cut = {k: f[[c for c in f.columns if c in plotting.figure_columns(group)]] for k, f in wide.items()}
+    assert all("extra" not in f for f in cut.values())
+
+    def lines(runs):
+        if group == "path3d":
+            fig = plotting.plot_path_3d(runs)
+            data = [np.asarray(line.get_data_3d()) for ax in fig.axes for line in ax.get_lines()]
+        else:
+            words, signals, kind = plotting.GROUPS[group]
+            fig = plotting.plot_signals(runs, signals, kind=kind, window=plotting.WINDOWS.get(group))
+            data = [np.asarray(line.get_xydata()) for ax in fig.axes for line in ax.get_lines()]
+        plt.close(fig)
+        return data
+
+    a, b = lines(wide), lines(cut)
+    assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))

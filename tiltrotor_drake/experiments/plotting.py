@@ -57,6 +57,14 @@ COLORS: dict[str, str] = {
 _CYCLE = ("tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
 
 
+def figure_columns(group: str) -> set[str]:
+    """The logged columns a figure of ``group`` (a name of :data:`GROUPS`, or ``path3d``) reads: its signals and
+    their references, time, the disturbance (``F_*``, the step times and the settled curve) and ψ_ref."""
+    signals = ("x", "y", "z") if group == "path3d" else GROUPS[group][1]
+    return ({"time", "psi_ref"} | {f"F_{c}" for c in COORDINATE_NAMES} | set(signals)
+            | {f"{s}_ref" for s in signals})
+
+
 def _colors(labels: Sequence[str]) -> dict[str, str]:
     spare = iter(c for c in _CYCLE if c not in {COLORS.get(label) for label in labels})
     return {label: COLORS.get(label) or next(spare, None) for label in labels}

@@ -737,9 +737,16 @@ def ready_figure_tasks(out_dir: pathlib.Path, results: list[dict[str, Any]], exp
 
 def render_figure(task: dict[str, Any]) -> list[str]:
     """Worker: one figure of :func:`figure_tasks` from the saved time series; returns the PNG paths."""
-    from tiltrotor_drake.experiments.plotting import save_run_figures  # matplotlib: heavy, figures only
+    import pyarrow.parquet as pq
 
-    runs = {label: pd.read_parquet(path) for label, path in task["runs"].items()}
+    from tiltrotor_drake.experiments.plotting import figure_columns, save_run_figures  # matplotlib: figures only
+
+    wanted = figure_columns(task["group"])  # a fifth of each saved run: a read costs a quarter
+
+    def read(path: str) -> pd.DataFrame:
+        return pd.read_parquet(path, columns=[c for c in pq.read_schema(path).names if c in wanted])
+
+    runs = {label: read(path) for label, path in task["runs"].items()}
     settled = settled_curve(next(iter(runs.values()))) if task["settled"] else None
     path3d = task["group"] == "path3d"
     paths = save_run_figures(runs, task["dir"], prefix=task["prefix"], title=task["title"], settled=settled,
