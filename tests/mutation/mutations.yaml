@@ -469,3 +469,41 @@
   replacement: '        out[4 + i] = xi[i]'
   tests: [tests/test_speed_paths.py::test_fused_lqr_update_equals_the_numpy_heading_path]
   why: the LQR's one-call sample never integrates the position and heading errors
+
+# ------------------------------------------------------------------ issue 14, fifth pass
+- id: plant-non-pd-mass-matrix-ignored
+  file: tiltrotor_drake/systems/plant.py
+  original: '                if code == 3:'
+  replacement: '                if code == 99:'
+  tests: [tests/test_plant.py::test_mass_matrix_that_is_not_positive_definite_raises_naming_it]
+  why: the plant returns the half-written derivative of a kernel whose Cholesky factor met a non-PD M
+- id: figure-layout-tick-labels-unmeasured
+  file: tiltrotor_drake/experiments/plotting.py
+  original: '            need[k % cols] = max(need[k % cols], _ytick_label_width(fig, ax, renderer))'
+  replacement: '            need[k % cols] = 0.4'
+  tests: [tests/test_plotting.py::test_fixed_layout_keeps_every_label_inside_the_figure_and_off_the_other_panels]
+  why: the fixed layout assumes narrow y tick labels (they leave the figure or reach the next panel)
+- id: figure-columns-without-references
+  file: tiltrotor_drake/experiments/plotting.py
+  original: '            | {f"{s}_ref" for s in signals})'
+  replacement: '            )'
+  tests: [tests/test_plotting.py::test_figure_columns_are_all_a_figure_reads]
+  why: the protocol's figures read the saved runs without the references they draw
+- id: protocol-figures-before-their-runs
+  file: tiltrotor_drake/experiments/reproduce.py
+  original: '        if key not in submitted and (needs.get(task["prefix"], set()) & expected) <= finished:'
+  replacement: '        if key not in submitted:'
+  tests: [tests/test_reproduce.py::test_figures_become_ready_when_all_their_runs_have_finished]
+  why: a figure is drawn before all of its runs have finished (with the runs that happen to be done)
+- id: protocol-workers-spawned-not-forked
+  file: tiltrotor_drake/experiments/workers.py
+  original: '    ctx = multiprocessing.get_context("forkserver")'
+  replacement: '    return multiprocessing.get_context("spawn")'
+  tests: [tests/test_reproduce.py::test_worker_pool_forks_preloaded_workers]
+  why: the protocol's workers are fresh interpreters that import everything again
+- id: plant-kernel-friction-sign
+  file: tiltrotor_drake/model/_generated_model_float.py
+  original: ' - mu[6]*qd_alpha_r - '
+  replacement: ' + mu[6]*qd_alpha_r - '
+  tests: [tests/test_speed_paths.py::test_checked_kernel_equals_the_generic_model_and_flags_non_finite_values]
+  why: the one-pass derivative of the plant kernel pushes the right rotor's tilt with its friction instead of damping it
