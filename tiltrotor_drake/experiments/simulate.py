@@ -217,7 +217,7 @@ def run_scenario(
                 if planned > wall_time_limit:
                     warnings.warn(WallTimeLimitWarning(
                         f"at the measured real-time factor ({flown / max(elapsed, 1e-9):.2g}) the {scenario.duration:g} s run "
-                        f"needs about {planned:.0f} s of wall-clock time, more than wall_time_limit = "
+                        f"needs about {planned:.2g} s of wall-clock time, more than wall_time_limit = "
                         f"{wall_time_limit:g} s: it will stop early with status 'timeout' (raise --wall-time-limit)"),
                         stacklevel=2)
     except Exception as err:  # the plant's NaN guard, a solver error…: the run failed, say why

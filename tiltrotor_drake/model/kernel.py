@@ -1,7 +1,7 @@
 """The numba-compiled model kernel, loaded once with a message before its first compilation.
 
 numba compiles :mod:`tiltrotor_drake.model._generated_model_float` the first time it is called
-(about 10 s; the u_r kernel of :mod:`tiltrotor_drake.model.reference_grid`, which inlines the
+(about 15 s; the u_r kernel of :mod:`tiltrotor_drake.model.reference_grid`, which inlines the
 model terms, about as long again) and caches the machine code next to the module; later processes load the
 cache in well under a second. :func:`float_kernel` says so on stderr when no cache is
 found, compiles right away and reports the time, so that no run sits silent.
@@ -16,7 +16,7 @@ from types import ModuleType
 
 _loaded: ModuleType | None = None
 
-MESSAGE = "tiltrotor_drake: compiling the model kernel once, ~20 s; cached afterwards"
+MESSAGE = "tiltrotor_drake: compiling the model kernel once, ~30 s; cached afterwards"
 
 
 def _is_cached(dispatcher) -> bool:
