@@ -245,3 +245,16 @@ def test_cli_starts_the_fork_server_early_only_for_parallel_runs(monkeypatch, ar
     cli._early_workers("reproduce", argv)
     cli._early_workers("run", argv)  # other commands never
     assert calls == ([1] if starts else [])
+
+
+def test_worker_pool_falls_back_to_spawn_when_the_fork_server_cannot_start(monkeypatch):
+    from multiprocessing import forkserver
+
+    from tiltrotor_drake.experiments import workers
+
+    def refuse():
+        raise OSError("no socket here")
+
+    monkeypatch.setattr(forkserver, "ensure_running", refuse)
+    assert workers.context().get_start_method() == "spawn"
+    workers.start_fork_server()  # says nothing, raises nothing

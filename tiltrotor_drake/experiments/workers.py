@@ -21,21 +21,24 @@ PRELOAD = "tiltrotor_drake.experiments._worker_preload"
 
 
 def context() -> multiprocessing.context.BaseContext:
-    """The fork-server context with :data:`PRELOAD` (spawn where the platform has no fork server)."""
+    """The fork-server context with :data:`PRELOAD`, its server running (it imports the preload in the
+    background); spawn where the platform has no fork server or it cannot start (e.g. no socket in TMPDIR)."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload([PRELOAD])  # applies when the server starts (once per process)
+    from multiprocessing import forkserver
+
+    try:
+        forkserver.ensure_running()  # a no-op once it runs
+    except OSError:
+        return multiprocessing.get_context("spawn")
     return ctx
 
 
 def start_fork_server() -> None:
-    """Start the fork server now (it imports :data:`PRELOAD` in the background); a no-op without one."""
-    ctx = context()
-    if ctx.get_start_method() == "forkserver":
-        from multiprocessing import forkserver
-
-        forkserver.ensure_running()
+    """Start the fork server now, so that it imports :data:`PRELOAD` while the caller goes on."""
+    context()
 
 
 def pool(jobs: int) -> concurrent.futures.ProcessPoolExecutor | None:
