@@ -503,7 +503,7 @@
   why: the protocol's workers are fresh interpreters that import everything again
 - id: plant-kernel-friction-sign
   file: tiltrotor_drake/model/_generated_model_float.py
-  original: ' - mu[6]*qd_alpha_r - '
-  replacement: ' + mu[6]*qd_alpha_r - '
+  original: '        rhs[i] = s + f_ext[i] - Cqd[i] - mu[i] * qd[i] - G[i]'
+  replacement: '        rhs[i] = s + f_ext[i] - Cqd[i] + mu[i] * qd[i] - G[i]'
   tests: [tests/test_speed_paths.py::test_checked_kernel_equals_the_generic_model_and_flags_non_finite_values]
-  why: the one-pass derivative of the plant kernel pushes the right rotor's tilt with its friction instead of damping it
+  why: the plant kernel's derivative pushes the tilts and load angles with their friction instead of damping them

@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.font_manager import FontProperties
 
 from tiltrotor_drake.experiments.metrics import InputBounds
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
@@ -169,8 +170,6 @@ _RIGHT_IN, _BOTTOM_IN, _HGAP_IN = 0.2, 0.6, 0.3
 
 def _ytick_label_width(fig: Figure, ax, renderer) -> float:
     """Width [in] of the widest y tick label ``ax`` will draw, from its locator and formatter (no Tick objects)."""
-    from matplotlib.font_manager import FontProperties
-
     axis = ax.yaxis
     lo, hi = sorted(ax.get_ylim())  # autoscales now, as drawing would
     locs = [v for v in axis.get_major_locator()() if lo - 1e-9 * abs(hi - lo) <= v <= hi + 1e-9 * abs(hi - lo)]
@@ -194,8 +193,6 @@ def _fixed_layout(fig: Figure, axes, rows: int, cols: int, top: float) -> None:
         renderer = None
     rc = plt.rcParams
     points = (rc["ytick.major.size"] + rc["ytick.major.pad"] + rc["axes.labelpad"]) / 72
-    from matplotlib.font_manager import FontProperties
-
     label = 1.25 * FontProperties(size=rc["axes.labelsize"]).get_size_in_points() / 72  # the rotated y label
     width, height = fig.get_size_inches()
     bottom, top = _BOTTOM_IN / height, 1 - top / height

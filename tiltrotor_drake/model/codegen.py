@@ -143,24 +143,15 @@ def _body_lines(terms=None) -> list[str]:
     ]
 
 
-def _derivative_lines(terms) -> list[str]:
-    """The body of ``derivative_into``: q̈ = M⁻¹(B u + F_ext − C q̇ − μ q̇ − G) into ``out`` without a list or
-    a temporary array per term: the right-hand side as ten scalars (B·u summed left to right over B's
-    non-zero entries), the lower triangle of M written into one 10×10 array that the Cholesky factor
-    overwrites in place. Its numbers equalled the list-and-array form it replaced (``model_terms``, then
-    ``B @ u`` and the same Cholesky loops) bit for bit on 20,000 random states."""
+def _terms_into_lines(terms) -> list[str]:
+    """The body of ``terms_into``: the statements, then M (full), C·q̇, G and B stored into the caller's arrays
+    (no list and no temporary array per term; ``model_terms`` and ``derivative_into`` both call it)."""
     lines, full, bias, g, b = terms
-    qd_names = [f"qd_{n}" for n in COORDINATE_NAMES]
     out = list(lines)
-    for i in range(NQ):
-        products = [f"({b[NU * i + j]})*u[{j}]" for j in range(NU) if b[NU * i + j] != "0"]
-        bu = " + ".join(products) if products else "0.0"
-        out.append(f"    r_{i} = ({bu}) + f_ext[{i}] - ({bias[i]}) - mu[{i}]*{qd_names[i]} - ({g[i]})")
-    out.append("    L = np.empty((10, 10))")
-    for i in range(NQ):
-        for j in range(i + 1):
-            out.append(f"    L[{i}, {j}] = {full[NQ * i + j]}")
-    out.append("    rhs = (" + ", ".join(f"r_{i}" for i in range(NQ)) + ")")
+    out += [f"    M[{i}, {j}] = {full[NQ * i + j]}" for i in range(NQ) for j in range(NQ)]
+    out += [f"    Cqd[{i}] = {e}" for i, e in enumerate(bias)]
+    out += [f"    G[{i}] = {e}" for i, e in enumerate(g)]
+    out += [f"    B[{i}, {j}] = {b[NU * i + j]}" for i in range(NQ) for j in range(NU)]
     return out
 
 
@@ -207,22 +198,44 @@ def checked_state_derivative(x, u, f_ext, p, mu, out):
     return 0 if math.isfinite(s) else 2
 '''
 
-_DERIVATIVE_HEAD = '''
+_TERMS_HEAD = '''
 
 @njit(cache=True)
-def derivative_into(x, u, f_ext, p, mu, out):
-    """ẋ of (2.55) into ``out`` (20), one pass with no per-term arrays; 0, or 3 if M is not positive definite.
-
-    The same statements as ``model_terms``; the right-hand side and the lower triangle of M are formed in
-    place and M is factored by Cholesky in place (L Lᵀ), then L y = rhs and Lᵀ q̈ = y.
-    """
-    q = x[:10]
-    qd = x[10:]
+def terms_into(q, qd, p, M, Cqd, G, B):
+    """M(q) (10, 10), C(q, q̇)·q̇ (10), G(q) (10) and B(q) (10, 4) of (2.55) written into the given arrays."""
     sin = math.sin
     cos = math.cos
 '''
 
-_DERIVATIVE_SOLVE = '''
+_MODEL_TERMS = '''
+
+@njit(cache=True)
+def model_terms(q, qd, p):
+    """(M, C·q̇, G, B) as new float arrays (:func:`terms_into`)."""
+    M, Cqd, G, B = np.empty((10, 10)), np.empty(10), np.empty(10), np.empty((10, 4))
+    terms_into(q, qd, p, M, Cqd, G, B)
+    return M, Cqd, G, B
+'''
+
+_DERIVATIVE = '''
+
+@njit(cache=True)
+def derivative_into(x, u, f_ext, p, mu, out):
+    """ẋ of (2.55) into ``out`` (20); 0, or 3 if M is not positive definite.
+
+    The terms come from :func:`terms_into` into arrays of this call; the right-hand side is
+    B·u + F_ext − C q̇ − μ q̇ − G, M is factored by Cholesky in place (L Lᵀ), then L y = rhs and Lᵀ q̈ = y.
+    """
+    q = x[:10]
+    qd = x[10:]
+    L, Cqd, G, B = np.empty((10, 10)), np.empty(10), np.empty(10), np.empty((10, 4))
+    terms_into(q, qd, p, L, Cqd, G, B)
+    rhs = np.empty(10)
+    for i in range(10):
+        s = B[i, 0] * u[0]
+        for j in range(1, 4):
+            s += B[i, j] * u[j]
+        rhs[i] = s + f_ext[i] - Cqd[i] - mu[i] * qd[i] - G[i]
     n = 10
     for j in range(n):
         s = L[j, j]
@@ -266,13 +279,8 @@ def generate_sources() -> tuple[str, str]:
         "state derivative of (2.55) with a Cholesky solve."
     )
     fast += "\nimport math\n\nimport numpy as np\nfrom numba import njit\n"
-    fast += "\n\n@njit(cache=True)\ndef model_terms(q, qd, p):\n    sin = math.sin\n    cos = math.cos\n"
-    fast += "\n".join(body)
-    fast += (
-        "\n    return (np.array(M).reshape(10, 10), np.array(Cqd), np.array(G), np.array(B).reshape(10, 4))\n"
-    )
-    fast += _DERIVATIVE_HEAD + "\n".join(_derivative_lines(terms)) + _DERIVATIVE_SOLVE
-    fast += _FLOAT_TAIL
+    fast += _TERMS_HEAD + "\n".join(_terms_into_lines(terms)) + "\n"
+    fast += _MODEL_TERMS + _DERIVATIVE + _FLOAT_TAIL
     return generic, fast
 
 

@@ -16,7 +16,7 @@ from types import ModuleType
 
 _loaded: ModuleType | None = None
 
-MESSAGE = "tiltrotor_drake: compiling the model kernel once, ~30 s; cached afterwards"
+MESSAGE = "tiltrotor_drake: compiling the model kernel once, ~25 s; cached afterwards"
 
 
 def _is_cached(dispatcher) -> bool:
