@@ -26,12 +26,6 @@ from tiltrotor_drake.experiments.outputs import RunOutput
 from tiltrotor_drake.experiments.scenarios import Scenario, load_scenario
 from tiltrotor_drake.model.params import INPUT_NAMES
 from tiltrotor_drake.systems.closed_loop import ClosedLoop, MakeClosedLoopDiagram, SetInitialConditions
-from tiltrotor_drake.systems.meshcat_scene import (
-    PAUSE_BUTTON,
-    RECORD_BUTTON,
-    REPLAY_BUTTON,
-    StartMeshcatIfAvailable,
-)
 
 #: The run stops as "diverged" when a position leaves ±DIVERGED_POSITION_M of the reference
 #: or an angle exceeds DIVERGED_ANGLE_RAD: far outside anything the controllers can recover.
@@ -278,6 +272,8 @@ class _LiveButtons:
     """The pause and record buttons of a live run (polled between short AdvanceTo steps)."""
 
     def __init__(self, meshcat, scene, scenario: Scenario, record) -> None:
+        from tiltrotor_drake.systems.meshcat_scene import PAUSE_BUTTON, RECORD_BUTTON  # Meshcat only
+
         self.meshcat, self.scene = meshcat, scene
         self.pause, self.record = PAUSE_BUTTON, RECORD_BUTTON
         self.record_path, self.name = record, scenario.name
@@ -324,6 +320,8 @@ class _LiveButtons:
 
 def _keep_viewer_open(meshcat, scene) -> None:
     """After a live run: keep the Meshcat server up, replay the recording on request, until Ctrl-C."""
+    from tiltrotor_drake.systems.meshcat_scene import REPLAY_BUTTON
+
     can_replay = scene is not None and scene.has_recording
     if can_replay:
         meshcat.AddButton(REPLAY_BUTTON, "KeyP")
@@ -390,6 +388,8 @@ def cli_main(argv: list[str] | None = None) -> int:
     try:
         meshcat = None
         if args.meshcat or args.record:
+            from tiltrotor_drake.systems.meshcat_scene import StartMeshcatIfAvailable
+
             meshcat = StartMeshcatIfAvailable()
             if meshcat is None:
                 print("tiltrotor run: Meshcat is not available here (DRAKE_ALLOW_NETWORK?); running without it",

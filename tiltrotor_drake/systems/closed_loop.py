@@ -24,6 +24,7 @@ defined here.
 from __future__ import annotations
 
 import enum
+import sys
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -44,22 +45,18 @@ from tiltrotor_drake.model.reference_grid import ReferenceGrid
 from tiltrotor_drake.model.trajectories import Trajectory
 from tiltrotor_drake.systems.controllers import LqrControllerSystem
 from tiltrotor_drake.systems.disturbances import DisturbanceSource, DisturbanceStep, WindGust
-from tiltrotor_drake.systems.meshcat_scene import (
-    AddLiveControls,
-    AddMeshcatScene,
-    HeadingOffset,
-    LiveControls,
-    MeshcatScene,
-    PredictionPolyline,
-)
 from tiltrotor_drake.systems.mpc_controller import MpcController
-from tiltrotor_drake.systems.multibody import TiltrotorMultibodyPlant
 from tiltrotor_drake.systems.plant import TiltrotorPlant
 from tiltrotor_drake.systems.reference import ReferenceSource
 from tiltrotor_drake.systems.sensor_loop import AddSensorLoop
 
 if TYPE_CHECKING:  # the schema is a layer above; only its attributes are read here
     from tiltrotor_drake.experiments.scenarios import Scenario
+    from tiltrotor_drake.systems.meshcat_scene import LiveControls, MeshcatScene
+
+#: Imported where used: the multibody twin and the Meshcat scene (pydrake.multibody and pydrake.geometry,
+#: about 0.4 s) are not needed by a closed loop on the EL plant without Meshcat, e.g. a protocol worker's.
+_SCENE = "tiltrotor_drake.systems.meshcat_scene"
 
 
 # ----------------------------------------------------------------------------- choices
@@ -179,7 +176,12 @@ class ClosedLoop:
 def MakePlant(scenario: Scenario):
     """The simulated plant of ``scenario`` (its uncertainty applied), named ``plant``."""
     params = scenario.plant_params()
-    plant = TiltrotorMultibodyPlant(params) if scenario.plant_model() is PlantModel.MULTIBODY else TiltrotorPlant(params)
+    if scenario.plant_model() is PlantModel.MULTIBODY:
+        from tiltrotor_drake.systems.multibody import TiltrotorMultibodyPlant
+
+        plant = TiltrotorMultibodyPlant(params)
+    else:
+        plant = TiltrotorPlant(params)
     plant.set_name("plant")
     return plant
 
@@ -319,12 +321,16 @@ def MakeClosedLoopDiagram(
     trajectory = trajectory if trajectory is not None else scenario.trajectory.build()
     live_controls = live_controls and meshcat is not None
     if live_controls:  # the heading slider turns the reference of the reference source and the MPC alike
+        from tiltrotor_drake.systems.meshcat_scene import HeadingOffset
+
         trajectory = HeadingOffset(trajectory)
     plant = builder.AddSystem(MakePlant(scenario))
     # Every controller of a scenario (LQR, both MPCs) samples at controller.sample_time with offset 0: the
     # reference is computed on that grid in chunks (ReferenceGrid), except for a HeadingOffset (live heading
     # slider, or Retarget between runs), which can change under a precomputed chunk.
-    grid_time = None if isinstance(trajectory, HeadingOffset) else scenario.controller.sample_time
+    scene_module = sys.modules.get(_SCENE)  # not imported: no trajectory can be a HeadingOffset
+    heading_offset = scene_module is not None and isinstance(trajectory, scene_module.HeadingOffset)
+    grid_time = None if heading_offset else scenario.controller.sample_time
     reference = builder.AddNamedSystem("reference", ReferenceSource(trajectory, design.params, design.equilibrium,
                                                                     sample_time=grid_time))
     if controller is None:
@@ -365,6 +371,8 @@ def MakeClosedLoopDiagram(
         disturbance = disturbances.get_output_port()
     controls = None
     if live_controls:  # Meshcat sliders push the vehicle on top of the scenario's disturbances
+        from tiltrotor_drake.systems.meshcat_scene import AddLiveControls
+
         controls, disturbance = AddLiveControls(builder, meshcat, trajectory, disturbance)
     if disturbance is not None:
         builder.Connect(disturbance, plant.GetInputPort("disturbance"))
@@ -399,6 +407,8 @@ def MakeClosedLoopDiagram(
             loggers[name] = LoggedSignal(logger, list(columns))
     scene = None
     if meshcat is not None:
+        from tiltrotor_drake.systems.meshcat_scene import AddMeshcatScene, PredictionPolyline
+
         scene = AddMeshcatScene(builder, plant, meshcat, params=scenario.plant_params(), reference_path=trajectory,
                                 reference_duration=scenario.duration, camera=scenario.visualization.camera,
                                 initial_position=InitialState(scenario, design.equilibrium)[:3])
