@@ -122,3 +122,70 @@ def test_figure_columns_are_all_a_figure_reads(group):
 
     a, b = lines(wide), lines(cut)
     assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))
+
+
+def _varied_runs():
+    """Figure inputs that differ in every way a kept figure must forget: data ranges (tick counts, an offset
+    text), the number of runs (legend rows), a settled curve, a zoom window's limits."""
+    big = _frame(0.0).assign(x=lambda f: 1234.5 + 0.01 * np.sin(f["time"]), f_r=lambda f: 15.0 + 2 * np.sin(f["time"]))
+    return [({"a": _frame(0.1), "b": _frame()}, "Case one", None),
+            ({"LQR (Appendix A.2)": big, "LQR (Riccati)": _frame(), "I-SSMPC": big, "NI-SSMPC": _frame(3.0)},
+             "a title as long as the protocol's titles are", big[["time", "x", "phi", "f_r"]]),
+            ({"only": _frame(-2.0, n=50)}, "", None),
+            ({f"run {k}": _frame(0.1 * k) for k in range(11)}, "beyond the fixed colours", None),
+            ({f"run {k}": _frame(0.1 * k) for k in range(10)}, "and again", None)]
+
+
+def test_a_kept_figure_draws_the_same_png_as_a_new_one(tmp_path, monkeypatch):
+    """save_run_figures draws each figure into the emptied figure of the same layout it wrote before: the PNGs
+    equal, byte for byte, those of new figures, whatever the previous figure held (and its zoom window)."""
+    groups = ("tracking_errors", "positions", "inputs_detail", "attitude", "inputs")
+    monkeypatch.setattr(plotting, "_BLANK", {})
+    kept = [plotting.save_run_figures(runs, tmp_path / f"kept{i}", title=title, settled=settled, groups=groups,
+                                      path3d=False) for i, (runs, title, settled) in enumerate(_varied_runs())]
+    assert plotting._BLANK  # the layouts were kept for the next call
+    for i, (runs, title, settled) in enumerate(_varied_runs()):
+        plotting._BLANK.clear()  # every figure new
+        new = plotting.save_run_figures(runs, tmp_path / f"new{i}", title=title, settled=settled, groups=groups,
+                                        path3d=False)
+        for a, b in zip(kept[i], new):
+            assert a.read_bytes() == b.read_bytes(), a.name
+
+
+@pytest.mark.parametrize("group", ["inputs", "positions"])
+def test_a_kept_figure_has_the_limits_of_a_new_one(monkeypatch, group):
+    """Beyond the pixels: the data limits, the view and the panel positions of a figure drawn into a kept one
+    are those of a new figure, to the last bit (an axhline's limits pass through the panel's transform)."""
+    import matplotlib.pyplot as plt
+
+    words, signals, kind = plotting.GROUPS[group]
+    monkeypatch.setattr(plotting, "_BLANK", {})
+    first, second = _varied_runs()[1][0], _varied_runs()[0][0]
+
+    def state(fig):
+        fig.canvas.draw()
+        return [(ax.dataLim.bounds, ax.get_xlim(), ax.get_ylim(), ax.get_position().bounds) for ax in fig.axes]
+
+    used = plotting._plot_signals(first, signals, "t", True, kind, None, None, (1.0, 5.0), reuse=True)
+    plt.close(used)
+    plotting._empty(used, len(signals))
+    again = plotting._plot_signals(second, signals, "t", True, kind, None, None, None, reuse=True)
+    assert again is used
+    new = plotting.plot_signals(second, signals, "t", kind=kind)
+    assert state(again) == state(new)
+    plt.close(new)
+
+
+def test_a_kept_figure_is_not_reused_under_other_rcparams(tmp_path, monkeypatch):
+    """A style changed between two calls (a notebook's plt.style.use): the figure is new, drawn in the new style."""
+    import matplotlib.pyplot as plt
+
+    monkeypatch.setattr(plotting, "_BLANK", {})
+    runs = _varied_runs()[0][0]
+    plotting.save_run_figures(runs, tmp_path / "a", groups=("positions",), path3d=False)
+    with plt.rc_context({"ytick.color": "red", "ytick.labelsize": 13}):
+        (kept,) = plotting.save_run_figures(runs, tmp_path / "b", groups=("positions",), path3d=False)
+        plotting._BLANK.clear()
+        (new,) = plotting.save_run_figures(runs, tmp_path / "c", groups=("positions",), path3d=False)
+    assert kept.read_bytes() == new.read_bytes()
+    assert kept.read_bytes() != (tmp_path / "a" / "positions.png").read_bytes()

@@ -18,6 +18,7 @@ from collections.abc import Mapping, Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
 
@@ -85,6 +86,47 @@ def _grid(n: int) -> tuple[int, int]:
     return (n, 1) if n <= 3 else ((n + 1) // 2, 2)
 
 
+#: Blank figures of :func:`plot_signals` that :func:`save_run_figures` has written and emptied, by layout
+#: (rows, columns, panels), each with the rcParams it was made under: its next figure of that layout is drawn
+#: into one if the rcParams are still the same (:func:`_blank_panels`).
+_BLANK: dict[tuple[int, int, int], tuple[Figure, dict]] = {}
+
+
+def _blank_panels(rows: int, cols: int, n: int, reuse: bool) -> tuple[Figure, np.ndarray]:
+    """A figure with a ``rows`` × ``cols`` grid of panels sharing x: a kept blank one when ``reuse``, else new.
+
+    A new figure costs a third of a figure's time before anything is plotted: its panels, and then the first
+    draw makes every tick (a Line2D and a Text each); a kept one has them (:func:`_empty`)."""
+    kept = _BLANK.pop((rows, cols, n), None) if reuse else None
+    fig = kept[0] if kept is not None and kept[1] == dict(plt.rcParams) else None  # a style changed: new ticks
+    if fig is None:
+        fig = plt.figure(figsize=(10, 1.9 * rows + 1.3) if cols == 2 else (8.5, 2.0 * rows + 1.3))
+        fig.subplots(rows, cols, sharex=True, squeeze=False)
+        fig._tiltrotor_rc = dict(plt.rcParams)  # what its ticks were made under
+    return fig, np.asarray(fig.axes, dtype=object)
+
+
+def _empty(fig: Figure, n: int) -> None:
+    """Put ``fig`` (of :func:`plot_signals`, ``n`` panels, saved and closed) back to what :func:`_blank_panels`
+    makes, for the next figure of its layout: no lines or legend, limits autoscaled from new data, the panels
+    where a new figure has them. A figure of one layout labels and hides the same panels every time, and
+    :func:`save_run_figures` always sets a title (``suptitle`` replaces the text of the last one)."""
+    rows, cols = _grid(n)
+    for ax in fig.axes:
+        for artist in (*ax.lines, *ax.texts, *ax.patches, *ax.collections):
+            artist.remove()
+        ax.set_prop_cycle(None)  # the colours of runs beyond the fixed ones
+        ax.relim()
+        ax.set_autoscale_on(True)  # a zoom window turned it off
+    for legend in list(fig.legends):
+        legend.remove()
+    # A new figure's panel positions: an axhline's or axvline's data limits pass through them (to the last bit).
+    fig.subplots_adjust(**{k: plt.rcParams[f"figure.subplot.{k}"] for k in ("left", "right", "bottom", "top",
+                                                                            "wspace", "hspace")})
+    FigureCanvasAgg(fig)  # closing left a bare canvas, which cannot measure text for _fixed_layout
+    _BLANK[(rows, cols, n)] = (fig, fig._tiltrotor_rc)
+
+
 def plot_signals(runs: Mapping[str, pd.DataFrame], signals: Sequence[str], title: str = "", reference: bool = True,
                  kind: str = "value", settled: pd.DataFrame | None = None, bounds: InputBounds | None = None,
                  window: tuple[float, float] | None = None) -> Figure:
@@ -97,13 +139,17 @@ def plot_signals(runs: Mapping[str, pd.DataFrame], signals: Sequence[str], title
     Thin vertical lines mark the times at which the disturbance changes. ``window``:
     (start, end) [s] to zoom into, the y axes scaled to the data inside it.
     """
+    return _plot_signals(runs, signals, title, reference, kind, settled, bounds, window, reuse=False)
+
+
+def _plot_signals(runs, signals, title, reference, kind, settled, bounds, window, reuse: bool) -> Figure:
+    """:func:`plot_signals`, drawn into a kept blank figure of its layout when ``reuse`` (:func:`_blank_panels`)."""
     if kind not in ("value", "error", "input"):
         raise ValueError(f"kind must be 'value', 'error' or 'input', got {kind!r}")
     if not runs:
         raise ValueError("runs must hold at least one run")
     rows, cols = _grid(len(signals))
-    fig = plt.figure(figsize=(10, 1.9 * rows + 1.3) if cols == 2 else (8.5, 2.0 * rows + 1.3))
-    axes = fig.subplots(rows, cols, sharex=True, squeeze=False).ravel()
+    fig, axes = _blank_panels(rows, cols, len(signals), reuse)
     colors = _colors(list(runs))
     first = next(iter(runs.values()))
     steps = disturbance_times(first)
@@ -252,11 +298,12 @@ def save_run_figures(runs: Mapping[str, pd.DataFrame], out_dir: str | pathlib.Pa
         if name not in GROUPS:
             raise ValueError(f"groups: unknown figure group {name!r} (one of {', '.join(GROUPS)})")
         words, signals, kind = GROUPS[name]
-        fig = plot_signals(runs, signals, kind=kind, settled=settled, bounds=bounds, window=WINDOWS.get(name),
-                           title=f"{head}: {words}" if head else words[0].upper() + words[1:])
+        fig = _plot_signals(runs, signals, f"{head}: {words}" if head else words[0].upper() + words[1:], True, kind,
+                            settled, bounds, WINDOWS.get(name), reuse=True)
         path = out_dir / f"{prefix + '_' if prefix else ''}{name}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
+        _empty(fig, len(signals))  # the next figure of this layout is drawn into it
         paths.append(path)
     if path3d:
         fig = plot_path_3d(runs, title=f"{head}: 3-D path (axes equally scaled)" if head else "3-D path")
