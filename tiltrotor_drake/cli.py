@@ -6,19 +6,23 @@ One error path (:func:`main`): a user error anywhere — a bad scenario or sweep
 status 2, and every command checks its inputs before any simulation starts. Any other
 exception is a bug: its traceback is printed, then a line asking to report it (status
 70). Warnings are printed as one line each. Exit status 1 means the command ran but a
-run failed or diverged.
+run failed or diverged. The console script (:func:`entry`) ends the process without the
+interpreter's teardown (:func:`exit_now`).
 """
 
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import json
 import os
 import sys
+import threading
 import traceback
 import warnings
 from collections.abc import Callable
+from typing import NoReturn
 
 from tiltrotor_drake.errors import ArgumentParser, ConfigError, UsageError, finite_float, positive_float
 
@@ -199,5 +203,31 @@ def run_command(prog: str, body: Callable[[], int | None]) -> int:
             return EXIT_INTERNAL
 
 
+def exit_now(code: int) -> NoReturn:
+    """End the process with status ``code`` as a normal exit would, less the interpreter's teardown.
+
+    After a command has done its work, Python frees every module before the process ends: after a
+    ``reproduce`` that is about a second (numba's LLVM, pydrake, pandas; 1.0 s of a 12 s run, measured), and
+    its only result is an address space the system frees anyway. Here the exit handlers still run (atexit:
+    multiprocessing's, logging's, temporary files…) and the standard streams are flushed, then the process
+    ends (``os._exit``). While a thread that is not a daemon still runs, the normal exit, which waits for it.
+    """
+    others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
+    if others or not hasattr(atexit, "_run_exitfuncs"):
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: what a normal exit would also lose
+            pass
+    os._exit(code)
+
+
+def entry() -> NoReturn:
+    """The ``tiltrotor`` console script: :func:`main`, then :func:`exit_now`."""
+    exit_now(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
