@@ -71,3 +71,20 @@ def test_install_is_idempotent():
     assert _numba_cache.install()
     assert caching.CacheImpl._locator_classes == before
     assert tiltrotor_drake.__name__ == "tiltrotor_drake"
+
+
+def test_the_package_does_not_import_numba_but_stamps_kernels_defined_after_it():
+    """``import tiltrotor_drake`` leaves numba alone (a command line starts 0.3 s sooner); numba's first import
+    installs the stamped locators before any kernel module defines a cached function."""
+    import json
+    import subprocess
+    import sys
+
+    code = ("import json, sys\n"
+            "import tiltrotor_drake\n"
+            "before = 'numba' in sys.modules\n"
+            "from tiltrotor_drake.control import fast_heading, fast_qp\n"
+            "locators = [type(k._cache._impl._locator) for k in (fast_qp._step, fast_heading.prepare)]\n"
+            "print(json.dumps([before, [getattr(c, '_tiltrotor_package_stamp', False) for c in locators]]))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert json.loads(out.stdout.splitlines()[-1]) == [False, [True, True]]

@@ -9,14 +9,21 @@ freshness stamp the hash of the file and of every kernel file of the package it 
 transitively (:func:`stamp`): editing a kernel file recompiles the kernels that can call
 into it, and no others. Functions outside the package are cached as numba always does.
 If numba's caching internals are not as expected, nothing is installed.
+
+Importing this module does not import numba (0.3 s, on the way of every command line start): the
+locators are installed right after numba's own import (:func:`install_after_numba`), before any
+kernel module can define a cached function.
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.abc
+import importlib.util
 import pathlib
 import re
+import sys
 
 _ROOT = pathlib.Path(__file__).resolve().parent
 
@@ -107,4 +114,32 @@ def install() -> bool:
     return True
 
 
-install()  # on import, before any kernel of the package is defined (tiltrotor_drake/__init__.py imports this first)
+class _AfterNumba(importlib.abc.MetaPathFinder):
+    """Finds ``numba`` once, as the other finders would, and installs the locators when it has been executed."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "numba":
+            return None
+        sys.meta_path.remove(self)  # once; and find_spec below does not come back here
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        loader, execute = spec.loader, spec.loader.exec_module
+
+        def exec_module(module, _execute=execute):
+            _execute(module)
+            install()
+
+        loader.exec_module = exec_module
+        return spec
+
+
+def install_after_numba() -> None:
+    """Install the locators now if numba is imported, else right after its import (before any kernel is defined)."""
+    if "numba" in sys.modules:
+        install()
+    elif not any(isinstance(f, _AfterNumba) for f in sys.meta_path):
+        sys.meta_path.insert(0, _AfterNumba())
+
+
+install_after_numba()  # on import (tiltrotor_drake/__init__.py imports this first)

@@ -22,6 +22,13 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
 
+from tiltrotor_drake.experiments.figure_groups import (  # noqa: F401 — the groups belong to the figures' API
+    DEFAULT_GROUPS,
+    FIGURES,
+    GROUPS,
+    WINDOWS,
+    figure_columns,
+)
 from tiltrotor_drake.experiments.metrics import InputBounds
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
 
@@ -33,23 +40,6 @@ _UNITS = {**{c: "m" for c in ("x", "y", "z")}, **{c: "rad" for c in COORDINATE_N
           "f_r": "N", "f_l": "N", "tau_r": "N·m", "tau_l": "N·m"}
 _LABELS = {k: f"{_SYMBOLS[k]} [{_UNITS[k]}]" for k in _SYMBOLS}
 
-#: Figure name → (title in words, the signals it shows, what is drawn: values, errors or inputs).
-GROUPS: dict[str, tuple[str, tuple[str, ...], str]] = {
-    "positions": ("position and its reference", ("x", "y", "z"), "value"),
-    "tracking_errors": ("tracking errors (run minus reference)", ("x", "y", "z", "psi"), "error"),
-    "attitude": ("attitude (the reference is the hover equilibrium; ψ is tracked)", ("phi", "theta", "psi"), "value"),
-    "rotors_load": ("rotor tilts and load angles", ("alpha_r", "alpha_l", "gamma_1", "gamma_2"), "value"),
-    "inputs": ("thrusts and servo torques, with the actuator bounds", INPUT_NAMES, "input"),
-    "inputs_detail": ("thrusts and servo torques from 34 s to 42 s (the Table 4 θ and ψ steps), where the "
-                      "total variation shows", INPUT_NAMES, "value"),
-}
-#: Time windows [s] of the groups that zoom in (the others show the whole run).
-WINDOWS: dict[str, tuple[float, float]] = {"inputs_detail": (34.0, 42.0)}
-#: The groups :func:`save_run_figures` draws by default (the zoomed ones are for the Chapter 5 protocol).
-DEFAULT_GROUPS: tuple[str, ...] = tuple(name for name in GROUPS if name not in WINDOWS)
-#: Backwards-compatible view: figure name → signals.
-FIGURES: dict[str, tuple[str, ...]] = {name: signals for name, (_, signals, _) in GROUPS.items()}
-
 #: Fixed colours so that a controller keeps its colour across figures.
 COLORS: dict[str, str] = {
     "LQR (Riccati)": "tab:gray", "LQR": "tab:gray", "LQR (Appendix A.2)": "black",
@@ -57,14 +47,6 @@ COLORS: dict[str, str] = {
     "nominal": "black", "+30 %": "tab:orange", "−30 %": "tab:green",
 }
 _CYCLE = ("tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
-
-
-def figure_columns(group: str) -> set[str]:
-    """The logged columns a figure of ``group`` (a name of :data:`GROUPS`, or ``path3d``) reads: its signals and
-    their references, time, the disturbance (``F_*``, the step times and the settled curve) and ψ_ref."""
-    signals = ("x", "y", "z") if group == "path3d" else GROUPS[group][1]
-    return ({"time", "psi_ref"} | {f"F_{c}" for c in COORDINATE_NAMES} | set(signals)
-            | {f"{s}_ref" for s in signals})
 
 
 def _colors(labels: Sequence[str]) -> dict[str, str]:

@@ -45,6 +45,7 @@ import pandas as pd
 from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.errors import ArgumentParser, positive_float, positive_int
 from tiltrotor_drake.experiments import workers
+from tiltrotor_drake.experiments.figure_groups import DEFAULT_GROUPS, GROUPS, figure_columns
 from tiltrotor_drake.experiments.outputs import check_output_dir
 from tiltrotor_drake.experiments.scenarios import _parse_enum, chapter5_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import run_scenario
@@ -186,6 +187,12 @@ def static_mse_floor(steps: Sequence[Any], duration: float, params=None, yaw: fl
     w = (frame["end"] - frame["start"]).to_numpy() / duration
     return {c: float(np.sum(w * (frame[c] - frame[f"{c}_ref"]).to_numpy() ** 2))
             for c in ("phi", "theta", "alpha_r", "alpha_l", "gamma_1", "gamma_2")}
+
+
+def protocol_floor(duration: float) -> dict[str, float]:
+    """:func:`static_mse_floor` over the protocol's Table 4 steps and ``duration`` [s] (a plain task for a worker,
+    which has the model kernel loaded; the main process then never loads it)."""
+    return static_mse_floor(chapter5_scenario("lqr", 0.0, duration).disturbances.steps, duration)
 
 
 def settled_curve(frame: pd.DataFrame, params=None) -> pd.DataFrame | None:
@@ -678,7 +685,6 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
     figs = sorted(p.name for p in (out_dir / "figures").glob("*.png")) if (out_dir / "figures").exists() else []
     if figs:
         lines += ["", "## Figures", ""]
-        from tiltrotor_drake.experiments.plotting import GROUPS  # matplotlib: only when there are figures
 
         order = {**{name: (i, words) for i, (name, (words, _, _)) in enumerate(GROUPS.items())},
                  "path3d": (len(GROUPS), "3-D path, axes equally scaled")}
@@ -700,8 +706,6 @@ def write_report(out_dir: pathlib.Path, results, mse, tv, claims, wall: float, j
 def figure_tasks(out_dir: pathlib.Path, results: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One plain task per figure (Figures 9–20 style): the four controllers together (nominal) and each
     controller across ±30 % — run labels → saved time series, the group, names and titles."""
-    from tiltrotor_drake.experiments.plotting import DEFAULT_GROUPS  # matplotlib: heavy, figures only
-
     frames = {(r["controller"], r["case"]): r["frame"] for r in results if r.get("frame")}
     fig_dir = str(out_dir / "figures")
     tasks = []
@@ -739,7 +743,7 @@ def render_figure(task: dict[str, Any]) -> list[str]:
     """Worker: one figure of :func:`figure_tasks` from the saved time series; returns the PNG paths."""
     import pyarrow.parquet as pq
 
-    from tiltrotor_drake.experiments.plotting import figure_columns, save_run_figures  # matplotlib: figures only
+    from tiltrotor_drake.experiments.plotting import save_run_figures  # matplotlib: only where figures are drawn
 
     wanted = figure_columns(task["group"])  # a fifth of each saved run: a read costs a quarter
 
@@ -800,6 +804,7 @@ def cli_main(argv: list[str] | None = None) -> int:
                 figures.extend(pool.submit(render_figure, t)
                                for t in ready_figure_tasks(out_dir, arrived, expected, submitted))
 
+        floor_task = pool.submit(protocol_floor, args.duration) if pool is not None else None
         results = run_protocol(out_dir, jobs=args.jobs, duration=args.duration, overrides=overrides,
                                progress=not args.no_progress, diagnostics=args.diagnostics, pool=pool,
                                on_result=start_figures)
@@ -809,7 +814,7 @@ def cli_main(argv: list[str] | None = None) -> int:
                                for t in ready_figure_tasks(out_dir, results, set(), submitted))
             else:
                 write_figures(out_dir, results)
-        floor = static_mse_floor(chapter5_scenario("lqr", 0.0, args.duration).disturbances.steps, args.duration)
+        floor = floor_task.result() if floor_task is not None else protocol_floor(args.duration)
         mse, tv = tables(results)
         mse.to_csv(out_dir / "mse.csv")
         tv.to_csv(out_dir / "tv.csv")
