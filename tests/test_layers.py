@@ -76,3 +76,15 @@ def test_a_closed_loop_on_the_el_plant_imports_neither_multibody_nor_meshcat():
         "from tiltrotor_drake.systems.closed_loop import MakePlant\n"
         "s = chapter5_scenario('lqr', 0.0, 1.0)\n"
         "MakePlant(scenario_from_dict(s.to_dict(), ['plant.model=multibody']))")
+
+
+def test_the_protocol_plans_its_figures_without_matplotlib():
+    """The protocol's main process plans the figures (and writes the report) from the figure groups alone:
+    only its workers, which draw, import matplotlib."""
+    loaded = _modules_after(
+        "import pathlib\n"
+        "from tiltrotor_drake.experiments import reproduce as r\n"
+        "results = [{'controller': c, 'case': k, 'frame': f'/x/{c}_{k}.parquet'} for c in r.RUNS for k in r.CASES]\n"
+        "tasks = r.figure_tasks(pathlib.Path('/x'), results)\n"
+        "assert len(tasks) == 23, len(tasks)")
+    assert "matplotlib" not in loaded
