@@ -30,7 +30,9 @@ def test_one_line_per_run_with_reference_errors_and_bounds():
     ax = fig.axes[0]
     labels = [line.get_label() for line in ax.get_lines()]
     assert labels.count("reference") == 1 and "LQR (Appendix A.2)" in labels and "I-SSMPC" in labels
-    assert any(len(line.get_xdata()) == 2 and np.allclose(line.get_xdata(), 4.0, atol=0.06) for line in ax.get_lines())
+    (steps,) = [line for line in ax.get_lines() if line.get_label() == plotting._STEPS]  # the disturbance step
+    np.testing.assert_allclose(steps.get_xdata()[:2], 4.0, atol=0.06)  # a vertical segment at t = 4 s, bottom
+    assert list(steps.get_ydata()[:2]) == [0.0, 1.0] and steps.get_transform() == ax.get_xaxis_transform()  # to top
     err = plotting.plot_signals(runs, ("x",), kind="error").axes[0]
     a2 = next(line for line in err.get_lines() if line.get_label() == "LQR (Appendix A.2)")
     np.testing.assert_allclose(a2.get_ydata(), 0.1)  # x − x_ref of the run offset by 0.1 m
@@ -121,7 +123,7 @@ def test_figure_columns_are_all_a_figure_reads(group):
         return data
 
     a, b = lines(wide), lines(cut)
-    assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert len(a) == len(b) and all(np.array_equal(x, y, equal_nan=True) for x, y in zip(a, b))
 
 
 def _varied_runs():

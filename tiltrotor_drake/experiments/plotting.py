@@ -64,6 +64,10 @@ def disturbance_times(frame: pd.DataFrame) -> list[float]:
     return [float(t) for t in frame["time"].to_numpy()[1:][changed]]
 
 
+#: The label of the line that marks the disturbance steps (an underscore: not in the legend).
+_STEPS = "_disturbance steps"
+
+
 def _grid(n: int) -> tuple[int, int]:
     return (n, 1) if n <= 3 else ((n + 1) // 2, 2)
 
@@ -137,8 +141,12 @@ def _plot_signals(runs, signals, title, reference, kind, settled, bounds, window
     steps = disturbance_times(first)
     lower, upper = (bounds or InputBounds()).lower(), (bounds or InputBounds()).upper()
     for ax, name in zip(axes, signals):
-        for t in steps:
-            ax.axvline(t, color="0.85", lw=0.7, zorder=0)
+        if steps:  # one line of vertical segments (as many axvlines draw, at a fortieth of their cost)
+            x = np.repeat(np.asarray(steps, dtype=float), 3)
+            x[2::3] = np.nan
+            y = np.tile([0.0, 1.0, np.nan], len(steps))
+            ax.plot(x, y, color="0.85", lw=0.7, zorder=0, transform=ax.get_xaxis_transform(), scalex=True, scaley=False,
+                    label=_STEPS)
         if kind == "value" and reference and f"{name}_ref" in first:
             ax.plot(first["time"], first[f"{name}_ref"], color="black", ls="--", lw=0.9, label="reference")
         if settled is not None and name in settled:
@@ -164,7 +172,7 @@ def _plot_signals(runs, signals, title, reference, kind, settled, bounds, window
         for ax in axes[: len(signals)]:
             ax.set_xlim(t0, t1)
             ys = [line.get_ydata()[(line.get_xdata() >= t0) & (line.get_xdata() <= t1)] for line in ax.get_lines()
-                  if len(line.get_xdata()) > 2]
+                  if len(line.get_xdata()) > 2 and line.get_label() != _STEPS]
             ys = np.concatenate([y for y in ys if len(y)]) if any(len(y) for y in ys) else np.zeros(1)
             lo, hi = float(ys.min()), float(ys.max())
             pad = 0.08 * (hi - lo) if hi > lo else 0.05 * max(abs(hi), 1.0)
