@@ -45,11 +45,13 @@ def test_one_line_per_run_with_reference_errors_and_bounds():
         plotting.plot_signals(runs, ("x",), kind="bars")
 
 
-def test_zoom_window_scales_to_the_data_inside():
+@pytest.mark.parametrize("window", [(2.0, 3.0), (3.0, 5.0)])  # the second holds the disturbance step at 4 s
+def test_zoom_window_scales_to_the_data_inside(window):
     runs = {"a": _frame()}
-    ax = plotting.plot_signals(runs, ("f_r",), window=(2.0, 3.0)).axes[0]
-    assert ax.get_xlim() == (2.0, 3.0)
-    inside = 10.0 + np.sin(np.linspace(0.0, 10.0, 200))[(np.linspace(0.0, 10.0, 200) >= 2) & (np.linspace(0.0, 10.0, 200) <= 3)]
+    ax = plotting.plot_signals(runs, ("f_r",), window=window).axes[0]
+    assert ax.get_xlim() == window
+    t = np.linspace(0.0, 10.0, 200)
+    inside = 10.0 + np.sin(t)[(t >= window[0]) & (t <= window[1])]
     lo, hi = ax.get_ylim()
     assert lo <= inside.min() and hi >= inside.max() and hi - lo < 1.5 * (inside.max() - inside.min()) + 1e-9
 
