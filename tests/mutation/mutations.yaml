@@ -507,3 +507,51 @@
   replacement: '        rhs[i] = s + f_ext[i] - Cqd[i] + mu[i] * qd[i] - G[i]'
   tests: [tests/test_speed_paths.py::test_checked_kernel_equals_the_generic_model_and_flags_non_finite_values]
   why: the plant kernel's derivative pushes the tilts and load angles with their friction instead of damping them
+- id: figures-kept-without-agg-canvas
+  file: tiltrotor_drake/experiments/plotting.py
+  original: '    FigureCanvasAgg(fig)  # closing left a bare canvas, which cannot measure text for _fixed_layout'
+  replacement: '    pass'
+  tests: [tests/test_plotting.py::test_a_kept_figure_draws_the_same_png_as_a_new_one]
+  why: a kept figure measures its tick labels by a character count and places its panels differently from a new one
+- id: figures-kept-panels-not-reset
+  file: tiltrotor_drake/experiments/plotting.py
+  original: '    fig.subplots_adjust(**{k: plt.rcParams[f"figure.subplot.{k}"] for k in ("left", "right", "bottom", "top",'
+  replacement: '    fig.subplots_adjust(**{k: getattr(fig.subplotpars, k) for k in ("left", "right", "bottom", "top",'
+  tests: [tests/test_plotting.py::test_a_kept_figure_has_the_limits_of_a_new_one]
+  why: a kept figure's data limits differ from a new figure's in the last bits (the panels are not where a new figure has them)
+- id: figures-kept-under-another-style
+  file: tiltrotor_drake/experiments/plotting.py
+  original: '    fig = kept[0] if kept is not None and kept[1] == dict(plt.rcParams) else None'
+  replacement: '    fig = kept[0] if kept is not None else None'
+  tests: [tests/test_plotting.py::test_a_kept_figure_is_not_reused_under_other_rcparams]
+  why: a figure made under one matplotlib style is reused under another, with the old style's ticks
+- id: figures-zoom-counts-the-step-line
+  file: tiltrotor_drake/experiments/plotting.py
+  original: '                  if len(line.get_xdata()) > 2 and line.get_label() != _STEPS]'
+  replacement: '                  if len(line.get_xdata()) > 2]'
+  tests: [tests/test_plotting.py::test_zoom_window_scales_to_the_data_inside]
+  why: a zoom window's y axis spans the disturbance-step line's axes coordinates (0 to 1) instead of the data
+- id: cli-exit-skips-atexit
+  file: tiltrotor_drake/cli.py
+  original: '    atexit._run_exitfuncs()'
+  replacement: '    pass'
+  tests: [tests/test_cli.py::test_exit_now_runs_the_exit_handlers_flushes_and_keeps_the_status]
+  why: the console script ends without running the exit handlers (multiprocessing's, logging's, temporary files)
+- id: numba-cache-hook-installs-nothing
+  file: tiltrotor_drake/_numba_cache.py
+  original: "            _execute(module)\n            install()"
+  replacement: "            _execute(module)\n            pass"
+  tests: [tests/test_numba_cache.py::test_the_package_does_not_import_numba_but_stamps_kernels_defined_after_it]
+  why: kernels defined after numba's first import are cached under numba's own key (stale callees after an edit)
+- id: closed-loop-imports-the-meshcat-scene
+  file: tiltrotor_drake/systems/closed_loop.py
+  original: "from tiltrotor_drake.systems.mpc_controller import MpcController\n"
+  replacement: "from tiltrotor_drake.systems.mpc_controller import MpcController\nfrom tiltrotor_drake.systems.meshcat_scene import HeadingOffset  # noqa: F401\n"
+  tests: [tests/test_layers.py::test_a_closed_loop_on_the_el_plant_imports_neither_multibody_nor_meshcat]
+  why: every closed loop (a protocol worker's, a sweep case's) imports pydrake.multibody and pydrake.geometry
+- id: package-imports-its-names-eagerly
+  file: tiltrotor_drake/__init__.py
+  original: "from tiltrotor_drake import _numba_cache  # noqa: F401 — first: keys numba's cache on every kernel file\n"
+  replacement: "from tiltrotor_drake import _numba_cache  # noqa: F401 — first: keys numba's cache on every kernel file\nfrom tiltrotor_drake.systems.plant import TiltrotorPlant  # noqa: F401\n"
+  tests: [tests/test_layers.py::test_the_package_imports_its_public_names_on_first_use]
+  why: importing the command line imports Drake, before reproduce can start its fork server
