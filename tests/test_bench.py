@@ -1,5 +1,7 @@
 """The benchmark sections of ``tiltrotor bench`` (bench.py) report flat numbers."""
 
+import pytest
+
 from tiltrotor_drake.bench import bench_mpc, bench_multibody
 
 
@@ -27,3 +29,19 @@ def test_the_python_plant_floor_is_below_the_plant() -> None:
 
     out = python_plant_floor(TiltrotorParams(), quick=True)
     assert 0.0 < out["python_plant_floor_empty_us"] < out["python_plant_floor_reads_us"] < out["plant_in_diagram_derivative_us"]
+
+
+@pytest.mark.slow
+def test_bench_reproduce_times_the_command_as_a_user_runs_it():
+    """The reproduce section runs the console command in a new process: all runs and figures done, and the
+    protocol's own count (printed by the command) inside the process's wall time."""
+    import math
+
+    from tiltrotor_drake.bench import bench_reproduce, format_results
+
+    out = bench_reproduce(quick=True)
+    assert (out["reproduce_runs"], out["reproduce_failed"], out["reproduce_figures"]) == (12.0, 0.0, 23.0)
+    assert math.isfinite(out["reproduce_protocol_s"]) and 0.0 < out["reproduce_protocol_s"] < out["reproduce_wall_s"]
+    assert "target" not in format_results({"reproduce": out})  # a quick run has no target
+    full = {**out, "reproduce_target_s": 10.0}
+    assert "(target <= 10: ratio" in format_results({"reproduce": full})
