@@ -622,13 +622,14 @@ SWEEP_TARGET_CASES_PER_MIN = 3 * 121.0
 REPRODUCE_TARGET_S = 10.0
 
 
-def bench_reproduce(quick: bool = False, repeats: int = 1) -> dict[str, float]:
+def bench_reproduce(quick: bool = False, repeats: int | None = None) -> dict[str, float]:
     """Wall time [s] of ``tiltrotor reproduce --jobs 2 --qp-solver daqp`` as a user runs it: a new process, from
     its start to its exit (imports, the 16 runs of 100 s, the 23 figures, the report), median of ``repeats``.
 
     Also the protocol's own count (``reproduce_protocol_s``: from after its imports to the report) and how many runs
-    completed. ``quick``: 12 runs of 5 s, no diagnostics (no target).
+    completed. ``repeats``: 3 (``quick``: 1). ``quick``: 12 runs of 5 s, no diagnostics (no target).
     """
+    repeats = repeats if repeats is not None else (1 if quick else 3)
     extra = ["--duration", "5", "--no-diagnostics"] if quick else []
     walls, inner, runs, failed, figures = [], [], 0, 0, 0
     for _ in range(repeats):
