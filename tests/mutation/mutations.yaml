@@ -484,7 +484,7 @@
   tests: [tests/test_plotting.py::test_fixed_layout_keeps_every_label_inside_the_figure_and_off_the_other_panels]
   why: the fixed layout assumes narrow y tick labels (they leave the figure or reach the next panel)
 - id: figure-columns-without-references
-  file: tiltrotor_drake/experiments/plotting.py
+  file: tiltrotor_drake/experiments/figure_groups.py
   original: '            | {f"{s}_ref" for s in signals})'
   replacement: '            )'
   tests: [tests/test_plotting.py::test_figure_columns_are_all_a_figure_reads]
