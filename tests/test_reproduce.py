@@ -226,9 +226,13 @@ def test_worker_pool_forks_preloaded_workers():
 
     if "forkserver" not in multiprocessing.get_all_start_methods():
         pytest.skip("no fork server on this platform")
+    import gc
+
     pool = reproduce.worker_pool(2)
     try:
         assert pool.submit(workers.preloaded).result(timeout=120) is True
+        # what the server imported is frozen: a worker's garbage collections do not scan it (or copy its pages)
+        assert pool.submit(gc.get_freeze_count).result(timeout=120) > 50_000
     finally:
         pool.shutdown()
     assert reproduce.worker_pool(1) is None

@@ -555,3 +555,9 @@
   replacement: "from tiltrotor_drake import _numba_cache  # noqa: F401 — first: keys numba's cache on every kernel file\nfrom tiltrotor_drake.systems.plant import TiltrotorPlant  # noqa: F401\n"
   tests: [tests/test_layers.py::test_the_package_imports_its_public_names_on_first_use]
   why: importing the command line imports Drake, before reproduce can start its fork server
+- id: fork-server-does-not-freeze
+  file: tiltrotor_drake/experiments/_worker_preload.py
+  original: 'gc.freeze()  # what the server holds when it forks: long-lived in every worker'
+  replacement: 'pass  # gc.freeze()'
+  tests: [tests/test_reproduce.py::test_worker_pool_forks_preloaded_workers]
+  why: every protocol worker's first full garbage collection walks the 170,000 preloaded objects and copies their pages

@@ -3,6 +3,10 @@
 It loads what every worker needs before its first run or figure: the protocol and its simulation stack
 (pydrake), the figures (matplotlib, whichever backend it picks; this module does not choose one) and the
 model kernel. A failure here only costs speed: the worker imports what it needs itself.
+
+Then it freezes what it has made (:func:`gc.freeze`): a worker's cyclic garbage collections never scan
+those 220,000 objects. Without it the first full collection of every worker, during its first run, walked
+them all (0.2 s) and wrote to each one's header, copying the pages it shares with the server.
 """
 
 try:
@@ -15,3 +19,7 @@ try:
     float_kernel()
 except Exception:  # noqa: BLE001 — an optimization only: never break the server
     pass
+
+import gc  # noqa: E402
+
+gc.freeze()  # what the server holds when it forks: long-lived in every worker
