@@ -154,11 +154,15 @@ def dask_cluster(tmp_path: pathlib.Path, workers: int = 2, timeout: float = 90.0
         start(["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file)],
               "scheduler")
         deadline = time.monotonic() + timeout
-        while not sched_file.exists():
-            if time.monotonic() > deadline or procs[0].poll() is not None:
-                raise RuntimeError("dask scheduler did not start: " + (tmp_path / "scheduler.log").read_text()[-2000:])
-            time.sleep(0.2)
-        address = json.loads(sched_file.read_text())["address"]
+        address = None
+        while address is None:  # the scheduler creates the file, then writes it: read it once it parses
+            try:
+                address = json.loads(sched_file.read_text())["address"]
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                if time.monotonic() > deadline or procs[0].poll() is not None:
+                    raise RuntimeError("dask scheduler did not start: "
+                                       + (tmp_path / "scheduler.log").read_text()[-2000:]) from None
+                time.sleep(0.2)
         for i in range(workers):
             start(["worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-dashboard",
                    "--name", f"w{i}"], f"worker{i}")
