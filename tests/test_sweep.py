@@ -179,7 +179,8 @@ def test_kill_9_then_resume_keeps_finished_rows_byte_identical(tmp_path):
     import time
 
     spec_path = tmp_path / "spec.yaml"
-    spec_path.write_text(yaml.safe_dump(dict(SPEC, samples=6, controllers=["lqr"])))
+    n = 24  # enough cases that the kill lands mid-way, however fast the cases are (6 once all finished first)
+    spec_path.write_text(yaml.safe_dump(dict(SPEC, samples=n, controllers=["lqr"])))
     out = tmp_path / "out"
     command = [sys.executable, "-m", "tiltrotor_drake.cli", "sweep", str(spec_path), "--out", str(out),
                "--workers", "1", "--no-progress"]
@@ -192,12 +193,12 @@ def test_kill_9_then_resume_keeps_finished_rows_byte_identical(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     killed = {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in (out / "cases").glob("*.parquet")}
-    assert 2 <= len(killed) < 6, "the sweep was not interrupted mid-way"
+    assert 2 <= len(killed) < n, "the sweep was not interrupted mid-way"
     assert subprocess.run(command, env=env, capture_output=True, timeout=300).returncode == 0
     after = {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in (out / "cases").glob("*.parquet")}
-    assert len(after) == 6 and all(after[name] == digest for name, digest in killed.items())
+    assert len(after) == n and all(after[name] == digest for name, digest in killed.items())
     results = pd.read_parquet(out / "results.parquet")
-    assert len(results) == 6 and results["case_id"].is_unique and (results["status"] == "ok").all()
+    assert len(results) == n and results["case_id"].is_unique and (results["status"] == "ok").all()
 
 
 def test_worker_warm_up_runs_each_controller_briefly():
