@@ -521,8 +521,8 @@
   why: a kept figure's data limits differ from a new figure's in the last bits (the panels are not where a new figure has them)
 - id: figures-kept-under-another-style
   file: tiltrotor_drake/experiments/plotting.py
-  original: '    fig = kept[0] if kept is not None and kept[1] == dict(plt.rcParams) else None'
-  replacement: '    fig = kept[0] if kept is not None else None'
+  original: '    fig = kept if kept is not None and kept._tiltrotor_rc == dict(plt.rcParams) else None'
+  replacement: '    fig = kept if kept is not None else None'
   tests: [tests/test_plotting.py::test_a_kept_figure_is_not_reused_under_other_rcparams]
   why: a figure made under one matplotlib style is reused under another, with the old style's ticks
 - id: figures-zoom-counts-the-step-line

@@ -73,9 +73,9 @@ def _grid(n: int) -> tuple[int, int]:
 
 
 #: Blank figures of :func:`plot_signals` that :func:`save_run_figures` has written and emptied, by layout
-#: (rows, columns, panels), each with the rcParams it was made under: its next figure of that layout is drawn
-#: into one if the rcParams are still the same (:func:`_blank_panels`).
-_BLANK: dict[tuple[int, int, int], tuple[Figure, dict]] = {}
+#: (rows, columns, panels): its next figure of that layout is drawn into one if the rcParams it was made under
+#: (``_tiltrotor_rc``) are still the same (:func:`_blank_panels`).
+_BLANK: dict[tuple[int, int, int], Figure] = {}
 
 
 def _blank_panels(rows: int, cols: int, n: int, reuse: bool) -> tuple[Figure, np.ndarray]:
@@ -84,7 +84,7 @@ def _blank_panels(rows: int, cols: int, n: int, reuse: bool) -> tuple[Figure, np
     A new figure costs a third of a figure's time before anything is plotted: its panels, and then the first
     draw makes every tick (a Line2D and a Text each); a kept one has them (:func:`_empty`)."""
     kept = _BLANK.pop((rows, cols, n), None) if reuse else None
-    fig = kept[0] if kept is not None and kept[1] == dict(plt.rcParams) else None  # a style changed: new ticks
+    fig = kept if kept is not None and kept._tiltrotor_rc == dict(plt.rcParams) else None  # a new style: new ticks
     if fig is None:
         fig = plt.figure(figsize=(10, 1.9 * rows + 1.3) if cols == 2 else (8.5, 2.0 * rows + 1.3))
         fig.subplots(rows, cols, sharex=True, squeeze=False)
@@ -110,7 +110,7 @@ def _empty(fig: Figure, n: int) -> None:
     fig.subplots_adjust(**{k: plt.rcParams[f"figure.subplot.{k}"] for k in ("left", "right", "bottom", "top",
                                                                             "wspace", "hspace")})
     FigureCanvasAgg(fig)  # closing left a bare canvas, which cannot measure text for _fixed_layout
-    _BLANK[(rows, cols, n)] = (fig, fig._tiltrotor_rc)
+    _BLANK[(rows, cols, n)] = fig
 
 
 def plot_signals(runs: Mapping[str, pd.DataFrame], signals: Sequence[str], title: str = "", reference: bool = True,
