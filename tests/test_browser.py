@@ -233,10 +233,14 @@ def test_pause_and_record_buttons(meshcat, browser, tmp_path):
     log: list[str] = []
     url, ws_url = meshcat.web_url(), meshcat.ws_url()  # Meshcat's methods belong to the main thread
 
+    # The viewer is loaded and connected before the run starts: the paced run lasts only `duration`, and a
+    # browser that is still starting when the run adds its buttons would click after the run had ended.
+    browser.get(url)
+    browser.wait_for("return typeof viewer !== 'undefined' && viewer.connection && "
+                     "viewer.connection.readyState === WebSocket.OPEN", timeout=120)
+
     def user_clicks():
-        browser.get(url)
-        browser.wait_for(f"return typeof viewer !== 'undefined' && viewer.gui_controllers && "
-                         f"{PAUSE_BUTTON!r} in viewer.gui_controllers", timeout=120)
+        browser.wait_for(f"return viewer.gui_controllers && {PAUSE_BUTTON!r} in viewer.gui_controllers", timeout=60)
         user = MeshcatUser(ws_url)
         time.sleep(0.5)
         user.click(PAUSE_BUTTON)

@@ -50,6 +50,7 @@ PRELOAD = ("numpy", "scipy.linalg", "scipy.sparse", "scipy.optimize", "pandas", 
            "pydrake.autodiffutils")
 _SERVER = r"""
 import importlib, json, os, sys
+RUN_KIND = "TILTROTOR_MUTATION_RUN"
 for name in sys.argv[1:]:
     try:
         importlib.import_module(name)
@@ -64,6 +65,7 @@ for line in sys.stdin:
         fd = os.open(request["log"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         os.dup2(fd, 1)
         os.dup2(fd, 2)
+        os.environ[RUN_KIND] = "fork"
         import pytest
         code = pytest.main(request["args"])
         sys.stdout.flush()
@@ -193,6 +195,15 @@ def check_import_location(copy_root: pathlib.Path) -> None:
 
 
 PYTEST_ARGS = ("-x", "-q", "-p", "no:cacheprovider", "-rf", "--no-header")
+#: Set in a test run's environment: "fork" in a fork server's child, "fresh" in a new interpreter.
+RUN_KIND = "TILTROTOR_MUTATION_RUN"
+#: A run that times out has its threads' stacks in its output: pytest's faulthandler dumps them when one
+#: test has run this fraction of the timeout.
+DUMP_AT = 0.8
+
+
+def _pytest_args(tests: tuple[str, ...], timeout: float) -> list[str]:
+    return [*PYTEST_ARGS, "-o", f"faulthandler_timeout={max(1.0, DUMP_AT * timeout):g}", *tests]
 
 
 class ForkServer:
@@ -214,7 +225,7 @@ class ForkServer:
     def run(self, tests: tuple[str, ...], timeout: float) -> tuple[int, str]:
         self._runs += 1
         log = self.copy_root.parent / f"{self.copy_root.name}-run{self._runs}.log"
-        self.proc.stdin.write(json.dumps({"args": [*PYTEST_ARGS, *tests], "log": str(log)}) + "\n")
+        self.proc.stdin.write(json.dumps({"args": _pytest_args(tests, timeout), "log": str(log)}) + "\n")
         self.proc.stdin.flush()
         pid = json.loads(self._read(60.0))["pid"]
         reply = self._read(timeout)
@@ -238,23 +249,36 @@ class ForkServer:
 _SERVERS: dict[pathlib.Path, ForkServer] = {}
 
 
-def run_pytest(copy_root: pathlib.Path, tests: tuple[str, ...], timeout: float = TIMEOUT_S) -> tuple[int, str, float]:
+def run_pytest(copy_root: pathlib.Path, tests: tuple[str, ...], timeout: float = TIMEOUT_S,
+               fork: bool = True) -> tuple[int, str, float]:
     """Run ``tests`` in the copy, stopping at the first failure; (return code, output, seconds); rc −1: timeout.
 
-    Through the copy's fork server when one is running (:func:`run_all` starts them), else in a new interpreter.
+    Through the copy's fork server when one is running (:func:`run_all` starts them) and ``fork``, else in a
+    new interpreter.
     """
     t0 = time.perf_counter()
-    server = _SERVERS.get(copy_root)
+    server = _SERVERS.get(copy_root) if fork else None
     if server is not None:
         rc, output = server.run(tests, timeout)
         return rc, output, time.perf_counter() - t0
-    cmd = [sys.executable, "-m", "pytest", *PYTEST_ARGS, *tests]
+    cmd = [sys.executable, "-m", "pytest", *_pytest_args(tests, timeout)]
+    env = _env(copy_root) | {RUN_KIND: "fresh"}
     try:
-        proc = subprocess.run(cmd, cwd=copy_root, env=_env(copy_root), capture_output=True, text=True, timeout=timeout)
+        proc = subprocess.run(cmd, cwd=copy_root, env=env, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired as err:
-        out = err.stdout.decode() if isinstance(err.stdout, bytes) else (err.stdout or "")
+        out = "".join(s.decode() if isinstance(s, bytes) else (s or "") for s in (err.stdout, err.stderr))
         return -1, out, time.perf_counter() - t0
     return proc.returncode, proc.stdout + proc.stderr, time.perf_counter() - t0
+
+
+def stacks(output: str, limit: int = 2500) -> str:
+    """The threads' stacks that pytest's faulthandler wrote into ``output``, without pytest's and pluggy's own
+    frames (the start of them), or ''."""
+    start = output.find("Timeout (")
+    if start < 0:
+        return ""
+    lines = [line for line in output[start:].splitlines() if not re.search(r"[/\\](_pytest|pluggy)[/\\]", line)]
+    return "\n".join(lines)[:limit].rstrip()
 
 
 def first_failure(output: str) -> str:
@@ -275,22 +299,34 @@ def apply(copy_root: pathlib.Path, m: Mutation) -> str:
 
 
 def run_mutation(copy_root: pathlib.Path, m: Mutation, timeout: float = TIMEOUT_S) -> Outcome:
-    """Apply ``m`` to the copy, run its tests, restore the file."""
+    """Apply ``m`` to the copy, run its tests, restore the file.
+
+    A run in a fork server's child that gives no result within ``timeout`` is run once more in a new
+    interpreter (a forked child can hang on what its parent held at the fork, which says nothing of the
+    mutation); the outcome is that run's, its detail naming the first one's timeout and stacks. A mutation
+    whose tests hang in both is a ``timeout``, with the stacks of both runs."""
     path = copy_root / m.file
     try:
         text = apply(copy_root, m)
     except ValueError as err:
         return Outcome(m, "missing", detail=str(err))
+    note = ""
     try:
         rc, output, seconds = run_pytest(copy_root, m.tests, timeout)
+        if rc == -1 and copy_root in _SERVERS:
+            note = (f"the fork server's run gave no result within {timeout:g} s, this is a new interpreter's; "
+                    f"its stacks: {stacks(output) or '(none written)'}")
+            rc, output, more = run_pytest(copy_root, m.tests, timeout, fork=False)
+            seconds += more
     finally:
         path.write_text(text)
     if rc == 1:
-        return Outcome(m, "killed", first_failure(output) or "(failed)", seconds)
+        return Outcome(m, "killed", first_failure(output) or "(failed)", seconds, note)
     if rc == 0:
-        return Outcome(m, "survived", seconds=seconds)
+        return Outcome(m, "survived", seconds=seconds, detail=note)
     if rc == -1:
-        return Outcome(m, "timeout", seconds=seconds, detail=f"no result within {timeout:g} s")
+        return Outcome(m, "timeout", seconds=seconds, detail=f"no result within {timeout:g} s; stacks: "
+                       f"{stacks(output) or '(none written)'}" + (f"; before that, {note}" if note else ""))
     return Outcome(m, "error", seconds=seconds, detail=f"pytest exit code {rc}: " + output.strip().splitlines()[-1:][0]
                    if output.strip() else f"pytest exit code {rc}")
 
@@ -347,11 +383,18 @@ def _run_copies(copies: list[pathlib.Path], todo: list[Mutation], outcomes: dict
 def markdown(outcomes: list[Outcome]) -> str:
     """The mutation table (mutation → killing test) and the score."""
     lines = ["| mutation | file | what it breaks | status | killed by |", "|---|---|---|---|---|"]
+    notes = []
     for o in outcomes:
-        lines.append(f"| `{o.mutation.id}` | {o.mutation.file} | {o.mutation.why} | {o.status} | "
-                     f"{('`' + o.killer + '`') if o.killer else o.detail} |")
+        short = o.detail if len(o.detail) <= 120 and "\n" not in o.detail else o.detail.splitlines()[0][:100] + " …"
+        if short != o.detail or (o.killer and o.detail):
+            notes.append(f"- `{o.mutation.id}`: {o.detail}")
+            short += " (see below)"
+        cell = f"`{o.killer}`" + (f" ({short})" if o.detail else "") if o.killer else short
+        lines.append(f"| `{o.mutation.id}` | {o.mutation.file} | {o.mutation.why} | {o.status} | {cell} |")
     killed = sum(o.status == "killed" for o in outcomes)
     lines += ["", f"Mutation score: {killed}/{len(outcomes)} killed ({100.0 * killed / max(1, len(outcomes)):.0f} %)."]
+    if notes:
+        lines += ["", "Notes:", *notes]
     return "\n".join(lines) + "\n"
 
 

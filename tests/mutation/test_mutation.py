@@ -60,3 +60,23 @@ def test_every_mutation_is_killed(capsys):
     survivors = [f"{o.mutation.id}: {o.status} {o.detail}" for o in outcomes if o.status != "killed"]
     assert not survivors, "\n".join(survivors)
     assert pathlib.Path(harness.ROOT / "tiltrotor_drake").is_dir()
+
+
+@pytest.mark.slow
+def test_a_run_that_hangs_in_the_fork_server_is_run_again_and_a_real_hang_is_a_timeout():
+    """A forked child that hangs (it inherits what its parent held at the fork) is no verdict on the mutation:
+    the run is repeated in a new interpreter, which decides it; tests that hang there too are a timeout. Both
+    outcomes carry the stacks of the hung run (pytest's faulthandler), so a CI log says where it hung."""
+    probe = harness.Mutation("probe", "tests/mutation/hang_probe.py", 'PROBE = "unmutated"', 'PROBE = "mutated"',
+                             ("tests/mutation/hang_probe.py::test_hangs_only_in_a_fork_server_child",))
+    hang = dataclasses.replace(probe, id="hang", tests=("tests/mutation/hang_probe.py::test_hangs_everywhere",))
+    outcomes = {o.mutation.id: o for o in harness.run_all([probe, hang], baseline=False, timeout=12.0,
+                                                          log=lambda _: None)}
+    assert outcomes["probe"].status == "killed" and "test_hangs_only_in_a_fork_server_child" in outcomes["probe"].killer
+    assert "fork server's run gave no result within 12 s" in outcomes["probe"].detail
+    assert "hang_probe.py" in outcomes["probe"].detail and "test_hangs_only_in_a_fork_server_child" in outcomes["probe"].detail
+    assert outcomes["hang"].status == "timeout"
+    assert outcomes["hang"].detail.count("test_hangs_everywhere") >= 2  # the stacks of both runs
+    table = harness.markdown(list(outcomes.values()))
+    assert all(line.count("|") == 6 for line in table.splitlines() if line.startswith("| `"))  # one row each
+    assert "Notes:" in table and "- `hang`: no result within 12 s" in table
