@@ -297,3 +297,9 @@ def test_step_inputs_are_converted_and_checked_as_before(kind):
         with pytest.raises(ValueError) as info:
             mpc._fast_inputs(*args, None)
         assert str(info.value) == message
+    if kind is INC:  # ũ(k−1) of the wrong size was read past its end (or typed by numba) instead of refused
+        for bad, shown in ((u_prev[:3], "shape (3,)"), (np.zeros(5), "shape (5,)"), (u_prev.reshape(2, 2), "shape (2, 2)"),
+                           (None, "None")):
+            with pytest.raises(ValueError) as info:
+                mpc.solve(x_error, bad, u_r, x_r, a_r)
+            assert str(info.value) == f"IncrementalMpc needs u_error_prev = ũ(k−1) with 4 entries, got {shown}"

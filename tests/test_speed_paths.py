@@ -175,6 +175,11 @@ def test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel(designs, name, k
             assert step.hard.max_violation == pytest.approx(ref.max_violation, abs=1e-9)
             assert step.cost == pytest.approx(ref.objective + c, rel=1e-9, abs=1e-9)
             np.testing.assert_allclose(step.predicted_states, (P @ ref.z + f).reshape(mpc.N, mpc.n), atol=1e-9)
+            u_error = ref.z[:4] + (u_prev if kind is INC else 0.0)  # (4.15) for I-SSMPC
+            np.testing.assert_allclose(step.u_error, u_error, atol=1e-9)
+            np.testing.assert_allclose(step.u, (u_r if u_r.ndim == 1 else u_r[0]) + u_error, atol=1e-9)
+            np.testing.assert_allclose(step.plan.moves, ref.z.reshape(mpc.M, 4), atol=1e-9)
+            assert step.plan.age == 0 and step.level is FallbackLevel.HARD_QP and step.soft is None
             if step.hard.iterations == 0:  # the shortcut: only when nothing is active, and then z = −H⁻¹g
                 shortcut += 1
                 assert ref.n_active == 0
@@ -186,6 +191,7 @@ def test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel(designs, name, k
                 np.testing.assert_allclose(step.hard.z, other.z, atol=2e-4 * max(1.0, float(np.abs(other.z).max())))
         assert solved >= 4
         assert shortcut >= 1 and shortcut < solved  # both paths ran (unconstrained and constrained samples)
+        assert mpc._fast.step_entry is not None  # every sample after the first called the kernel's entry point
     finally:
         logging.disable(logging.NOTSET)
 
@@ -210,6 +216,36 @@ def test_warm_start_flags_the_active_set_and_reuses_it(designs):
             assert again.iterations <= 1 < a.iterations
             checked += 1
     assert checked >= 2
+
+
+def test_a_step_of_the_fused_path_makes_its_fields_on_first_access_and_behaves_as_an_mpc_step(designs):
+    """mpc.solve's common case returns an MpcStep whose arrays and QpResult/Plan objects are made when first
+    read: before, they are not there; after, every field is, with nothing private left; the object pickles,
+    copies, replaces and prints as an MpcStep, and stays frozen."""
+    import copy
+    import dataclasses
+    import pickle
+
+    mpc = _mpc(designs, INC, {})
+    x_error, u_r, x_ref, acc, u_prev = _args(INC, {}, _samples(1)[0])
+    step = mpc.solve(x_error, u_prev, u_r, x_ref, acc)
+    assert isinstance(step, MpcStep) and step.level is FallbackLevel.HARD_QP
+    fields = [f.name for f in dataclasses.fields(MpcStep)]
+    assert "hard" not in vars(step) and "u" not in vars(step)  # not made yet
+    for other in (pickle.loads(pickle.dumps(step)), copy.deepcopy(step), copy.copy(step)):
+        assert np.array_equal(other.u, step.u) and other.hard.z.tolist() == step.hard.z.tolist()
+    assert set(vars(step)) == set(fields)  # all made at the first access, nothing private left
+    views = (step.u, step.u_error, step.hard.z, step.plan.moves, step.predicted_states)
+    assert all(v.base is not None and v.base is step.u.base for v in views)  # of one result vector, as before
+    assert repr(step).startswith("MpcStep(u=array(")
+    again = dataclasses.replace(step, cost=1.0)
+    assert again.cost == 1.0 and again.hard is step.hard
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        step.u = step.u_error
+    with pytest.raises(AttributeError, match="no attribute 'moves'"):
+        step.moves  # noqa: B018 — a name that is no field is an AttributeError as on any MpcStep
+    fresh = mpc.solve(x_error, u_prev, u_r, x_ref, acc)
+    assert fresh.hard.status is step.hard.status and fresh.solve_time_s > 0
 
 
 class _ReferencePathMpc(NonIncrementalMpc):

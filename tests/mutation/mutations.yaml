@@ -561,3 +561,21 @@
   replacement: 'pass  # gc.freeze()'
   tests: [tests/test_reproduce.py::test_worker_pool_forks_preloaded_workers]
   why: every protocol worker's first full garbage collection walks the 170,000 preloaded objects and copies their pages
+- id: mpc-step-entry-drops-u-prev
+  file: tiltrotor_drake/control/mpc.py
+  original: 'entry(fast.ci, fast.cf, fast.wk, x_error, fast._zero if u_error_prev is None else u_error_prev,'
+  replacement: 'entry(fast.ci, fast.cf, fast.wk, x_error, fast._zero,'
+  tests: ['tests/test_speed_paths.py::test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel[I frozen]']
+  why: from its second sample on, the I-SSMPC's kernel entry point builds the QP as if ũ(k−1) were zero
+- id: mpc-incremental-u-prev-unchecked
+  file: tiltrotor_drake/control/mpc.py
+  original: '        if u_prev.shape != _U_SHAPE:'
+  replacement: '        if u_prev.ndim == 2:'
+  tests: ['tests/test_daqp_c.py::test_step_inputs_are_converted_and_checked_as_before[I]']
+  why: a ũ(k−1) of 3 or 5 entries is read past its end by the kernel instead of refused
+- id: mpc-kernel-step-u-and-u-error-swapped
+  file: tiltrotor_drake/control/mpc.py
+  original: 'd.update(u=result[0:4], u_error=result[4:8]'
+  replacement: 'd.update(u=result[4:8], u_error=result[0:4]'
+  tests: ['tests/test_speed_paths.py::test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel[NI frozen]']
+  why: the step made on first access returns ũ(k) as the input to apply and u_r + ũ(k) as the error

@@ -43,6 +43,7 @@ from tiltrotor_drake.control.fast_qp import (
     _B_pred,
     _seg,
     _step,
+    compiled_entry,
     fused_result,
 )
 from tiltrotor_drake.model.reference_grid import REFERENCE_ACCELERATION, REFERENCE_STATE
@@ -178,15 +179,30 @@ class SampleKernel:
         self.memory = self.out[:n_memory]
         self.log = self.out[n_memory:n_memory + _LOG_SIZE]
         self.positions = self.out[n_memory + _LOG_SIZE:]
+        # The kernels' compiled entry points for the argument types of the first call (fast_qp.compiled_entry):
+        # the controller passes the same kinds of arrays every sample (its ports, its discrete state, grid rows).
+        self._entry = self._grid_entry = None
 
     def __call__(self, x, ref, memory, gov, states, accs) -> bool:
         f = self.fast
-        return sample(f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, states, accs, self.result, self.out)
+        args = (f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, states, accs, self.result, self.out)
+        entry = self._entry
+        if entry is None:
+            accepted = sample(*args)
+            self._entry = compiled_entry(sample, args)
+            return accepted
+        return entry(*args)
 
     def on_grid(self, x, ref, memory, gov, rows) -> bool:
         """The same sample with the horizon reference from the grid's rows k…k+N (:func:`sample_on_grid`)."""
         f = self.fast
-        return sample_on_grid(f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, rows, self.result, self.out)
+        args = (f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, rows, self.result, self.out)
+        entry = self._grid_entry
+        if entry is None:
+            accepted = sample_on_grid(*args)
+            self._grid_entry = compiled_entry(sample_on_grid, args)
+            return accepted
+        return entry(*args)
 
 
 def hard_result(fast, result: NDArray[np.float64], elapsed: float):

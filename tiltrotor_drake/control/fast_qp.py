@@ -698,6 +698,8 @@ class FastQp:
         self.relaxed_rows = 0
         #: Length of the ``result`` vector of :meth:`step`.
         self.result_size = 8 + nz + Nn
+        #: :func:`_step`'s compiled entry point once :meth:`step` has run (:func:`compiled_entry`), else None.
+        self.step_entry = None
 
     def build(self, x_error, u_prev, u_ref, x_ref, acceleration) -> float:
         """Fill the buffers for one sample; returns the constant c of J = ½zᵀHz + gᵀz + c.
@@ -745,9 +747,12 @@ class FastQp:
         warm start, shortcut and check tolerances are those given to :meth:`bind_daqp`.
         """
         u_prev = self._zero if u_prev is None else u_prev
-        _step(self.ci, self.cf, self.wk, x_error, u_prev, u_ref if u_ref.ndim == 1 else u_ref.ravel(),
-              x_ref if x_ref.ndim == 1 else x_ref.ravel(), acceleration if acceleration.ndim == 1 else acceleration.ravel(),
-              result)
+        args = (self.ci, self.cf, self.wk, x_error, u_prev, u_ref if u_ref.ndim == 1 else u_ref.ravel(),
+                x_ref if x_ref.ndim == 1 else x_ref.ravel(),
+                acceleration if acceleration.ndim == 1 else acceleration.ravel(), result)
+        _step(*args)
+        if self.step_entry is None:
+            self.step_entry = compiled_entry(_step, args)
         values = self.out.tolist()
         self.relaxed_rows = int(values[_R_RELAXED])
         return values
@@ -759,6 +764,18 @@ class FastQp:
     def check(self, z, feasibility_tol: float, active_tol: float) -> tuple[float, int, bool]:
         """:func:`~tiltrotor_drake.control.qp.check_solution` of ``z`` (and :attr:`pred` = P·z + f)."""
         return _check(self.ci, self.wk, z, feasibility_tol, active_tol)
+
+
+def compiled_entry(dispatcher, args: tuple):
+    """The entry point of numba ``dispatcher`` compiled for the types of ``args`` (None if it has none).
+
+    Calling it skips the dispatcher's typing of every argument on each call (~0.25 µs per array here,
+    2.3 µs of the 9 arguments of :func:`_step`). It converts what it is given by its compiled signature
+    and checks no more than an array's item size: pass only arrays of exactly those types — float64 or
+    int64, 1-D, C-contiguous, as :meth:`FastQp.step` and the MPC's checked inputs are.
+    """
+    compiled = dispatcher.overloads.get(tuple(numba.typeof(a) for a in args))
+    return None if compiled is None else compiled.entry_point
 
 
 def daqp_step(fast: FastQp, x_error, u_prev, u_ref, x_ref, acceleration) -> tuple[QpResult, float, NDArray[np.float64]]:

@@ -43,7 +43,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake.control.fast_qp import FastQp, fallback_plan, fused_result, relax_rows_to_plan
+from tiltrotor_drake.control.fast_qp import _R_RELAXED, FastQp, fallback_plan, fused_result, relax_rows_to_plan
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
@@ -141,6 +141,7 @@ _HARD_QP = FallbackLevel.HARD_QP
 _contiguous = np.ascontiguousarray
 _FLOAT64 = np.dtype(np.float64)
 _X_ERROR_SHAPE = (N_ERROR,)
+_U_SHAPE = (N_INPUT,)
 #: fused_result's detail of a checked DAQP optimum (exit flag 1).
 _DAQP_OPTIMAL = "daqp: " + _DAQP_STATUS[1][1]
 
@@ -521,6 +522,35 @@ class MpcStep:
         ], dtype=float)
 
 
+class _KernelStep(MpcStep):
+    """An :class:`MpcStep` of the fused hard QP whose ``u``, ``u_error``, ``plan``, ``hard`` and
+    ``predicted_states`` are made on first access, all at once, from the kernel's result vector (views of
+    it, the values the eager construction gives). A caller of ``mpc.solve`` that reads only ``u`` does not
+    pay ~2 µs per sample for a QpResult, a Plan and four array views it never looks at."""
+
+    def __getattr__(self, name: str):
+        d = object.__getattribute__(self, "__dict__")
+        lazy = d.get("_lazy")
+        if lazy is None or name not in _KERNEL_STEP_LAZY:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        result, nz, M, N, n, hard = lazy
+        z = result[8:8 + nz]
+        qp = _new_object(QpResult)
+        hard["z"] = z
+        _set_attribute(qp, "__dict__", hard)
+        plan = _new_object(Plan)
+        _set_attribute(plan, "__dict__", {"moves": z.reshape(M, 4), "age": 0})
+        d.update(u=result[0:4], u_error=result[4:8], plan=plan, hard=qp, predicted_states=result[8 + nz:].reshape(N, n))
+        del d["_lazy"]
+        return d[name]
+
+    def __repr__(self) -> str:
+        return "MpcStep" + super().__repr__()[len(type(self).__name__):]
+
+
+_KERNEL_STEP_LAZY = frozenset(("u", "u_error", "plan", "hard", "predicted_states"))
+
+
 def _stack(value: ArrayLike, rows: int, cols: int, name: str) -> NDArray[np.float64]:
     """A held (cols,) or a full (rows, cols) reference, checked (held values broadcast in use)."""
     arr = np.asarray(value, dtype=float)
@@ -844,8 +874,16 @@ class _SsMpc:
             # per sample. result = [u; ũ(k); z; P·z + f] of the kernel, a new array each sample (views of it
             # are returned).
             result = np.empty(fast.result_size)
+            entry = fast.step_entry  # FastQp.step's kernel without numba's per-call typing (inputs checked above)
             t1 = time.perf_counter()
-            values = fast.step(x_error, u_error_prev, u_ref, x_ref, acc, result)
+            if entry is not None:
+                entry(fast.ci, fast.cf, fast.wk, x_error, fast._zero if u_error_prev is None else u_error_prev,
+                      u_ref if u_ref.ndim == 1 else u_ref.ravel(), x_ref if x_ref.ndim == 1 else x_ref.ravel(),
+                      acc if acc.ndim == 1 else acc.ravel(), result)
+                values = fast.out.tolist()
+                fast.relaxed_rows = int(values[_R_RELAXED])
+            else:
+                values = fast.step(x_error, u_error_prev, u_ref, x_ref, acc, result)
             elapsed = time.perf_counter() - t1
             nz = self.nz
             c, by, exitflag, iterations, n_active, violation, objective, feasible, _ = values
@@ -857,19 +895,14 @@ class _SsMpc:
                     objective = math.nan
             else:
                 detail = None
-            if detail is not None:  # fused_result's OPTIMAL results, QpResult.new, Plan.new and MpcStep.new inline
-                z = result[8:8 + nz]
-                hard = _new_object(QpResult)
-                _set_attribute(hard, "__dict__", {
-                    "z": z, "status": _OPTIMAL, "backend": _DAQP, "iterations": iterations, "solve_time_s": elapsed,
-                    "objective": objective, "n_active": int(n_active), "max_violation": violation, "detail": detail})
-                plan = _new_object(Plan)
-                _set_attribute(plan, "__dict__", {"moves": z.reshape(self.M, 4), "age": 0})
-                step = _new_object(MpcStep)
+            if detail is not None:  # fused_result's OPTIMAL results: the step's arrays and objects made on use
+                step = _new_object(_KernelStep)
                 _set_attribute(step, "__dict__", {
-                    "u": result[0:4], "u_error": result[4:8], "level": _HARD_QP, "plan": plan, "hard": hard,
-                    "soft": None, "predicted_states": result[8 + nz:].reshape(self.N, self.n), "cost": objective + c,
-                    "solve_time_s": time.perf_counter() - t0, "predicted_violation": violation})
+                    "level": _HARD_QP, "soft": None, "cost": objective + c, "solve_time_s": time.perf_counter() - t0,
+                    "predicted_violation": violation, "_lazy": (result, nz, self.M, self.N, self.n, {
+                        "z": None, "status": _OPTIMAL, "backend": _DAQP, "iterations": iterations,
+                        "solve_time_s": elapsed, "objective": objective, "n_active": int(n_active),
+                        "max_violation": violation, "detail": detail})})
                 return step
             hard, c = fused_result(fast, values, result, elapsed)  # not OPTIMAL (those are the cases above)
             u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
@@ -1040,7 +1073,11 @@ class IncrementalMpc(_SsMpc):
         Shapes as in :meth:`qp_data`; the returned ``u`` = u_r(k) + ũ(k) (4.16) [N, N·m]
         is the input to apply, ``u_error`` the ũ(k) to pass as ``u_error_prev`` next time.
         """
-        return self._solve(x_error, u_ref, x_ref, acceleration, _contiguous(u_error_prev, _FLOAT64), plan)
+        u_prev = _contiguous(u_error_prev, _FLOAT64)
+        if u_prev.shape != _U_SHAPE:
+            raise ValueError(f"IncrementalMpc needs u_error_prev = ũ(k−1) with {N_INPUT} entries, got "
+                             + ("None" if u_error_prev is None else f"shape {u_prev.shape}"))
+        return self._solve(x_error, u_ref, x_ref, acceleration, u_prev, plan)
 
 
 Mpc = IncrementalMpc | NonIncrementalMpc
