@@ -62,6 +62,12 @@ def test_results_round_trip_and_saved_metrics_match_the_saved_frame(tmp_path):
     paths = results.save(tmp_path, figures=True)
     loaded = pd.read_parquet(paths["parquet"])
     pd.testing.assert_frame_equal(loaded, results.frame)
+    import pyarrow.parquet as pq
+
+    meta = pq.ParquetFile(paths["parquet"]).metadata  # float time series: no dictionary pages (40 % of the write)
+    encodings = {e for g in range(meta.num_row_groups) for c in range(meta.num_columns)
+                 for e in meta.row_group(g).column(c).encodings}
+    assert encodings and not any("DICTIONARY" in e for e in encodings), encodings
     saved = json.loads(paths["metrics"].read_text())["metrics"]
     # metrics.json against the saved time series, computed here without the metrics module (it used to be
     # compared with compute_metrics itself); equal up to the order of the floating-point sums

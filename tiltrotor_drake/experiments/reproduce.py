@@ -46,7 +46,7 @@ from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.errors import ArgumentParser, positive_float, positive_int
 from tiltrotor_drake.experiments import workers
 from tiltrotor_drake.experiments.figure_groups import DEFAULT_GROUPS, GROUPS, figure_columns
-from tiltrotor_drake.experiments.outputs import check_output_dir
+from tiltrotor_drake.experiments.outputs import TIME_SERIES_PARQUET, check_output_dir
 from tiltrotor_drake.experiments.scenarios import _parse_enum, chapter5_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import run_scenario
 from tiltrotor_drake.model.equilibrium import EQUILIBRIUM_KEYS, hover_equilibrium
@@ -223,7 +223,7 @@ def _run_one(job: dict[str, Any]) -> dict[str, Any]:
         results = run_scenario(scenario)
         path = pathlib.Path(job["out"]) / "runs" / f"{job['controller']}_{job['case']}.parquet"
         path.parent.mkdir(parents=True, exist_ok=True)
-        results.frame.to_parquet(path, index=False)
+        results.frame.to_parquet(path, **TIME_SERIES_PARQUET)
         return {**job, "status": results.status, "reason": results.reason, "metrics": results.metrics,
                 "wall_time_s": results.wall_time, "simulated_s": results.simulated_time, "frame": str(path)}
     except Exception as err:

@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from tiltrotor_drake.errors import ArgumentParser, UsageError, nonnegative_float, positive_or_inf
 from tiltrotor_drake.experiments.metrics import InputBounds, compute_metrics
-from tiltrotor_drake.experiments.outputs import RunOutput
+from tiltrotor_drake.experiments.outputs import TIME_SERIES_PARQUET, RunOutput
 from tiltrotor_drake.experiments.scenarios import Scenario, load_scenario
 from tiltrotor_drake.model.params import INPUT_NAMES
 from tiltrotor_drake.systems.closed_loop import ClosedLoop, MakeClosedLoopDiagram, SetInitialConditions
@@ -76,7 +76,7 @@ class Results:
             "scenario": out / "scenario.yaml",
         }
         self.frame.to_csv(paths["csv"], index=False)
-        self.frame.to_parquet(paths["parquet"], index=False)
+        self.frame.to_parquet(paths["parquet"], **TIME_SERIES_PARQUET)
         summary = {"status": self.status, "reason": self.reason, "wall_time_s": self.wall_time,
                    "simulated_time_s": self.simulated_time, "real_time_factor": self.real_time_factor,
                    "metrics": self.metrics}
