@@ -482,6 +482,8 @@ def test_fused_controller_update_equals_the_numpy_heading_path():
         memory = controller.GetMyContextFromRoot(root).get_discrete_state(controller._memory_index).get_value()
         if cls is MpcController:  # the governor was holding an offset: its path was exercised
             assert np.abs(memory[-8:]).max() > 0.1
+            entries = controller._sample_kernel._entries  # after the first sample: compiled entry points
+            assert entries and all(entry is not kernel for kernel, entry in entries.items())
     fused, ref = frames
     assert len(fused) == len(ref) > 100
     for column in fused.columns:

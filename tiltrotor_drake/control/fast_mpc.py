@@ -179,28 +179,24 @@ class SampleKernel:
         self.memory = self.out[:n_memory]
         self.log = self.out[n_memory:n_memory + _LOG_SIZE]
         self.positions = self.out[n_memory + _LOG_SIZE:]
-        # The kernels' compiled entry points for the argument types of the first call (fast_qp.compiled_entry):
-        # the controller passes the same kinds of arrays every sample (its ports, its discrete state, grid rows).
-        self._entry = self._grid_entry = None
+        self._entries: dict = {}  # kernel → its compiled entry point for the first call's types (or itself)
 
     def __call__(self, x, ref, memory, gov, states, accs) -> bool:
         f = self.fast
-        args = (f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, states, accs, self.result, self.out)
-        entry = self._entry
-        if entry is None:
-            accepted = sample(*args)
-            self._entry = compiled_entry(sample, args)
-            return accepted
-        return entry(*args)
+        return self._call(sample, (f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, states, accs, self.result, self.out))
 
     def on_grid(self, x, ref, memory, gov, rows) -> bool:
         """The same sample with the horizon reference from the grid's rows k…k+N (:func:`sample_on_grid`)."""
         f = self.fast
-        args = (f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, rows, self.result, self.out)
-        entry = self._grid_entry
+        return self._call(sample_on_grid, (f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, rows, self.result, self.out))
+
+    def _call(self, kernel, args) -> bool:
+        """``kernel(*args)``; from the second call on through its compiled entry point (the controller passes
+        the same kinds of arrays every sample: its ports, its discrete state, the grid's rows)."""
+        entry = self._entries.get(kernel)
         if entry is None:
-            accepted = sample_on_grid(*args)
-            self._grid_entry = compiled_entry(sample_on_grid, args)
+            accepted = kernel(*args)
+            self._entries[kernel] = compiled_entry(kernel, args) or kernel
             return accepted
         return entry(*args)
 

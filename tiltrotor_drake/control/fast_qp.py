@@ -698,7 +698,8 @@ class FastQp:
         self.relaxed_rows = 0
         #: Length of the ``result`` vector of :meth:`step`.
         self.result_size = 8 + nz + Nn
-        #: :func:`_step`'s compiled entry point once :meth:`step` has run (:func:`compiled_entry`), else None.
+        #: :func:`_step`'s compiled entry point once :meth:`step` has run (:func:`compiled_entry`; :func:`_step`
+        #: itself if it has none), else None.
         self.step_entry = None
 
     def build(self, x_error, u_prev, u_ref, x_ref, acceleration) -> float:
@@ -752,7 +753,7 @@ class FastQp:
                 acceleration if acceleration.ndim == 1 else acceleration.ravel(), result)
         _step(*args)
         if self.step_entry is None:
-            self.step_entry = compiled_entry(_step, args)
+            self.step_entry = compiled_entry(_step, args) or _step
         values = self.out.tolist()
         self.relaxed_rows = int(values[_R_RELAXED])
         return values
