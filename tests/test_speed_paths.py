@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import time
 
+import numba
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
@@ -615,3 +616,21 @@ def test_fused_lqr_update_equals_the_numpy_heading_path(monkeypatch):
     assert fused["psi_ref"].max() > np.pi  # the reference heading passed π
     for column in fused.columns:
         np.testing.assert_allclose(fused[column], ref[column], atol=1e-9, rtol=0, err_msg=column)
+
+
+def test_compiled_entry_is_the_kernel_without_dispatch_or_none():
+    """fast_qp.compiled_entry: the compiled entry point for the types of the arguments given (same results as
+    the dispatcher), None for types it has not compiled and for a callable that is no numba dispatcher."""
+    from tiltrotor_drake.control.fast_qp import _dot, compiled_entry
+
+    @numba.njit
+    def weighted(a, b, n):
+        return _dot(a, b, n)
+
+    a, b = np.arange(5.0), np.linspace(0.0, 1.0, 5)
+    assert compiled_entry(weighted, (a, b, 5)) is None  # nothing compiled yet
+    expected = weighted(a, b, 5)
+    entry = compiled_entry(weighted, (a, b, 5))
+    assert entry is not None and entry(a, b, 5) == expected == float(a @ b)
+    assert compiled_entry(weighted, (a.astype(np.float32), b, 5)) is None  # other types: not compiled
+    assert compiled_entry(lambda *args: 0, (a, b, 5)) is None

@@ -775,7 +775,8 @@ def compiled_entry(dispatcher, args: tuple):
     and checks no more than an array's item size: pass only arrays of exactly those types — float64 or
     int64, 1-D, C-contiguous, as :meth:`FastQp.step` and the MPC's checked inputs are.
     """
-    compiled = dispatcher.overloads.get(tuple(numba.typeof(a) for a in args))
+    overloads = getattr(dispatcher, "overloads", None)  # None: not a numba dispatcher (e.g. a test's stand-in)
+    compiled = None if overloads is None else overloads.get(tuple(numba.typeof(a) for a in args))
     return None if compiled is None else compiled.entry_point
 
 
