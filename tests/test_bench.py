@@ -5,8 +5,22 @@ import pytest
 from tiltrotor_drake.bench import bench_mpc, bench_multibody
 
 
-def test_bench_reports_medians_and_p95():
+def test_bench_reports_medians_and_p95(monkeypatch):
+    import tiltrotor_drake.bench as bench
+
+    runs = []  # (controller, backend, duration) of every closed loop the section runs
+    real = bench.run_scenario
+
+    def recorded(scenario, *args, **kwargs):
+        runs.append((scenario.controller.kind, scenario.controller.qp_solver, scenario.duration))
+        return real(scenario, *args, **kwargs)
+
+    monkeypatch.setattr(bench, "run_scenario", recorded)
     out = bench_mpc(quick=True)
+    timed = [r for r in runs if r[2] == 2.0]
+    assert len(timed) == 4  # I/NI × DAQP/Clarabel: each after a short run of its own (kernels loaded, not timed)
+    for r in timed:
+        assert runs[runs.index(r) - 1] == (*r[:2], 0.1), runs
     for kind in ("incremental", "nonincremental"):
         for backend in ("daqp", "clarabel", "osqp"):
             assert out[f"mpc_step_{kind}_{backend}_median_us"] > 0

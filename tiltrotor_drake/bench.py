@@ -48,7 +48,7 @@ from tiltrotor_drake.control.terminal_cost import (
     design_key,
     solve_terminal_cost,
 )
-from tiltrotor_drake.experiments.scenarios import chapter5_scenario
+from tiltrotor_drake.experiments.scenarios import chapter5_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import run_scenario
 from tiltrotor_drake.experiments.sweep import run_sweep, spec_from_dict
 from tiltrotor_drake.model import _generated_model
@@ -249,6 +249,9 @@ def bench_mpc(quick: bool = False) -> dict[str, float]:
             name = "i_ssmpc" if kind is ControllerKind.INCREMENTAL else "ni_ssmpc"
             scenario = chapter5_scenario(name, duration=duration)
             scenario.controller.qp_solver = backend.value
+            # A short run first: the controller's sample kernels are loaded (or, after an edit or on a new
+            # machine, compiled: ~12 s) on a loop's first sample, which the timed run must not include.
+            run_scenario(scenario_from_dict(scenario.to_dict(), ["duration=0.1"]))
             result = run_scenario(scenario)
             key = f"closed_loop_{kind.value}_{backend.value}"
             out[f"{key}_wall_s"] = result.wall_time
