@@ -236,6 +236,7 @@ def test_a_step_of_the_fused_path_makes_its_fields_on_first_access_and_behaves_a
     for other in (pickle.loads(pickle.dumps(step)), copy.deepcopy(step), copy.copy(step)):
         assert np.array_equal(other.u, step.u) and other.hard.z.tolist() == step.hard.z.tolist()
     assert set(vars(step)) == set(fields)  # all made at the first access, nothing private left
+    assert type(step).__getattr__(step, "hard") is step.hard  # a second thread whose lookup failed before that
     views = (step.u, step.u_error, step.hard.z, step.plan.moves, step.predicted_states)
     assert all(v.base is not None and v.base is step.u.base for v in views)  # of one result vector, as before
     assert repr(step).startswith("MpcStep(u=array(")

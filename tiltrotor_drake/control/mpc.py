@@ -530,19 +530,21 @@ class _KernelStep(MpcStep):
 
     def __getattr__(self, name: str):
         d = object.__getattribute__(self, "__dict__")
-        lazy = d.get("_lazy")
-        if lazy is None or name not in _KERNEL_STEP_LAZY:
-            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        result, nz, M, N, n, hard = lazy
-        z = result[8:8 + nz]
-        qp = _new_object(QpResult)
-        hard["z"] = z
-        _set_attribute(qp, "__dict__", hard)
-        plan = _new_object(Plan)
-        _set_attribute(plan, "__dict__", {"moves": z.reshape(M, 4), "age": 0})
-        d.update(u=result[0:4], u_error=result[4:8], plan=plan, hard=qp, predicted_states=result[8 + nz:].reshape(N, n))
-        del d["_lazy"]
-        return d[name]
+        if name in _KERNEL_STEP_LAZY:
+            lazy = d.get("_lazy")
+            if lazy is not None:
+                result, nz, M, N, n, hard = lazy
+                z = result[8:8 + nz]
+                qp = _new_object(QpResult)
+                _set_attribute(qp, "__dict__", {**hard, "z": z})  # z first, as QpResult's fields
+                plan = _new_object(Plan)
+                _set_attribute(plan, "__dict__", {"moves": z.reshape(M, 4), "age": 0})
+                d.update(u=result[0:4], u_error=result[4:8], plan=plan, hard=qp,
+                         predicted_states=result[8 + nz:].reshape(N, n))
+                d.pop("_lazy", None)  # only once the fields are in (another thread may be reading them)
+            if name in d:  # made here, or by another thread since this lookup failed
+                return d[name]
+        raise AttributeError(f"'MpcStep' object has no attribute {name!r}")
 
     def __repr__(self) -> str:
         return "MpcStep" + super().__repr__()[len(type(self).__name__):]
