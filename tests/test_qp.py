@@ -110,7 +110,25 @@ def test_iteration_limit_is_not_success(rng, backend):
     solver = make_qp_solver(backend, data.n_var, data.n_rows, True, QpSolverSettings(iteration_limit=2))
     result = solver.solve(data)
     assert not result.success
-    assert result.status is not QpStatus.OPTIMAL
+    assert result.status is QpStatus.ITERATION_LIMIT, result.detail  # and said as such, not "unknown"
+    if backend is QpBackend.OSQP:
+        assert result.detail == "osqp: maximum iterations reached"
+
+
+def test_osqp_statuses_are_read_in_the_numbering_of_the_osqp_inside_drake():
+    """OSQP 1.x renumbered its statuses (its 3 is 0.6's −3, its 7 no code of 0.6): an infeasible QP is
+    'primal infeasible' (not 0.6's 3, 'primal infeasible inaccurate') and the table is the one whose
+    iteration-limit code Drake's OSQP returns."""
+    from tiltrotor_drake.control.qp import _OSQP_STATUS_0_6, _OSQP_STATUS_1, osqp_status_table
+
+    table = osqp_status_table()
+    assert table in (_OSQP_STATUS_0_6, _OSQP_STATUS_1)
+    for codes in (_OSQP_STATUS_0_6, _OSQP_STATUS_1):  # each numbering names every status once
+        assert len({text for _, text in codes.values()}) == len(codes)
+    data = QpData(np.eye(2), np.zeros(2), np.array([[1.0, 0.0], [1.0, 0.0]]), np.array([-1.0, 2.0]),
+                  np.array([1.0, 3.0]))  # z₀ ≤ 1 and z₀ ≥ 2
+    result = make_qp_solver(QpBackend.OSQP, 2, 2, False).solve(data)
+    assert result.status is QpStatus.INFEASIBLE and result.detail == "osqp: primal infeasible", result.detail
 
 
 def test_check_solution_flags_violations_and_counts_active():

@@ -579,3 +579,9 @@
   replacement: 'd.update(u=result[4:8], u_error=result[0:4]'
   tests: ['tests/test_speed_paths.py::test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel[NI frozen]']
   why: the step made on first access returns ũ(k) as the input to apply and u_r + ũ(k) as the error
+- id: qp-osqp-codes-of-0-6
+  file: tiltrotor_drake/control/qp.py
+  original: '        self._osqp_status = osqp_status_table() if backend is QpBackend.OSQP else {}'
+  replacement: '        self._osqp_status = _OSQP_STATUS_0_6'
+  tests: ['tests/test_qp.py::test_iteration_limit_is_not_success[QpBackend.OSQP]']
+  why: the statuses of Drake's OSQP 1.x read in OSQP 0.6's numbering (an iteration limit is a numerical error "unknown")

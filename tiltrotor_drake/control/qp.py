@@ -27,6 +27,7 @@ applied.
 from __future__ import annotations
 
 import enum
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -446,8 +447,8 @@ _CLARABEL_STATUS: dict[str, QpStatus] = {
     "InsufficientProgress": QpStatus.NUMERICAL_ERROR,
 }
 
-#: OSQP status_val codes (osqp/include/constants.h, OSQP 0.6).
-_OSQP_STATUS: dict[int, tuple[QpStatus, str]] = {
+#: OSQP's status_val codes before 1.0 (include/constants.h of OSQP 0.6; Drake bundled it until mid-2025).
+_OSQP_STATUS_0_6: dict[int, tuple[QpStatus, str]] = {
     1: (QpStatus.OPTIMAL, "solved"),
     2: (QpStatus.INACCURATE, "solved inaccurate"),
     -2: (QpStatus.ITERATION_LIMIT, "maximum iterations reached"),
@@ -455,10 +456,48 @@ _OSQP_STATUS: dict[int, tuple[QpStatus, str]] = {
     3: (QpStatus.INFEASIBLE, "primal infeasible inaccurate"),
     -4: (QpStatus.INFEASIBLE, "dual infeasible"),
     4: (QpStatus.INFEASIBLE, "dual infeasible inaccurate"),
+    -5: (QpStatus.NUMERICAL_ERROR, "interrupted"),
     -6: (QpStatus.ITERATION_LIMIT, "time limit reached"),
     -7: (QpStatus.NUMERICAL_ERROR, "problem non convex"),
     -10: (QpStatus.NUMERICAL_ERROR, "unsolved"),
 }
+#: OSQP 1.x's codes (enum osqp_status_type of include/public/osqp_api_constants.h): 1…11, so 3 and 4 mean
+#: other things than in 0.6 and its iteration limit (7) was no code of 0.6's at all.
+_OSQP_STATUS_1: dict[int, tuple[QpStatus, str]] = {
+    1: (QpStatus.OPTIMAL, "solved"),
+    2: (QpStatus.INACCURATE, "solved inaccurate"),
+    3: (QpStatus.INFEASIBLE, "primal infeasible"),
+    4: (QpStatus.INFEASIBLE, "primal infeasible inaccurate"),
+    5: (QpStatus.INFEASIBLE, "dual infeasible"),
+    6: (QpStatus.INFEASIBLE, "dual infeasible inaccurate"),
+    7: (QpStatus.ITERATION_LIMIT, "maximum iterations reached"),
+    8: (QpStatus.ITERATION_LIMIT, "time limit reached"),
+    9: (QpStatus.NUMERICAL_ERROR, "problem non convex"),
+    10: (QpStatus.NUMERICAL_ERROR, "interrupted"),
+    11: (QpStatus.NUMERICAL_ERROR, "unsolved"),
+}
+
+
+@functools.cache
+def osqp_status_table() -> dict[int, tuple[QpStatus, str]]:
+    """OSQP's status codes as the OSQP inside this Drake numbers them (``OsqpSolverDetails.status_val``).
+
+    Drake 1.40 and later may bundle OSQP 0.6 or 1.x (which renumbered the statuses); one solve stopped by
+    its iteration limit tells them apart (−2 in 0.6, 7 in 1.x), once per process.
+    """
+    prog = MathematicalProgram()
+    z = prog.NewContinuousVariables(2)
+    prog.AddQuadraticCost(np.diag([1.0, 2.0]), np.array([1.0, -1.0]), z, is_convex=True)
+    prog.AddLinearConstraint(np.eye(2), np.zeros(2), np.ones(2), z)
+    options = SolverOptions()
+    options.SetOption(OsqpSolver().solver_id(), "max_iter", 1)
+    options.SetOption(OsqpSolver().solver_id(), "polishing", 0)
+    code = int(OsqpSolver().Solve(prog, None, options).get_solver_details().status_val)
+    if code == 7:
+        return _OSQP_STATUS_1
+    if code == -2:
+        return _OSQP_STATUS_0_6
+    raise RuntimeError(f"OSQP inside Drake gave status {code} for an iteration limit: neither OSQP 0.6 (-2) nor 1.x (7)")
 
 
 class DrakeQpSolver:
@@ -522,6 +561,7 @@ class DrakeQpSolver:
             self._options.SetOption(sid, "verbose", 0)
         if not self._solver.available() or not self._solver.enabled():
             raise RuntimeError(f"Drake solver {sid.name()} is not available in this build")
+        self._osqp_status = osqp_status_table() if backend is QpBackend.OSQP else {}
 
     def solve(self, data: QpData) -> QpResult:
         """Update the program's coefficients from ``data``, solve and check."""
@@ -544,7 +584,8 @@ class DrakeQpSolver:
             status = _CLARABEL_STATUS.get(text, QpStatus.NUMERICAL_ERROR)
             iterations = int(details.iterations)
         else:
-            status, text = _OSQP_STATUS.get(int(details.status_val), (QpStatus.NUMERICAL_ERROR, "unknown"))
+            code = int(details.status_val)
+            status, text = self._osqp_status.get(code, (QpStatus.NUMERICAL_ERROR, f"unknown status {code}"))
             iterations = int(details.iter)
         if status is QpStatus.OPTIMAL and not result.is_success():
             status = QpStatus.CHECK_FAILED
