@@ -192,7 +192,7 @@ def test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel(designs, name, k
                 np.testing.assert_allclose(step.hard.z, other.z, atol=2e-4 * max(1.0, float(np.abs(other.z).max())))
         assert solved >= 4
         assert shortcut >= 1 and shortcut < solved  # both paths ran (unconstrained and constrained samples)
-        assert mpc._fast.step_entry is not None  # every sample after the first called the kernel's entry point
+        assert mpc._fast.step_kernel.entry is not None  # every sample after the first called the kernel's entry point
     finally:
         logging.disable(logging.NOTSET)
 
@@ -484,8 +484,9 @@ def test_fused_controller_update_equals_the_numpy_heading_path():
         memory = controller.GetMyContextFromRoot(root).get_discrete_state(controller._memory_index).get_value()
         if cls is MpcController:  # the governor was holding an offset: its path was exercised
             assert np.abs(memory[-8:]).max() > 0.1
-            entries = controller._sample_kernel._entries  # after the first sample: compiled entry points
-            assert entries and all(entry is not kernel for kernel, entry in entries.items())
+            kernel = controller._sample_kernel  # after the first sample: compiled entry points
+            calls = [c for c in (kernel._sample, kernel._on_grid) if c.entry is not None]
+            assert calls and all(c.entry is not c.kernel for c in calls)
     fused, ref = frames
     assert len(fused) == len(ref) > 100
     for column in fused.columns:

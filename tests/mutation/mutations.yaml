@@ -561,12 +561,12 @@
   replacement: 'pass  # gc.freeze()'
   tests: [tests/test_reproduce.py::test_worker_pool_forks_preloaded_workers]
   why: every protocol worker's first full garbage collection walks the 170,000 preloaded objects and copies their pages
-- id: mpc-step-entry-drops-u-prev
-  file: tiltrotor_drake/control/mpc.py
-  original: 'entry(fast.ci, fast.cf, fast.wk, x_error, fast._zero if u_error_prev is None else u_error_prev,'
-  replacement: 'entry(fast.ci, fast.cf, fast.wk, x_error, fast._zero,'
-  tests: ['tests/test_speed_paths.py::test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel[I frozen]']
-  why: from its second sample on, the I-SSMPC's kernel entry point builds the QP as if ũ(k−1) were zero
+- id: kernel-call-dispatches-every-call
+  file: tiltrotor_drake/control/kernel_call.py
+  original: '        self.entry = compiled_entry(self.kernel, args) or self.kernel'
+  replacement: '        self.entry = self.kernel'
+  tests: [tests/test_speed_paths.py::test_fused_controller_update_equals_the_numpy_heading_path]
+  why: every controller sample goes through numba's dispatch again (its typing of a dozen arguments each time)
 - id: mpc-incremental-u-prev-unchecked
   file: tiltrotor_drake/control/mpc.py
   original: '        if u_prev.shape != _U_SHAPE:'

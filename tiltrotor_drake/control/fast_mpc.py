@@ -43,9 +43,9 @@ from tiltrotor_drake.control.fast_qp import (
     _B_pred,
     _seg,
     _step,
-    compiled_entry,
     fused_result,
 )
+from tiltrotor_drake.control.kernel_call import KernelCall
 from tiltrotor_drake.model.reference_grid import REFERENCE_ACCELERATION, REFERENCE_STATE
 
 # Constants vector ``k`` of :func:`sample`: the integral rows of A_z(0) (4 × 24) and B_z (4 × 4), the integral
@@ -179,26 +179,18 @@ class SampleKernel:
         self.memory = self.out[:n_memory]
         self.log = self.out[n_memory:n_memory + _LOG_SIZE]
         self.positions = self.out[n_memory + _LOG_SIZE:]
-        self._entries: dict = {}  # kernel → its compiled entry point for the first call's types (or itself)
+        # The controller passes the same kinds of arrays every sample (its ports, its discrete state, the grid's
+        # rows): from the second sample on the kernels are called without numba's dispatch.
+        self._sample, self._on_grid = KernelCall(sample), KernelCall(sample_on_grid)
 
     def __call__(self, x, ref, memory, gov, states, accs) -> bool:
         f = self.fast
-        return self._call(sample, (f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, states, accs, self.result, self.out))
+        return self._sample(f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, states, accs, self.result, self.out)
 
     def on_grid(self, x, ref, memory, gov, rows) -> bool:
         """The same sample with the horizon reference from the grid's rows k…k+N (:func:`sample_on_grid`)."""
         f = self.fast
-        return self._call(sample_on_grid, (f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, rows, self.result, self.out))
-
-    def _call(self, kernel, args) -> bool:
-        """``kernel(*args)``; from the second call on through its compiled entry point (the controller passes
-        the same kinds of arrays every sample: its ports, its discrete state, the grid's rows)."""
-        entry = self._entries.get(kernel)
-        if entry is None:
-            accepted = kernel(*args)
-            self._entries[kernel] = compiled_entry(kernel, args) or kernel
-            return accepted
-        return entry(*args)
+        return self._on_grid(f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, rows, self.result, self.out)
 
 
 def hard_result(fast, result: NDArray[np.float64], elapsed: float):

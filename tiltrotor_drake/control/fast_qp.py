@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tiltrotor_drake.control import daqp_c
+from tiltrotor_drake.control.kernel_call import KernelCall, compiled_entry  # noqa: F401 — compiled_entry re-exported
 from tiltrotor_drake.control.qp import _DAQP_STATUS, _UNCONSTRAINED, QpBackend, QpData, QpResult, QpStatus
 
 #: Reassociation lets LLVM vectorize the short dot products; no NaN/inf assumptions
@@ -698,9 +699,8 @@ class FastQp:
         self.relaxed_rows = 0
         #: Length of the ``result`` vector of :meth:`step`.
         self.result_size = 8 + nz + Nn
-        #: :func:`_step`'s compiled entry point once :meth:`step` has run (:func:`compiled_entry`; :func:`_step`
-        #: itself if it has none), else None.
-        self.step_entry = None
+        #: :func:`_step`, called through its compiled entry point from the second step on.
+        self.step_kernel = KernelCall(_step)
 
     def build(self, x_error, u_prev, u_ref, x_ref, acceleration) -> float:
         """Fill the buffers for one sample; returns the constant c of J = ½zᵀHz + gᵀz + c.
@@ -748,12 +748,9 @@ class FastQp:
         warm start, shortcut and check tolerances are those given to :meth:`bind_daqp`.
         """
         u_prev = self._zero if u_prev is None else u_prev
-        args = (self.ci, self.cf, self.wk, x_error, u_prev, u_ref if u_ref.ndim == 1 else u_ref.ravel(),
-                x_ref if x_ref.ndim == 1 else x_ref.ravel(),
-                acceleration if acceleration.ndim == 1 else acceleration.ravel(), result)
-        _step(*args)
-        if self.step_entry is None:
-            self.step_entry = compiled_entry(_step, args) or _step
+        self.step_kernel(self.ci, self.cf, self.wk, x_error, u_prev, u_ref if u_ref.ndim == 1 else u_ref.ravel(),
+                         x_ref if x_ref.ndim == 1 else x_ref.ravel(),
+                         acceleration if acceleration.ndim == 1 else acceleration.ravel(), result)
         values = self.out.tolist()
         self.relaxed_rows = int(values[_R_RELAXED])
         return values
@@ -765,19 +762,6 @@ class FastQp:
     def check(self, z, feasibility_tol: float, active_tol: float) -> tuple[float, int, bool]:
         """:func:`~tiltrotor_drake.control.qp.check_solution` of ``z`` (and :attr:`pred` = P·z + f)."""
         return _check(self.ci, self.wk, z, feasibility_tol, active_tol)
-
-
-def compiled_entry(dispatcher, args: tuple):
-    """The entry point of numba ``dispatcher`` compiled for the types of ``args`` (None if it has none).
-
-    Calling it skips the dispatcher's typing of every argument on each call (~0.25 µs per array here,
-    2.3 µs of the 9 arguments of :func:`_step`). It converts what it is given by its compiled signature
-    and checks no more than an array's item size: pass only arrays of exactly those types — float64 or
-    int64, 1-D, C-contiguous, as :meth:`FastQp.step` and the MPC's checked inputs are.
-    """
-    overloads = getattr(dispatcher, "overloads", None)  # None: not a numba dispatcher (e.g. a test's stand-in)
-    compiled = None if overloads is None else overloads.get(tuple(numba.typeof(a) for a in args))
-    return None if compiled is None else compiled.entry_point
 
 
 def daqp_step(fast: FastQp, x_error, u_prev, u_ref, x_ref, acceleration) -> tuple[QpResult, float, NDArray[np.float64]]:

@@ -43,7 +43,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tiltrotor_drake.control.fast_qp import _R_RELAXED, FastQp, fallback_plan, fused_result, relax_rows_to_plan
+from tiltrotor_drake.control.fast_qp import FastQp, fallback_plan, fused_result, relax_rows_to_plan
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
@@ -876,16 +876,8 @@ class _SsMpc:
             # per sample. result = [u; ũ(k); z; P·z + f] of the kernel, a new array each sample (views of it
             # are returned).
             result = np.empty(fast.result_size)
-            entry = fast.step_entry  # FastQp.step's kernel without numba's per-call typing (inputs checked above)
             t1 = time.perf_counter()
-            if entry is not None:
-                entry(fast.ci, fast.cf, fast.wk, x_error, fast._zero if u_error_prev is None else u_error_prev,
-                      u_ref if u_ref.ndim == 1 else u_ref.ravel(), x_ref if x_ref.ndim == 1 else x_ref.ravel(),
-                      acc if acc.ndim == 1 else acc.ravel(), result)
-                values = fast.out.tolist()
-                fast.relaxed_rows = int(values[_R_RELAXED])
-            else:
-                values = fast.step(x_error, u_error_prev, u_ref, x_ref, acc, result)
+            values = fast.step(x_error, u_error_prev, u_ref, x_ref, acc, result)  # inputs checked above
             elapsed = time.perf_counter() - t1
             nz = self.nz
             c, by, exitflag, iterations, n_active, violation, objective, feasible, _ = values

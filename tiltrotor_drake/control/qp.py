@@ -489,10 +489,10 @@ def osqp_status_table() -> dict[int, tuple[QpStatus, str]]:
     z = prog.NewContinuousVariables(2)
     prog.AddQuadraticCost(np.diag([1.0, 2.0]), np.array([1.0, -1.0]), z, is_convex=True)
     prog.AddLinearConstraint(np.eye(2), np.zeros(2), np.ones(2), z)
-    options = SolverOptions()
-    options.SetOption(OsqpSolver().solver_id(), "max_iter", 1)
-    options.SetOption(OsqpSolver().solver_id(), "polishing", 0)
-    code = int(OsqpSolver().Solve(prog, None, options).get_solver_details().status_val)
+    solver, options = OsqpSolver(), SolverOptions()
+    options.SetOption(solver.solver_id(), "max_iter", 1)
+    options.SetOption(solver.solver_id(), "polishing", 0)
+    code = int(solver.Solve(prog, None, options).get_solver_details().status_val)
     if code == 7:
         return _OSQP_STATUS_1
     if code == -2:
