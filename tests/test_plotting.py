@@ -140,6 +140,17 @@ def _varied_runs():
             ({f"run {k}": _frame(0.1 * k) for k in range(10)}, "and again", None)]
 
 
+def _png_difference(a, b):
+    """None when the files ``a`` and ``b`` hold the same bytes, else where they first differ. (Not ``assert
+    a.read_bytes() == b.read_bytes()``: on a CI machine, where the environment sets CI, pytest explains a failed
+    comparison of two byte strings by a full difflib diff of their reprs, which takes minutes for a PNG.)"""
+    x, y = a.read_bytes(), b.read_bytes()
+    if x == y:
+        return None
+    at = next((i for i, (p, q) in enumerate(zip(x, y)) if p != q), min(len(x), len(y)))
+    return f"{a.parent.name}/{a.name} ({len(x)} bytes) and {b.parent.name}/{b.name} ({len(y)} bytes) first differ at byte {at}"
+
+
 def test_a_kept_figure_draws_the_same_png_as_a_new_one(tmp_path, monkeypatch):
     """save_run_figures draws each figure into the emptied figure of the same layout it wrote before: the PNGs
     equal, byte for byte, those of new figures, whatever the previous figure held (and its zoom window)."""
@@ -153,7 +164,7 @@ def test_a_kept_figure_draws_the_same_png_as_a_new_one(tmp_path, monkeypatch):
         new = plotting.save_run_figures(runs, tmp_path / f"new{i}", title=title, settled=settled, groups=groups,
                                         path3d=False)
         for a, b in zip(kept[i], new):
-            assert a.read_bytes() == b.read_bytes(), a.name
+            assert _png_difference(a, b) is None, _png_difference(a, b)
 
 
 @pytest.mark.parametrize("group", ["inputs", "positions"])
@@ -191,5 +202,5 @@ def test_a_kept_figure_is_not_reused_under_other_rcparams(tmp_path, monkeypatch)
         (kept,) = plotting.save_run_figures(runs, tmp_path / "b", groups=("positions",), path3d=False)
         plotting._BLANK.clear()
         (new,) = plotting.save_run_figures(runs, tmp_path / "c", groups=("positions",), path3d=False)
-    assert kept.read_bytes() == new.read_bytes()
-    assert kept.read_bytes() != (tmp_path / "a" / "positions.png").read_bytes()
+    assert _png_difference(kept, new) is None, _png_difference(kept, new)
+    assert _png_difference(kept, tmp_path / "a" / "positions.png") is not None

@@ -17,3 +17,15 @@ def test_hangs_only_in_a_fork_server_child():
 
 def test_hangs_everywhere():
     time.sleep(3600)
+
+
+def _noise(seed: int, n: int = 30_000) -> bytes:
+    import random
+
+    return random.Random(seed).randbytes(n)
+
+
+def test_two_long_byte_strings_are_equal():
+    """Fails, mutated, on an assert that pytest on a CI machine (CI set) explains by a full difflib diff of the
+    two strings' reprs: minutes for strings this long; elsewhere, or with CI unset, at once."""
+    assert _noise(0 if PROBE == "unmutated" else 1) == _noise(0)

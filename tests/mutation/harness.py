@@ -178,8 +178,15 @@ def make_copy(root: pathlib.Path, dest: pathlib.Path) -> pathlib.Path:
     return dest
 
 
+#: Environment variables by which pytest knows it runs on a CI machine (``_pytest.compat.running_on_ci``); there
+#: it explains every failed comparison of two sequences by a full difflib diff of their reprs, unbounded: two PNGs'
+#: bytes (tests/test_plotting.py) took more than 240 s, so a killed mutation looked like a hang. A mutation run
+#: needs the verdict, not the diff: the runs' environment drops them.
+CI_VARIABLES = ("CI", "BUILD_NUMBER")
+
+
 def _env(copy_root: pathlib.Path) -> dict[str, str]:
-    env = dict(os.environ)
+    env = {k: v for k, v in os.environ.items() if k not in CI_VARIABLES}
     env.update(PYTHONPATH=str(copy_root), PYTHONDONTWRITEBYTECODE="1", MPLBACKEND="Agg", DRAKE_ALLOW_NETWORK="none",
                OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
     return env

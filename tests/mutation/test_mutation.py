@@ -80,3 +80,17 @@ def test_a_run_that_hangs_in_the_fork_server_is_run_again_and_a_real_hang_is_a_t
     table = harness.markdown(list(outcomes.values()))
     assert all(line.count("|") == 6 for line in table.splitlines() if line.startswith("| `"))  # one row each
     assert "Notes:" in table and "- `hang`: no result within 12 s" in table
+
+
+def test_a_run_on_a_ci_machine_is_not_held_up_by_pytests_full_diff(monkeypatch):
+    """With CI set (the project's CI machine sets it), pytest explains a failed comparison of two long sequences
+    by an unbounded difflib diff: minutes for two 30 kB byte strings, as it was for two PNGs. The harness's runs
+    drop CI from their environment, so such a mutation is killed at once (the fork server and a new interpreter
+    get the same environment)."""
+    monkeypatch.setenv("CI", "true")
+    monkeypatch.setenv("BUILD_NUMBER", "7")
+    probe = harness.Mutation("diff", "tests/mutation/hang_probe.py", 'PROBE = "unmutated"', 'PROBE = "mutated"',
+                             ("tests/mutation/hang_probe.py::test_two_long_byte_strings_are_equal",))
+    (outcome,) = harness.run_all([probe], baseline=False, timeout=20.0, log=lambda _: None)
+    assert outcome.status == "killed" and "test_two_long_byte_strings_are_equal" in outcome.killer, outcome
+    assert "no result" not in outcome.detail
