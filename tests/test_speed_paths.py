@@ -621,9 +621,10 @@ def test_fused_lqr_update_equals_the_numpy_heading_path(monkeypatch):
 
 
 def test_compiled_entry_is_the_kernel_without_dispatch_or_none():
-    """fast_qp.compiled_entry: the compiled entry point for the types of the arguments given (same results as
+    """kernel_call.compiled_entry: the compiled entry point for the types of the arguments given (same results as
     the dispatcher), None for types it has not compiled and for a callable that is no numba dispatcher."""
-    from tiltrotor_drake.control.fast_qp import _dot, compiled_entry
+    from tiltrotor_drake.control.fast_qp import _dot
+    from tiltrotor_drake.control.kernel_call import compiled_entry
 
     @numba.njit
     def weighted(a, b, n):

@@ -4,13 +4,15 @@ does not start with ``test_``; the harness names them explicitly)."""
 import os
 import time
 
+from tests.mutation.harness import RUN_KIND
+
 #: The harness's test mutates this line (any edit would do: what decides the outcome is where the test runs).
 PROBE = "unmutated"
 
 
 def test_hangs_only_in_a_fork_server_child():
     """Hangs in a fork server's child, fails (kills the mutation) in a new interpreter."""
-    if os.environ.get("TILTROTOR_MUTATION_RUN") == "fork":
+    if os.environ.get(RUN_KIND) == "fork":
         time.sleep(3600)
     assert PROBE == "unmutated"
 

@@ -50,7 +50,6 @@ PRELOAD = ("numpy", "scipy.linalg", "scipy.sparse", "scipy.optimize", "pandas", 
            "pydrake.autodiffutils")
 _SERVER = r"""
 import importlib, json, os, sys
-RUN_KIND = "TILTROTOR_MUTATION_RUN"
 for name in sys.argv[1:]:
     try:
         importlib.import_module(name)
@@ -65,7 +64,7 @@ for line in sys.stdin:
         fd = os.open(request["log"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         os.dup2(fd, 1)
         os.dup2(fd, 2)
-        os.environ[RUN_KIND] = "fork"
+        os.environ.update(request["env"])
         import pytest
         code = pytest.main(request["args"])
         sys.stdout.flush()
@@ -232,7 +231,8 @@ class ForkServer:
     def run(self, tests: tuple[str, ...], timeout: float) -> tuple[int, str]:
         self._runs += 1
         log = self.copy_root.parent / f"{self.copy_root.name}-run{self._runs}.log"
-        self.proc.stdin.write(json.dumps({"args": _pytest_args(tests, timeout), "log": str(log)}) + "\n")
+        request = {"args": _pytest_args(tests, timeout), "log": str(log), "env": {RUN_KIND: "fork"}}
+        self.proc.stdin.write(json.dumps(request) + "\n")
         self.proc.stdin.flush()
         pid = json.loads(self._read(60.0))["pid"]
         reply = self._read(timeout)

@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tiltrotor_drake.control import daqp_c
-from tiltrotor_drake.control.kernel_call import KernelCall, compiled_entry  # noqa: F401 — compiled_entry re-exported
+from tiltrotor_drake.control.kernel_call import KernelCall
 from tiltrotor_drake.control.qp import _DAQP_STATUS, _UNCONSTRAINED, QpBackend, QpData, QpResult, QpStatus
 
 #: Reassociation lets LLVM vectorize the short dot products; no NaN/inf assumptions
