@@ -197,17 +197,17 @@ def test_the_inlined_fused_branch_of_solve_equals_daqp_step_field_by_field(name,
 
 
 def test_result_vectors_are_new_arrays_each_sample():
-    mpc = make_mpc(build_design(ControllerKind.NONINCREMENTAL), NonIncrementalMpcSettings(backend="daqp"))
+    mpc = make_mpc(build_design(ControllerKind.NI_SSMPC), NonIncrementalMpcSettings(backend="daqp"))
     s1, s2 = _samples(2)
-    first = mpc.solve(*_args(ControllerKind.NONINCREMENTAL, {}, s1)[:4])
+    first = mpc.solve(*_args(ControllerKind.NI_SSMPC, {}, s1)[:4])
     kept = (first.u.copy(), first.hard.z.copy(), first.predicted_states.copy())
-    mpc.solve(*_args(ControllerKind.NONINCREMENTAL, {}, s2)[:4])
+    mpc.solve(*_args(ControllerKind.NI_SSMPC, {}, s2)[:4])
     assert np.array_equal(first.u, kept[0]) and np.array_equal(first.hard.z, kept[1])
     assert np.array_equal(first.predicted_states, kept[2])
 
 
 def test_unknown_daqp_release_falls_back_to_the_python_path(monkeypatch):
-    design = build_design(ControllerKind.NONINCREMENTAL)
+    design = build_design(ControllerKind.NI_SSMPC)
     samples = _samples(8)
     fast = make_mpc(design, NonIncrementalMpcSettings(backend="daqp"))
     monkeypatch.setattr(daqp_c, "installed_version", lambda: "0.0.1")
@@ -217,7 +217,7 @@ def test_unknown_daqp_release_falls_back_to_the_python_path(monkeypatch):
         slow = make_mpc(design, NonIncrementalMpcSettings(backend="daqp"))
         assert slow._fused is None
         for sample in samples:
-            args = _args(ControllerKind.NONINCREMENTAL, {}, sample)[:4]
+            args = _args(ControllerKind.NI_SSMPC, {}, sample)[:4]
             a, b = fast.solve(*args), slow.solve(*args)
             assert a.hard.status is b.hard.status and a.level is b.level
             np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-12)
@@ -234,7 +234,7 @@ def test_unknown_daqp_release_falls_back_to_the_python_path(monkeypatch):
     assert daqp_c.available()
 
 
-@pytest.mark.parametrize("kind", [ControllerKind.NONINCREMENTAL, ControllerKind.INCREMENTAL], ids=["NI", "I"])
+@pytest.mark.parametrize("kind", [ControllerKind.NI_SSMPC, ControllerKind.I_SSMPC], ids=["NI", "I"])
 def test_fused_warm_start_resolves_the_same_qp_in_at_most_one_iteration(kind):
     """The working set left by a solve, with DAQP's sides (1 upper, 3 lower), is the next solve's start."""
     base = IncrementalMpcSettings if kind is INC else NonIncrementalMpcSettings
@@ -252,7 +252,7 @@ def test_fused_warm_start_resolves_the_same_qp_in_at_most_one_iteration(kind):
     assert checked >= 2
 
 
-@pytest.mark.parametrize("kind", [ControllerKind.NONINCREMENTAL, ControllerKind.INCREMENTAL], ids=["NI", "I"])
+@pytest.mark.parametrize("kind", [ControllerKind.NI_SSMPC, ControllerKind.I_SSMPC], ids=["NI", "I"])
 def test_step_inputs_are_converted_and_checked_as_before(kind):
     """_fast_inputs: lists, float32, integer, strided and (N, ·) references give the step of their C-contiguous
     float64 copies; such arrays pass through uncopied; wrong shapes raise the shape errors."""

@@ -176,7 +176,7 @@ def test_the_envelope_lqr_is_the_mpcs_fallback_law():
     """The LQR column of the envelope flies the MPC designs' fallback gain (ũ = −K·x̃), bit for bit."""
     from tiltrotor_drake.control.design import NominalDesign
     from tiltrotor_drake.control.lqr import LqrController
-    from tiltrotor_drake.control.mpc import ControllerKind
+    from tiltrotor_drake.control.mpc import MPC_KINDS
     from tiltrotor_drake.systems.closed_loop import MakeController, MakeNominalDesign
 
     scenario = scenario_from_dict(dict(envelope.envelope_cases(0.1)[0]["scenario"], controller={"kind": "lqr"}))
@@ -184,7 +184,7 @@ def test_the_envelope_lqr_is_the_mpcs_fallback_law():
     assert isinstance(design, NominalDesign)
     flown = MakeController(scenario, scenario.trajectory.build(), design).controller
     assert isinstance(flown, LqrController)
-    for kind in ControllerKind:
+    for kind in MPC_KINDS:
         np.testing.assert_array_equal(flown.K_hover, design.mpc_design(kind).lqr_gain)
 
 

@@ -19,6 +19,7 @@ from tiltrotor_drake.control.mpc import (
     INPUT_LOWER,
     INPUT_UPPER,
     LOG_FIELDS,
+    MPC_KINDS,
     STATE_LOWER,
     STATE_UPPER,
     ControllerKind,
@@ -47,7 +48,7 @@ from tiltrotor_drake.systems.plant import TiltrotorPlant
 from tiltrotor_drake.systems.reference import reference_vector, split_reference
 
 TS = 0.012
-INC, NONINC = ControllerKind.INCREMENTAL, ControllerKind.NONINCREMENTAL
+INC, NONINC = ControllerKind.I_SSMPC, ControllerKind.NI_SSMPC
 
 
 # ----------------------------------------------------------------------------- fixtures
@@ -64,7 +65,7 @@ def weights() -> Weights:
 @pytest.fixture(scope="module")
 def designs() -> dict[ControllerKind, MpcDesign]:
     """The dissertation's designs (LMI terminal weight, from the shipped cache)."""
-    return {kind: build_design(kind) for kind in ControllerKind}
+    return {kind: build_design(kind) for kind in MPC_KINDS}
 
 
 def _settings(kind: ControllerKind, **changes) -> MpcSettings:
@@ -175,7 +176,7 @@ def _block_diag(blocks):
     return out
 
 
-@pytest.mark.parametrize("kind", list(ControllerKind))
+@pytest.mark.parametrize("kind", list(MPC_KINDS))
 def test_first_move_equals_closed_form(kind, designs, model, weights, rng):
     """Constraints inactive: the QP's moves equal (4.14) (I-SSMPC) / (4.34) (NI-SSMPC) to 1e-8."""
     design = designs[kind]
@@ -238,7 +239,7 @@ def _spectral_radius(mpc, model) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(A + B @ K))))
 
 
-@pytest.mark.parametrize("kind", list(ControllerKind))
+@pytest.mark.parametrize("kind", list(MPC_KINDS))
 def test_terminal_cost_is_what_makes_the_short_horizon_stable(kind, designs, model):
     """Hover model, unconstrained, N = 5 (M = 1 / 2): stable with the LMI's L, unstable with L = Σ_ρ."""
     with_lmi = _spectral_radius(_mpc(designs[kind]), model)
@@ -381,7 +382,7 @@ class _FailingSolver:
                         float("nan"), 0, float("inf"), "stub: forced failure")
 
 
-@pytest.mark.parametrize("kind", list(ControllerKind))
+@pytest.mark.parametrize("kind", list(MPC_KINDS))
 def test_fallback_chain_shifted_plan_then_lqr(kind, designs, caplog):
     design = designs[kind]
     good = _mpc(design)
@@ -473,7 +474,7 @@ def test_controller_ports_and_names(designs):
         MpcController(_mpc(designs[INC]), np.zeros(3))
 
 
-@pytest.mark.parametrize("kind", list(ControllerKind))
+@pytest.mark.parametrize("kind", list(MPC_KINDS))
 def test_zero_order_hold_and_discrete_memory(kind, designs):
     """The input changes only at multiples of t_s; ξ is the Euler integral of the sampled errors."""
     params = TiltrotorParams()
@@ -498,7 +499,7 @@ def test_zero_order_hold_and_discrete_memory(kind, designs):
     del params
 
 
-@pytest.mark.parametrize("kind", list(ControllerKind))
+@pytest.mark.parametrize("kind", list(MPC_KINDS))
 def test_start_outside_the_state_box_falls_back_and_recovers(kind, designs, caplog):
     """x(0) = 4.1 m > 4 m with the literal box: the hard QP is infeasible, the soft QP flies back
     inside, then level 0 again. With the default relaxation (rows the fallback LQR's plan violates
@@ -569,7 +570,7 @@ def test_integral_limit_modes(designs):
     assert relaxed.solve(x_error, u_r, x_r, acc).level is FallbackLevel.HARD_QP
 
 
-@pytest.mark.parametrize("kind", list(ControllerKind))
+@pytest.mark.parametrize("kind", list(MPC_KINDS))
 def test_logged_cost_is_the_objective_of_the_applied_moves(kind, designs, rng):
     """cost = Σ x̂ᵀΣ_ρx̂ + x̂_NᵀLx̂_N + Σ vᵀΣ_λv, recomputed from a simulation of the model."""
     design = designs[kind]
@@ -620,7 +621,7 @@ def test_incremental_input_rows_bound_every_move_of_the_control_horizon(designs)
     np.testing.assert_allclose(step.u_error, planned[0], atol=1e-12)
 
 
-@pytest.mark.parametrize("kind", list(ControllerKind))
+@pytest.mark.parametrize("kind", list(MPC_KINDS))
 def test_large_initial_error_outside_the_box_recovers(kind, designs):
     """x(0) = 4.5 m (outside the box, 1.5 m from the circle), with the state box also imposed on 5 samples
     after the horizon, literal box: soft QPs first, then level 0, on the circle (with the box on

@@ -53,7 +53,7 @@ def test_controller_samples_the_trajectory_at_k_plus_i():
 
     design = NominalDesign.build(sample_time=TS)
     eq = design.equilibrium
-    controller = mpc.make_mpc(design.mpc_design(mpc.ControllerKind.NONINCREMENTAL, mpc.TerminalWeight.STAGE),
+    controller = mpc.make_mpc(design.mpc_design(mpc.ControllerKind.NI_SSMPC, mpc.TerminalWeight.STAGE),
                               mpc.NonIncrementalMpcSettings(prediction_horizon=N, control_horizon=2, sample_time=TS))
     trajectory = Circle(radius=3.0, period=10.0)
     system = MpcController(controller, trajectory=trajectory, equilibrium=eq)

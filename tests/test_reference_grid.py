@@ -223,7 +223,7 @@ def _mpc(N: int = 6):
     from tiltrotor_drake.control.design import NominalDesign
 
     design = NominalDesign.build(sample_time=TS)
-    return mpc.make_mpc(design.mpc_design(mpc.ControllerKind.NONINCREMENTAL, mpc.TerminalWeight.STAGE),
+    return mpc.make_mpc(design.mpc_design(mpc.ControllerKind.NI_SSMPC, mpc.TerminalWeight.STAGE),
                         mpc.NonIncrementalMpcSettings(prediction_horizon=N, control_horizon=2, sample_time=TS))
 
 

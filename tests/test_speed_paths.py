@@ -23,6 +23,7 @@ from pydrake.systems.primitives import Integrator
 from tiltrotor_drake.control.mpc import (
     INPUT_LOWER,
     INPUT_UPPER,
+    MPC_KINDS,
     ControllerKind,
     FallbackLevel,
     IncrementalMpcSettings,
@@ -44,13 +45,13 @@ from tiltrotor_drake.systems.disturbances import TABLE_4, DisturbanceSource, Dis
 from tiltrotor_drake.systems.mpc_controller import MpcController
 from tiltrotor_drake.systems.reference import _FastReference, reference_vector, split_reference
 
-INC, NONINC = ControllerKind.INCREMENTAL, ControllerKind.NONINCREMENTAL
+INC, NONINC = ControllerKind.I_SSMPC, ControllerKind.NI_SSMPC
 COLD = QpSolverSettings(try_unconstrained=False, warm_start=False)
 
 
 @pytest.fixture(scope="module")
 def designs():
-    return {kind: build_design(kind) for kind in ControllerKind}
+    return {kind: build_design(kind) for kind in MPC_KINDS}
 
 
 def _samples(n: int, constrained_every: int = 2, seed: int = 5):

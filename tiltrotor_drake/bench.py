@@ -29,6 +29,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from tiltrotor_drake.control.linearization import NX_AUGMENTED, ModelKind, default_weights
 from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrSettings
 from tiltrotor_drake.control.mpc import (
+    MPC_KINDS,
     N_INPUT,
     N_PHYSICAL,
     ControllerKind,
@@ -231,12 +232,12 @@ def bench_mpc(quick: bool = False) -> dict[str, float]:
     samples = _mpc_samples(n_samples, params)
     out: dict[str, float] = {"machine_python_loop_ms": machine_reference_ms()}
     reps = 1 if quick else 3
-    for kind in ControllerKind:
+    for kind in MPC_KINDS:
         design = build_design(kind, params)
-        base = IncrementalMpcSettings() if kind is ControllerKind.INCREMENTAL else NonIncrementalMpcSettings()
+        base = IncrementalMpcSettings() if kind is ControllerKind.I_SSMPC else NonIncrementalMpcSettings()
         for backend in QpBackend:
             mpc = make_mpc(design, base.replace(backend=backend))
-            key = f"mpc_step_{kind.value}_{backend.value}"
+            key = f"mpc_step_{kind.model_kind.value}_{backend.value}"
             if backend is not QpBackend.DAQP:
                 times = [_timed_step(mpc, kind, s) for s in samples[: n_samples // 3]][5:]
                 out[f"{key}_median_us"] = statistics.median(times)
@@ -244,16 +245,15 @@ def bench_mpc(quick: bool = False) -> dict[str, float]:
                 continue
             out.update(_daqp_step_figures(key, design, base, kind, samples, reps))
     duration = 2.0 if quick else 100.0
-    for kind in ControllerKind:
+    for kind in MPC_KINDS:
         for backend in (QpBackend.DAQP, QpBackend.CLARABEL):
-            name = "i_ssmpc" if kind is ControllerKind.INCREMENTAL else "ni_ssmpc"
-            scenario = chapter5_scenario(name, duration=duration)
+            scenario = chapter5_scenario(kind.value, duration=duration)
             scenario.controller.qp_solver = backend.value
             # A short run first: the controller's sample kernels are loaded (or, after an edit or on a new
             # machine, compiled: ~12 s) on a loop's first sample, which the timed run must not include.
             run_scenario(scenario_from_dict(scenario.to_dict(), ["duration=0.1"]))
             result = run_scenario(scenario)
-            key = f"closed_loop_{kind.value}_{backend.value}"
+            key = f"closed_loop_{kind.model_kind.value}_{backend.value}"
             out[f"{key}_wall_s"] = result.wall_time
             frame = result.frame
             for axis in "xyz":
@@ -272,7 +272,7 @@ def _timed_step(mpc, kind, sample) -> float:
     """Wall time [µs] of one ``mpc.solve`` on ``sample`` (x̃, ũ(k−1), u_r, x_r, a_r)."""
     x_error, u_prev, u_r, x_r, a_r = sample
     t0 = time.perf_counter()
-    if kind is ControllerKind.INCREMENTAL:
+    if kind is ControllerKind.I_SSMPC:
         mpc.solve(x_error, u_prev, u_r, x_r, a_r)
     else:
         mpc.solve(x_error, u_r, x_r, a_r)
@@ -292,7 +292,7 @@ def _daqp_step_figures(key: str, design, base, kind, samples, reps: int) -> dict
     """
     out: dict[str, float] = {}
     cold = DaqpQpSolver(QpSolverSettings(try_unconstrained=False, warm_start=False))
-    inc = kind is ControllerKind.INCREMENTAL
+    inc = kind is ControllerKind.I_SSMPC
     qps, numpy_path, constrained = [], [], []
     probe = make_mpc(design, base.replace(backend=QpBackend.DAQP))
     for x_error, u_prev, u_r, x_r, a_r in samples:

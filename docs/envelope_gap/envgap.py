@@ -62,7 +62,7 @@ VARIANTS: dict[str, dict] = {
 # ----------------------------------------------------------------------------- 1. design numbers
 def design_numbers() -> dict:
     d = NominalDesign.cached(TiltrotorParams())
-    inc, non = d.mpc_design(CK.INCREMENTAL), d.mpc_design(CK.NONINCREMENTAL)
+    inc, non = d.mpc_design(CK.I_SSMPC), d.mpc_design(CK.NI_SSMPC)
     lqr = LqrController(d.params, d.weights, model=d.error_model)
     A24, B24 = d.error_model.model(np.zeros(3), ModelKind.NONINCREMENTAL)
     A28, B28 = d.error_model.model(np.zeros(3), ModelKind.INCREMENTAL)

@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tiltrotor_drake.control.fast_qp import FastQp, fallback_plan, fused_result, relax_rows_to_plan
+from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.prediction import _input_response, free_response, input_response, validate_horizons
@@ -68,6 +69,8 @@ _log = logging.getLogger(__name__)
 N_PHYSICAL: int = 20
 N_ERROR: int = 24
 N_INPUT: int = 4
+#: The two MPCs.
+MPC_KINDS: tuple[ControllerKind, ...] = (ControllerKind.I_SSMPC, ControllerKind.NI_SSMPC)
 
 _ANGLE = 0.5236  # ±30° [rad], Section 4.3.4
 #: The controller wrappers hand the MPC errors and references in the frame of the reference's
@@ -104,6 +107,7 @@ class IntegralLimit(enum.Enum):
 
     ANTI_WINDUP = "anti_windup"  #: clamp the integrator to its bounds; no integral rows in the QP
     QP_ROWS = "qp_rows"  #: bound ξ(k+1…k+N) in the QP like the other states (literal (4.20))
+    NONE = "none"  #: no bound on ξ: neither a clamp nor QP rows
 
 
 class BoxRelaxation(enum.Enum):
@@ -144,13 +148,6 @@ _X_ERROR_SHAPE = (N_ERROR,)
 _U_SHAPE = (N_INPUT,)
 #: fused_result's detail of a checked DAQP optimum (exit flag 1).
 _DAQP_OPTIMAL = "daqp: " + _DAQP_STATUS[1][1]
-
-
-class ControllerKind(enum.Enum):
-    """Which MPC."""
-
-    INCREMENTAL = "incremental"  #: I-SSMPC, decision variables Δũ, 28-state model
-    NONINCREMENTAL = "nonincremental"  #: NI-SSMPC, decision variables ũ, 24-state model
 
 
 def _tuple(name: str, value: ArrayLike, n: int) -> tuple[float, ...]:
@@ -375,8 +372,8 @@ class MpcDesign:
     terminal_gain: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.kind, ControllerKind):
-            raise ValueError(f"MpcDesign.kind must be a ControllerKind, got {self.kind!r}")
+        if not isinstance(self.kind, ControllerKind) or not self.kind.is_mpc:
+            raise ValueError(f"MpcDesign.kind must be ControllerKind.I_SSMPC or NI_SSMPC, got {self.kind!r}")
         n = self.num_states
         object.__setattr__(self, "A_basis", _array("MpcDesign.A_basis", self.A_basis, (4, n, n)))
         object.__setattr__(self, "B", _array("MpcDesign.B", self.B, (n, N_INPUT)))
@@ -394,7 +391,7 @@ class MpcDesign:
     @property
     def num_states(self) -> int:
         """n: 28 for I-SSMPC, 24 for NI-SSMPC."""
-        return N_ERROR + N_INPUT if self.kind is ControllerKind.INCREMENTAL else N_ERROR
+        return N_ERROR + N_INPUT if self.kind is ControllerKind.I_SSMPC else N_ERROR
 
     def A(self, acceleration: ArrayLike) -> NDArray[np.float64]:
         """A_z(a) for one acceleration (3,) → (n, n), or a sequence (N, 3) → (N, n, n)."""
@@ -595,7 +592,7 @@ class _SsMpc:
         lo, hi = np.array(settings.state_lower), np.array(settings.state_upper)
         # The first nc error states are constrained (an infinite bound is a row that never binds).
         self._clamp_integral = settings.integral_limit is IntegralLimit.ANTI_WINDUP
-        nc = N_PHYSICAL if self._clamp_integral else N_ERROR
+        nc = N_ERROR if settings.integral_limit is IntegralLimit.QP_ROWS else N_PHYSICAL
         self._nx_c = nc if settings.state_constraints else 0
         self._x_lo, self._x_hi = lo, hi
         self._input_rows = self._num_input_rows()
@@ -801,7 +798,7 @@ class _SsMpc:
                 u_r0 = np.asarray(u_ref, dtype=float).reshape(-1, self.m)[0]
                 lo_u, hi_u = (self._u_lo, self._u_hi) if self.settings.input_constraints else (-np.inf, np.inf)
                 z_fb = fallback_plan(self._relax_gain, x_error, u_prev if u_prev is not None else np.zeros(self.m),
-                                     u_r0, lo_u, hi_u, self.M, self.kind is ControllerKind.INCREMENTAL)
+                                     u_r0, lo_u, hi_u, self.M, self.kind is ControllerKind.I_SSMPC)
                 relax_rows_to_plan(C, c_lo, c_hi, z_fb)
             if Ci.shape[0]:
                 C, c_lo, c_hi = np.vstack([Ci, C]), np.concatenate([ci_lo, c_lo]), np.concatenate([ci_hi, c_hi])
@@ -994,7 +991,7 @@ class NonIncrementalMpc(_SsMpc):
     settings : NonIncrementalMpcSettings (default N = 5, M = 2).
     """
 
-    kind = ControllerKind.NONINCREMENTAL
+    kind = ControllerKind.NI_SSMPC
     settings_type = NonIncrementalMpcSettings
 
     def solve(
@@ -1022,7 +1019,7 @@ class IncrementalMpc(_SsMpc):
     settings : IncrementalMpcSettings (default N = 5, M = 1).
     """
 
-    kind = ControllerKind.INCREMENTAL
+    kind = ControllerKind.I_SSMPC
     settings_type = IncrementalMpcSettings
 
     def __init__(self, design: MpcDesign, settings: MpcSettings | None = None) -> None:
@@ -1092,7 +1089,7 @@ def affine_basis(model: DiscreteErrorModel, kind: ControllerKind) -> tuple[NDArr
     A_basis[0] = A_z(0), A_basis[1+j] = A_z(e_j) − A_z(0). Exact for forward Euler (A_z is
     then affine in a); for a zero-order hold this is the linearization of A_z in a.
     """
-    mk = ModelKind.INCREMENTAL if kind is ControllerKind.INCREMENTAL else ModelKind.NONINCREMENTAL
+    mk = kind.model_kind
     A0, B = model.model(np.zeros(3), mk)
     basis = [A0] + [model.model(e, mk)[0] - A0 for e in np.eye(3)]
     return np.stack(basis), B
@@ -1124,14 +1121,14 @@ def build_design(
     Σ_ρ, Σ_λ (the LQR baseline of Section 4.3). The terminal policy K_t is the LMI's K
     (``LMI``) or the LQR gain of the controller's own model (``RICCATI``, ``STAGE``).
     """
-    if not isinstance(kind, ControllerKind):
-        raise ValueError(f"kind must be a ControllerKind, got {kind!r}")
+    if not isinstance(kind, ControllerKind) or not kind.is_mpc:
+        raise ValueError(f"kind must be ControllerKind.I_SSMPC or NI_SSMPC, got {kind!r}")
     if not isinstance(terminal, TerminalWeight):
         raise ValueError(f"terminal must be a TerminalWeight, got {terminal!r}")
     params = params if params is not None else TiltrotorParams()
     weights = weights if weights is not None else default_weights(params)
     model = model if model is not None else DiscreteErrorModel.build(params)
-    mk = ModelKind.INCREMENTAL if kind is ControllerKind.INCREMENTAL else ModelKind.NONINCREMENTAL
+    mk = kind.model_kind
     basis, B = affine_basis(model, kind)
     Q, R = weights.state_weight(mk), weights.input_weight()
     A24, B24 = model.model(np.zeros(3), ModelKind.NONINCREMENTAL)
@@ -1152,5 +1149,5 @@ def build_design(
 
 def make_mpc(design: MpcDesign, settings: MpcSettings | None = None) -> IncrementalMpc | NonIncrementalMpc:
     """The MPC class matching ``design.kind``."""
-    cls = IncrementalMpc if design.kind is ControllerKind.INCREMENTAL else NonIncrementalMpc
+    cls = IncrementalMpc if design.kind is ControllerKind.I_SSMPC else NonIncrementalMpc
     return cls(design, settings)

@@ -26,6 +26,7 @@ from typing import Any
 
 import yaml
 
+from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.errors import ConfigError
 from tiltrotor_drake.experiments.schema import (
@@ -45,7 +46,7 @@ from tiltrotor_drake.experiments.schema import (
 from tiltrotor_drake.model import trajectories as traj
 from tiltrotor_drake.model.params import COORDINATE_NAMES, TiltrotorParams
 from tiltrotor_drake.sensing.link import LinkDirection, LinkLossModel
-from tiltrotor_drake.systems.closed_loop import ControllerKind, PlantModel
+from tiltrotor_drake.systems.closed_loop import PlantModel
 
 #: Range of ``controller.sample_time`` [s] in which every design exists: the LQR gain
 #: stabilizes the model up to 2 s; the terminal-cost LMI (3.47) was solved at 1 ms, 50 ms,

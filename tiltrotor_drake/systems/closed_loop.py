@@ -36,6 +36,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer, Saturation,
 from tiltrotor_drake.control import mpc
 from tiltrotor_drake.control.design import NominalDesign
 from tiltrotor_drake.control.heading import ReferenceGovernor
+from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrDesignError, LqrGain, LqrSettings
 from tiltrotor_drake.control.terminal_cost import TerminalCostError
 from tiltrotor_drake.errors import DesignError
@@ -65,14 +66,6 @@ class PlantModel(enum.Enum):
 
     EULER_LAGRANGE = "euler_lagrange"
     MULTIBODY = "multibody"
-
-
-class ControllerKind(enum.Enum):
-    """Which controller closes the loop."""
-
-    LQR = "lqr"
-    I_SSMPC = "i_ssmpc"
-    NI_SSMPC = "ni_ssmpc"
 
 
 #: Names of the ``reference`` logger's columns (layout of systems.reference).
@@ -212,7 +205,7 @@ def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDe
         model = design.error_model if design.sample_time == c.sample_time else None
         system = LqrControllerSystem(LqrController(design.params, design.weights, settings, model=model), governor)
     else:
-        mpc_kind = mpc.ControllerKind.INCREMENTAL if kind is ControllerKind.I_SSMPC else mpc.ControllerKind.NONINCREMENTAL
+        mpc_kind = kind
         terminal = {"lmi": mpc.TerminalWeight.LMI, "riccati": mpc.TerminalWeight.RICCATI,
                     "none": mpc.TerminalWeight.STAGE}[c.terminal_cost]
         settings_cls = mpc.IncrementalMpcSettings if kind is ControllerKind.I_SSMPC else mpc.NonIncrementalMpcSettings
@@ -258,9 +251,9 @@ def _design_error(scenario: Scenario, err: Exception) -> DesignError:
 def _integral_settings(c) -> dict[str, Any]:
     """MpcSettings fields for the integral-state bound of ``c`` (a ControllerConfig)."""
     lower, upper = np.array(mpc.STATE_LOWER, dtype=float), np.array(mpc.STATE_UPPER, dtype=float)
-    bound = np.inf if c.integral_limit == "none" else c.integral_bound
+    limit = mpc.IntegralLimit(c.integral_limit)
+    bound = np.inf if limit is mpc.IntegralLimit.NONE else c.integral_bound
     lower[20:], upper[20:] = -bound, bound
-    limit = mpc.IntegralLimit.QP_ROWS if c.integral_limit == "qp_rows" else mpc.IntegralLimit.ANTI_WINDUP
     return {"state_lower": tuple(lower), "state_upper": tuple(upper), "integral_limit": limit}
 
 

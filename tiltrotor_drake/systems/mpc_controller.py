@@ -136,7 +136,7 @@ class MpcController(LeafSystem):
         if not isinstance(mpc, IncrementalMpc | NonIncrementalMpc):
             raise ValueError(f"mpc must be an IncrementalMpc or NonIncrementalMpc, got {type(mpc).__name__}")
         self.mpc = mpc
-        self._incremental = mpc.design.kind is ControllerKind.INCREMENTAL
+        self._incremental = mpc.design.kind is ControllerKind.I_SSMPC
         self._ts = mpc.settings.sample_time
         self._N, self._M = mpc.N, mpc.M
         u0 = np.zeros(N_INPUT) if initial_input is None else np.asarray(initial_input, dtype=float)
