@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tiltrotor_drake.control.fast_qp import FastQp, fallback_plan, fused_result, relax_rows_to_plan
+from tiltrotor_drake.control.constraints import TABLE3_ANGLE, Arena, StateBox
 from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
@@ -72,7 +73,7 @@ N_INPUT: int = 4
 #: The two MPCs.
 MPC_KINDS: tuple[ControllerKind, ...] = (ControllerKind.I_SSMPC, ControllerKind.NI_SSMPC)
 
-_ANGLE = 0.5236  # ±30° [rad], Section 4.3.4
+_ANGLE = TABLE3_ANGLE
 #: The controller wrappers hand the MPC errors and references in the frame of the reference's
 #: heading (:mod:`tiltrotor_drake.control.heading`), so the ψ entry bounds the heading *error* ψ − ψ_r
 #: and the x, y entries the position in that frame; φ, θ, α, γ are bounded as themselves (a reading
@@ -232,9 +233,19 @@ class MpcSettings:
     max_plan_shifts: int | None = None
     box_relaxation: BoxRelaxation = BoxRelaxation.FALLBACK
     qp: QpSolverSettings = field(default_factory=QpSolverSettings)
+    arena: Arena | None = None
+    state_box: StateBox | None = None
 
     def __post_init__(self) -> None:
         validate_horizons(self.prediction_horizon, self.control_horizon)
+        if self.arena is not None or self.state_box is not None:
+            arena = self.arena if self.arena is not None else Arena()
+            box = self.state_box if self.state_box is not None else StateBox()
+            if not isinstance(arena, Arena) or not isinstance(box, StateBox):
+                raise ValueError(f"arena must be an Arena and state_box a StateBox, got {arena!r}, {box!r}")
+            half = box.half_widths()
+            object.__setattr__(self, "state_lower", arena.lower + tuple(-h for h in half))
+            object.__setattr__(self, "state_upper", arena.upper + half)
         _positive("sample_time", self.sample_time)
         for name, n in (("input_lower", N_INPUT), ("input_upper", N_INPUT),
                         ("state_lower", N_ERROR), ("state_upper", N_ERROR)):
