@@ -223,7 +223,8 @@ def prepare_sweep_dir(out_dir: str | pathlib.Path, spec: SweepSpec, base: dict[s
     return out
 
 
-def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
+def _path_tokens(path: str) -> list[Any]:
+    """The keys (str) and list indices (int) of a dotted scenario path such as ``disturbances.steps[2].value``."""
     tokens: list[Any] = []
     for part in path.split("."):
         while "[" in part:
@@ -238,24 +239,28 @@ def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
             tokens.append(part)
     if not tokens:
         raise ConfigError(f"{path!r}: empty path")
+    return tokens
+
+
+def _check_index(node: Any, index: int, path: str) -> None:
+    if not isinstance(node, list) or index >= len(node):
+        raise ValueError(f"{path}: index [{index}] out of range")
+
+
+def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
+    """Set ``value`` at the dotted ``path`` of ``data``; missing mappings and lists on the way are created."""
+    tokens = _path_tokens(path)
     node: Any = data
-    for i, tok in enumerate(tokens[:-1]):
-        nxt = tokens[i + 1]
+    for tok, nxt in zip(tokens[:-1], tokens[1:]):
         if isinstance(tok, int):
-            if not isinstance(node, list) or tok >= len(node):
-                raise ValueError(f"{path}: index [{tok}] out of range")
-            node = node[tok]
-        else:
-            if node.get(tok) is None:
-                node[tok] = [] if isinstance(nxt, int) else {}
-            node = node[tok]
+            _check_index(node, tok, path)
+        elif node.get(tok) is None:
+            node[tok] = [] if isinstance(nxt, int) else {}
+        node = node[tok]
     last = tokens[-1]
     if isinstance(last, int):
-        if not isinstance(node, list) or last >= len(node):
-            raise ValueError(f"{path}: index [{last}] out of range")
-        node[last] = value
-    else:
-        node[last] = value
+        _check_index(node, last, path)
+    node[last] = value
 
 
 def sample_values(spec: SweepSpec, sample: int) -> dict[str, Any]:
@@ -291,15 +296,22 @@ def make_cases(spec: SweepSpec, base: dict[str, Any], limit: int | None = None) 
 
 
 # ----------------------------------------------------------------------------- one case (runs on a worker)
-def run_case(case: dict[str, Any]) -> dict[str, Any]:
-    """Run one case from its plain dict; never raises: failures become a row with status and reason."""
-    row: dict[str, Any] = {"case_id": case["case_id"], "sample": case["sample"], "controller": case["controller"]}
-    for path, value in case["values"].items():
+def _input_columns(values: dict[str, Any]) -> dict[str, Any]:
+    """The drawn values as row columns: ``in:<path>``, or ``in:<path>[i]`` per item of a list."""
+    row: dict[str, Any] = {}
+    for path, value in values.items():
         if isinstance(value, list):
             for i, v in enumerate(value):
                 row[f"in:{path}[{i}]"] = v
         else:
             row[f"in:{path}"] = value
+    return row
+
+
+def run_case(case: dict[str, Any]) -> dict[str, Any]:
+    """Run one case from its plain dict; never raises: failures become a row with status and reason."""
+    row: dict[str, Any] = {"case_id": case["case_id"], "sample": case["sample"], "controller": case["controller"]}
+    row.update(_input_columns(case["values"]))
     t0 = time.perf_counter()
     try:
         scenario = scenario_from_dict(case["scenario"])
@@ -406,61 +418,18 @@ def run_cases(
     The execution half of :func:`run_sweep` (resumable rows in ``out_dir/cases``,
     ``out_dir/results.parquet``), for any list of cases — a Monte-Carlo sample or a fixed grid.
     """
-    from dask.distributed import Client, LocalCluster, as_completed  # heavy: only when a sweep runs
-
     if scheduler is None and not (isinstance(workers, int) and workers >= 1):
         raise UsageError(f"--workers: must be >= 1, got {workers}")
     out_dir = pathlib.Path(out_dir)
     _cases_dir(out_dir).mkdir(parents=True, exist_ok=True)
-    for case in cases:  # the command that re-runs each case alone
-        path = _cases_dir(out_dir) / f"{case['case_id']}.yaml"
-        if not path.exists():
-            path.write_text(yaml.safe_dump(case["scenario"], sort_keys=False))
+    _write_case_scenarios(cases, out_dir)
     done = finished_case_ids(out_dir)
     todo = [c for c in cases if c["case_id"] not in done]
     if max_cases is not None:
         todo = todo[:max_cases]
     timing: dict[str, float] = {}
-    t_start = time.perf_counter()
     if todo:
-        cluster = None
-        if scheduler:
-            try:
-                client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError, ValueError) as err:
-                raise UsageError(f"--scheduler {scheduler}: cannot connect ({' '.join(str(err).split())[:160]})") from None
-        else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, host="127.0.0.1", silence_logs=logging.WARNING)
-            client = Client(cluster)
-        t_ready = time.perf_counter()
-        try:
-            warm = {c["controller"]: c["scenario"] for c in todo}  # one short run per controller
-            client.run(_warm_worker, list(warm.values()))
-            t_warm = time.perf_counter()
-            bar = None
-            if progress:
-                from tqdm import tqdm  # progress bar only
-
-                bar = tqdm(total=len(todo), desc=name, unit="case", file=sys.stderr)
-            futures = {client.submit(run_case, case, pure=False): case for case in todo}
-            for future in as_completed(list(futures)):
-                try:
-                    row = future.result()
-                except Exception as err:  # a worker died: record it, go on
-                    case = futures[future]
-                    row = {"case_id": case["case_id"], "sample": case["sample"], "controller": case["controller"],
-                           "status": "failed", "reason": f"worker error: {type(err).__name__}: {err}"}
-                _write_row(out_dir, row)
-                if bar is not None:
-                    bar.update(1)
-            if bar is not None:
-                bar.close()
-            timing = {"startup_s": t_warm - t_start, "warm_up_s": t_warm - t_ready, "compute_s": time.perf_counter() - t_warm}
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        timing = _run_on_dask(todo, out_dir, name, workers, scheduler, progress)
     frame = collect_results(out_dir)
     if len(frame):
         frame.to_parquet(out_dir / "results.parquet", index=False)
@@ -468,49 +437,138 @@ def run_cases(
     return frame
 
 
+def _write_case_scenarios(cases: list[dict[str, Any]], out_dir: pathlib.Path) -> None:
+    """``cases/<case_id>.yaml``: each case's scenario, which ``tiltrotor run`` re-runs alone."""
+    for case in cases:
+        path = _cases_dir(out_dir) / f"{case['case_id']}.yaml"
+        if not path.exists():
+            path.write_text(yaml.safe_dump(case["scenario"], sort_keys=False))
+
+
+def _connect(workers: int, scheduler: str | None):
+    """A Dask client of the cluster at ``scheduler``, or of a new LocalCluster of ``workers``; and that cluster."""
+    from dask.distributed import Client, LocalCluster  # heavy: only when a sweep runs
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except (OSError, TimeoutError, ValueError) as err:
+            raise UsageError(f"--scheduler {scheduler}: cannot connect ({' '.join(str(err).split())[:160]})") from None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, host="127.0.0.1", silence_logs=logging.WARNING)
+    return Client(cluster), cluster
+
+
+def _run_on_dask(todo: list[dict[str, Any]], out_dir: pathlib.Path, name: str, workers: int,
+                 scheduler: str | None, progress: bool) -> dict[str, float]:
+    """Run ``todo`` on Dask, writing each row as it finishes; return the phases' wall times [s]."""
+    t_start = time.perf_counter()
+    client, cluster = _connect(workers, scheduler)
+    t_ready = time.perf_counter()
+    try:
+        warm = {c["controller"]: c["scenario"] for c in todo}  # one short run per controller
+        client.run(_warm_worker, list(warm.values()))
+        t_warm = time.perf_counter()
+        _compute(client, todo, out_dir, name, progress)
+        return {"startup_s": t_warm - t_start, "warm_up_s": t_warm - t_ready, "compute_s": time.perf_counter() - t_warm}
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _compute(client, todo: list[dict[str, Any]], out_dir: pathlib.Path, name: str, progress: bool) -> None:
+    """Submit every case of ``todo`` and write its row as it completes (a worker's death is a failed row)."""
+    from dask.distributed import as_completed  # heavy: only when a sweep runs
+
+    bar = None
+    if progress:
+        from tqdm import tqdm  # progress bar only
+
+        bar = tqdm(total=len(todo), desc=name, unit="case", file=sys.stderr)
+    futures = {client.submit(run_case, case, pure=False): case for case in todo}
+    for future in as_completed(list(futures)):
+        try:
+            row = future.result()
+        except Exception as err:  # a worker died: record it, go on
+            case = futures[future]
+            row = {"case_id": case["case_id"], "sample": case["sample"], "controller": case["controller"],
+                   "status": "failed", "reason": f"worker error: {type(err).__name__}: {err}"}
+        _write_row(out_dir, row)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+
+
 # ----------------------------------------------------------------------------- report
 def write_summary(frame: pd.DataFrame, out_dir: pathlib.Path, spec: SweepSpec, worst: int = 5) -> pathlib.Path:
     """summary.md: success rate per controller, MSE distributions (box plots), worst cases and their commands."""
-    from matplotlib.figure import Figure  # heavy, and only needed for the summary figure
-
     lines = [f"# Sweep `{spec.name}`", "", f"{len(frame)} cases, seed {spec.seed}.", ""]
-    lines += ["| controller | cases | ok | success rate | median position MSE [m²] | median load MSE [rad²] |", "|---|---|---|---|---|---|"]
     frame = frame.copy()
     if "m:mse_x" in frame:
         frame["position_mse"] = frame[["m:mse_x", "m:mse_y", "m:mse_z"]].sum(axis=1)
         frame["load_mse"] = frame[["m:mse_gamma_1", "m:mse_gamma_2"]].sum(axis=1)
+    lines += _controller_table(frame)
+    if "position_mse" in frame:
+        lines += _boxplots(frame, out_dir)
+    lines += _failed_cases(frame, out_dir)
+    if "position_mse" in frame:
+        lines += _worst_cases(frame, out_dir, worst)
+    path = out_dir / "summary.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _controller_table(frame: pd.DataFrame) -> list[str]:
+    """The summary's table: cases, successes and median MSEs per controller."""
+    lines = ["| controller | cases | ok | success rate | median position MSE [m²] | median load MSE [rad²] |", "|---|---|---|---|---|---|"]
     for controller, group in frame.groupby("controller"):
         ok = group[group["status"] == "ok"]
         pos = f"{ok['position_mse'].median():.3g}" if "position_mse" in ok and len(ok) else "–"
         load = f"{ok['load_mse'].median():.3g}" if "load_mse" in ok and len(ok) else "–"
         lines.append(f"| {controller} | {len(group)} | {len(ok)} | {len(ok) / len(group):.0%} | {pos} | {load} |")
-    if "position_mse" in frame:
-        ok = frame[frame["status"] == "ok"]
-        if len(ok):
-            fig = Figure(figsize=(9, 3.5))
-            axes = fig.subplots(1, 2)
-            for ax, col, label in ((axes[0], "position_mse", "position MSE [m²]"), (axes[1], "load_mse", "load MSE [rad²]")):
-                groups = [(c, g[col].dropna().to_numpy()) for c, g in ok.groupby("controller")]
-                ax.boxplot([g for _, g in groups], tick_labels=[c for c, _ in groups])
-                ax.set_yscale("log")
-                ax.set_ylabel(label)
-                ax.grid(True, alpha=0.3)
-            fig.tight_layout()
-            fig.savefig(out_dir / "mse_boxplots.png", dpi=110)
-            lines += ["", "![MSE distributions](mse_boxplots.png)"]
+    return lines
+
+
+def _boxplots(frame: pd.DataFrame, out_dir: pathlib.Path) -> list[str]:
+    """``mse_boxplots.png`` of the successful cases per controller, and the summary's line showing it."""
+    from matplotlib.figure import Figure  # heavy, and only needed for the summary figure
+
+    ok = frame[frame["status"] == "ok"]
+    if not len(ok):
+        return []
+    fig = Figure(figsize=(9, 3.5))
+    axes = fig.subplots(1, 2)
+    for ax, col, label in ((axes[0], "position_mse", "position MSE [m²]"), (axes[1], "load_mse", "load MSE [rad²]")):
+        groups = [(c, g[col].dropna().to_numpy()) for c, g in ok.groupby("controller")]
+        ax.boxplot([g for _, g in groups], tick_labels=[c for c, _ in groups])
+        ax.set_yscale("log")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out_dir / "mse_boxplots.png", dpi=110)
+    return ["", "![MSE distributions](mse_boxplots.png)"]
+
+
+def _failed_cases(frame: pd.DataFrame, out_dir: pathlib.Path) -> list[str]:
+    """The summary's table of failed or diverged cases (the first 20) and the commands that re-run them."""
     failed = frame[frame["status"] != "ok"]
-    if len(failed):
-        lines += ["", "## Failed or diverged cases", "", "| case | status | reason | re-run |", "|---|---|---|---|"]
-        for _, r in failed.head(20).iterrows():
-            lines.append(f"| {r['case_id']} | {r['status']} | {str(r['reason'])[:120]} | `tiltrotor run {out_dir / 'cases' / (r['case_id'] + '.yaml')}` |")
-    if "position_mse" in frame:
-        ranked = frame[frame["status"] == "ok"].sort_values("position_mse", ascending=False).head(worst)
-        lines += ["", "## Worst cases (position MSE)", "", "| case | position MSE [m²] | load MSE [rad²] | re-run |", "|---|---|---|---|"]
-        for _, r in ranked.iterrows():
-            lines.append(f"| {r['case_id']} | {r['position_mse']:.3g} | {r['load_mse']:.3g} | `tiltrotor run {out_dir / 'cases' / (r['case_id'] + '.yaml')}` |")
-    path = out_dir / "summary.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    if not len(failed):
+        return []
+    lines = ["", "## Failed or diverged cases", "", "| case | status | reason | re-run |", "|---|---|---|---|"]
+    for _, r in failed.head(20).iterrows():
+        lines.append(f"| {r['case_id']} | {r['status']} | {str(r['reason'])[:120]} | `tiltrotor run {out_dir / 'cases' / (r['case_id'] + '.yaml')}` |")
+    return lines
+
+
+def _worst_cases(frame: pd.DataFrame, out_dir: pathlib.Path, worst: int) -> list[str]:
+    """The summary's table of the ``worst`` successful cases by position MSE and the commands that re-run them."""
+    ranked = frame[frame["status"] == "ok"].sort_values("position_mse", ascending=False).head(worst)
+    lines = ["", "## Worst cases (position MSE)", "", "| case | position MSE [m²] | load MSE [rad²] | re-run |", "|---|---|---|---|"]
+    for _, r in ranked.iterrows():
+        lines.append(f"| {r['case_id']} | {r['position_mse']:.3g} | {r['load_mse']:.3g} | `tiltrotor run {out_dir / 'cases' / (r['case_id'] + '.yaml')}` |")
+    return lines
 
 
 def cli_main(argv: list[str] | None = None) -> int:
