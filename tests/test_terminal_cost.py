@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tiltrotor_drake.control import terminal_cost as tc
-from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, default_weights
+from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.terminal_cost import (
     InitialState,
     SdpBackend,
@@ -24,6 +24,8 @@ from tiltrotor_drake.control.terminal_cost import (
     solve_terminal_cost,
     verify_terminal_cost,
 )
+from tiltrotor_drake.control.terminal_cost.cache import _load
+from tiltrotor_drake.control.terminal_cost.cvxopt_backend import _import_cvxopt
 from tiltrotor_drake.model.params import TiltrotorParams
 
 
@@ -169,7 +171,7 @@ def test_cache_key_depends_on_everything_that_defines_a_design():
     assert design_key(p, w, TerminalCostSettings(backend=SdpBackend.CVXOPT_DENSE)) == base
     variants = [
         design_key(p.scaled(1.1), w, s),
-        design_key(p, tc.Weights(np.diag(w.sigma_rho) * 2, np.diag(w.sigma_lambda)), s),
+        design_key(p, Weights(np.diag(w.sigma_rho) * 2, np.diag(w.sigma_lambda)), s),
         design_key(p, w, TerminalCostSettings(acceleration_box=((-0.4, 0.5), (-0.5, 0.5), (-0.5, 0.5)))),
         design_key(p, w, TerminalCostSettings(kind=ModelKind.INCREMENTAL)),
         design_key(p, w, TerminalCostSettings(sample_time=0.01)),
@@ -196,7 +198,7 @@ def test_resolve_reproduces_the_committed_design_and_caches_it(tmp_path):
     assert x0 @ fresh.L @ x0 <= fresh.kappa * (1 + 1e-6)
     cached = list((tmp_path / "cache" / "terminal_cost").glob("*.npz"))
     assert len(cached) == 1
-    hit = tc._load(cached[0], tc.build_problem(settings=settings), fresh.key)
+    hit = _load(cached[0], tc.build_problem(settings=settings), fresh.key)
     assert hit is not None and np.array_equal(hit.L, fresh.L)
 
 
@@ -232,7 +234,7 @@ def test_missing_cvxopt_gives_a_clear_error(monkeypatch):
 
     monkeypatch.setitem(sys.modules, "cvxopt", None)
     with pytest.raises(ImportError, match=r"tiltrotor_drake\[sdp\]"):
-        tc._import_cvxopt()
+        _import_cvxopt()
 
 
 def test_cli_prints_the_design(capsys):
