@@ -139,64 +139,86 @@ def _plot_signals(runs, signals, title, reference, kind, settled, bounds, window
     colors = _colors(list(runs))
     first = next(iter(runs.values()))
     steps = disturbance_times(first)
-    lower, upper = (bounds or InputBounds()).lower(), (bounds or InputBounds()).upper()
+    limits = (bounds or InputBounds()).lower(), (bounds or InputBounds()).upper()
     for ax, name in zip(axes, signals):
-        if steps:  # one line of vertical segments (as many axvlines draw, at a fortieth of their cost)
-            x = np.repeat(np.asarray(steps, dtype=float), 3)
-            x[2::3] = np.nan
-            y = np.tile([0.0, 1.0, np.nan], len(steps))
-            ax.plot(x, y, color="0.85", lw=0.7, zorder=0, transform=ax.get_xaxis_transform(), scalex=True, scaley=False,
-                    label=_STEPS)
+        if steps:
+            _draw_steps(ax, steps)
         if kind == "value" and reference and f"{name}_ref" in first:
             ax.plot(first["time"], first[f"{name}_ref"], color="black", ls="--", lw=0.9, label="reference")
         if settled is not None and name in settled:
             ax.plot(settled["time"], settled[name], color="tab:purple", ls=(0, (1, 1.2)), lw=2.0, zorder=5,
                     label="static equilibrium under the disturbance")
-        for label, frame in runs.items():
-            y = frame[name] - frame[f"{name}_ref"] if kind == "error" else frame[name]
-            ax.plot(frame["time"], y, lw=0.9, color=colors[label], label=label)
-        if kind == "input":
-            i = list(INPUT_NAMES).index(name)
-            for j, v in enumerate((lower[i], upper[i])):
-                ax.axhline(v, color="tab:red", ls="-.", lw=0.9, label="actuator bounds" if j == 0 else None)
-        if kind == "error":
-            ax.axhline(0.0, color="black", lw=0.6)
-            ax.set_ylabel(f"{_SYMBOLS.get(name, name)} − {_SYMBOLS.get(name, name)}_ref [{_UNITS.get(name, '')}]")
-        else:
-            ax.set_ylabel(_LABELS.get(name, name))
-        ax.grid(True, alpha=0.3)
+        _draw_runs(ax, name, runs, colors, kind, limits)
     if window is not None:
-        t0, t1 = window
-        if not t0 < t1:
-            raise ValueError(f"window must be (start, end) with start < end, got {window!r}")
-        for ax in axes[: len(signals)]:
-            ax.set_xlim(t0, t1)
-            ys = [line.get_ydata()[(line.get_xdata() >= t0) & (line.get_xdata() <= t1)] for line in ax.get_lines()
-                  if len(line.get_xdata()) > 2 and line.get_label() != _STEPS]
-            ys = np.concatenate([y for y in ys if len(y)]) if any(len(y) for y in ys) else np.zeros(1)
-            lo, hi = float(ys.min()), float(ys.max())
-            pad = 0.08 * (hi - lo) if hi > lo else 0.05 * max(abs(hi), 1.0)
-            ax.set_ylim(lo - pad, hi + pad)
+        _zoom(axes[: len(signals)], window)
     for ax in axes[len(signals):]:
         ax.set_visible(False)
     for ax in axes[len(signals) - cols: len(signals)]:
         ax.set_xlabel("time [s]")
         ax.xaxis.set_tick_params(labelbottom=True)
+    legend_rows = _legend_and_title(fig, axes[: len(signals)], title)
+    _fixed_layout(fig, axes, rows, cols, top=0.62 + 0.16 * legend_rows)
+    return fig
+
+
+def _draw_steps(ax, steps: list[float]) -> None:
+    """Mark the disturbance ``steps`` [s] with one line of vertical segments (as many axvlines draw, at a
+    fortieth of their cost)."""
+    x = np.repeat(np.asarray(steps, dtype=float), 3)
+    x[2::3] = np.nan
+    y = np.tile([0.0, 1.0, np.nan], len(steps))
+    ax.plot(x, y, color="0.85", lw=0.7, zorder=0, transform=ax.get_xaxis_transform(), scalex=True, scaley=False,
+            label=_STEPS)
+
+
+def _draw_runs(ax, name: str, runs, colors: dict[str, str], kind: str, limits) -> None:
+    """One line per run of signal ``name`` (or of its error), the actuator bounds (``limits``: lower, upper) of
+    an input, and the panel's y label and grid."""
+    for label, frame in runs.items():
+        y = frame[name] - frame[f"{name}_ref"] if kind == "error" else frame[name]
+        ax.plot(frame["time"], y, lw=0.9, color=colors[label], label=label)
+    if kind == "input":
+        i = list(INPUT_NAMES).index(name)
+        for j, v in enumerate((limits[0][i], limits[1][i])):
+            ax.axhline(v, color="tab:red", ls="-.", lw=0.9, label="actuator bounds" if j == 0 else None)
+    if kind == "error":
+        ax.axhline(0.0, color="black", lw=0.6)
+        ax.set_ylabel(f"{_SYMBOLS.get(name, name)} − {_SYMBOLS.get(name, name)}_ref [{_UNITS.get(name, '')}]")
+    else:
+        ax.set_ylabel(_LABELS.get(name, name))
+    ax.grid(True, alpha=0.3)
+
+
+def _zoom(axes, window: tuple[float, float]) -> None:
+    """Limit the x axes of ``axes`` to ``window`` (start, end) [s] and scale each y axis to the data inside it."""
+    t0, t1 = window
+    if not t0 < t1:
+        raise ValueError(f"window must be (start, end) with start < end, got {window!r}")
+    for ax in axes:
+        ax.set_xlim(t0, t1)
+        ys = [line.get_ydata()[(line.get_xdata() >= t0) & (line.get_xdata() <= t1)] for line in ax.get_lines()
+              if len(line.get_xdata()) > 2 and line.get_label() != _STEPS]
+        ys = np.concatenate([y for y in ys if len(y)]) if any(len(y) for y in ys) else np.zeros(1)
+        lo, hi = float(ys.min()), float(ys.max())
+        pad = 0.08 * (hi - lo) if hi > lo else 0.05 * max(abs(hi), 1.0)
+        ax.set_ylim(lo - pad, hi + pad)
+
+
+def _legend_and_title(fig: Figure, axes, title: str) -> int:
+    """One legend above the panels (each label once) and the ``title`` above it; return the legend's rows."""
     handles, labels = [], []
-    for ax in axes[: len(signals)]:
+    for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
     height = fig.get_figheight()  # place title and legend in inches from the top, whatever the figure's height
     ncol = len(labels) if len(labels) <= 5 else 3
-    legend_rows = -(-len(labels) // ncol)
     fig.legend(handles, labels, loc="upper center", ncol=ncol, fontsize=8, frameon=False,
                bbox_to_anchor=(0.5, 1 - 0.32 / height))
     if title:
         fig.suptitle(title, fontsize=11, y=1 - 0.04 / height)
-    _fixed_layout(fig, axes, rows, cols, top=0.62 + 0.16 * legend_rows)
-    return fig
+    return -(-len(labels) // ncol)
 
 
 #: Margins and gaps of :func:`plot_signals`' panels [in] besides the y tick labels (measured, see
