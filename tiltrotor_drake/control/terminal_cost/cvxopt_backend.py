@@ -49,7 +49,6 @@ def _import_cvxopt():
     return cvxopt, solvers
 
 
-
 _CLIP = 1e-15
 
 
@@ -254,7 +253,6 @@ def _solve_cvxopt_impl(tcp: TerminalCostProgram, structured: bool, verbose: bool
     if np.all(np.isfinite(x)):
         residuals["lmi_min_eigenvalues"] = _lmi_min_eigenvalues(F0s, Fs, x)
     return x, str(sol["status"]), residuals
-
 
 
 def _near_optimal(residuals: dict) -> bool:

@@ -188,6 +188,7 @@ def formulate_terminal_cost_program(problem: TerminalCostProblem, balance: bool 
         objective = kappa[0]
     return TerminalCostProgram(prog, M, Y, objective, original, structured, variables, scaling, problem)
 
+
 def _program_lmis(prog: MathematicalProgram) -> tuple[list[NDArray], list[NDArray], NDArray[np.float64]]:
     """(F₀ list, stacked F_p per binding as (m, N, N) over all decision variables, cost vector c)."""
     m = prog.num_vars()

@@ -69,6 +69,7 @@ class TerminalCostResult:
             "residuals": self.residuals,
         }
 
+
 def _solve_drake(tcp: TerminalCostProgram, backend: SdpBackend) -> tuple[NDArray, str, dict]:
     solver = {SdpBackend.DRAKE_CLARABEL: ClarabelSolver, SdpBackend.DRAKE_SCS: ScsSolver, SdpBackend.DRAKE_CSDP: CsdpSolver}[
         backend
@@ -128,6 +129,7 @@ def solve_program(tcp: TerminalCostProgram, backend: SdpBackend = SdpBackend.CVX
     K = Y @ L
     ver = verify_terminal_cost(L, K, tcp.problem)
     return TerminalCostResult(L, K, M, Y, kappa, backend.value, status, residuals, elapsed, ver)
+
 
 def _short(residuals: dict) -> dict:
     return {k: v for k, v in residuals.items() if k != "lmi_min_eigenvalues"}
