@@ -56,6 +56,37 @@ def test_exit_now_waits_for_a_running_thread():
     assert (out.returncode, out.stdout) == (0, "thread done\n")
 
 
+def test_exit_now_skips_the_interpreter_teardown():
+    """A module-level object's finalizer runs in the teardown of a normal exit, not after exit_now."""
+    code = ("import sys\n"
+            "from tiltrotor_drake.cli import exit_now\n"
+            "class Finalized:\n"
+            "    def __del__(self): print('teardown', file=sys.stderr)\n"
+            "kept = Finalized()\n")
+    normal, fast = _python(code + "sys.exit(4)"), _python(code + "exit_now(4)")
+    assert (normal.returncode, normal.stderr) == (4, "teardown\n")
+    assert (fast.returncode, fast.stderr) == (4, "")
+
+
+def test_exit_now_into_a_closed_pipe_is_a_quiet_exit():
+    """Output still buffered for a reader that has gone (``tiltrotor list | head -1``): no traceback, the status
+    is the command's."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    code = ("import sys, time\n"
+            "from tiltrotor_drake.cli import exit_now\n"
+            "print('line\\n' * 100, end='')\n"
+            "sys.stdin.read()\n"  # until the parent has closed its end of the output pipe
+            "exit_now(0)")
+    child = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, env=env)
+    child.stdout.close()
+    child.stdin.close()
+    assert child.wait(timeout=120) == 0
+    assert child.stderr.read() == b""
+
+
 def test_the_console_script_is_entry():
     import tomllib
 

@@ -203,25 +203,41 @@ def run_command(prog: str, body: Callable[[], int | None]) -> int:
             return EXIT_INTERNAL
 
 
-def exit_now(code: int) -> NoReturn:
-    """End the process with status ``code`` as a normal exit would, less the interpreter's teardown.
+#: The status :func:`_end_without_teardown` ends the process with, once :func:`exit_now` has set it.
+_exit_status: list[int] = []
 
-    After a command has done its work, Python frees every module before the process ends: after a
-    ``reproduce`` that is about a second (numba's LLVM, pydrake, pandas; 1.0 s of a 12 s run, measured), and
-    its only result is an address space the system frees anyway. Here the exit handlers still run (atexit:
-    multiprocessing's, logging's, temporary files…) and the standard streams are flushed, then the process
-    ends (``os._exit``). While a thread that is not a daemon still runs, the normal exit, which waits for it.
-    """
-    others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
-    if others or not hasattr(atexit, "_run_exitfuncs"):
-        sys.exit(code)
-    atexit._run_exitfuncs()
+
+def _end_without_teardown() -> None:
+    """The last exit handler (atexit calls the handlers in the reverse order of their registration, and this one
+    is registered when this module is imported): after :func:`exit_now`, flush the standard streams and end
+    the process (``os._exit``) before the interpreter's teardown."""
+    if not _exit_status:
+        return
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
         except (OSError, ValueError):  # a closed pipe or stream: what a normal exit would also lose
             pass
-    os._exit(code)
+    os._exit(_exit_status[0])
+
+
+atexit.register(_end_without_teardown)
+
+
+def exit_now(code: int) -> NoReturn:
+    """End the process with status ``code`` as a normal exit would, less the interpreter's teardown.
+
+    After a command has done its work, Python frees every module before the process ends: after a
+    ``reproduce`` that is about a second (numba's LLVM, pydrake, pandas; 1.0 s of a 12 s run, measured), and
+    its only result is an address space the system frees anyway. Here the exit is the normal one
+    (``sys.exit``): the exit handlers registered since this module was imported run (multiprocessing's,
+    logging's, temporary files…), then :func:`_end_without_teardown` flushes the standard streams and ends the
+    process. While a thread that is not a daemon still runs, the whole normal exit, which waits for it. Call it
+    only to end the process: the status is kept even if the ``SystemExit`` is caught.
+    """
+    if not [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]:
+        _exit_status[:] = [code]
+    sys.exit(code)
 
 
 def entry() -> NoReturn:

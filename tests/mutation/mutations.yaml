@@ -533,10 +533,16 @@
   why: a zoom window's y axis spans the disturbance-step line's axes coordinates (0 to 1) instead of the data
 - id: cli-exit-skips-atexit
   file: tiltrotor_drake/cli.py
-  original: '    atexit._run_exitfuncs()'
-  replacement: '    pass'
+  original: "        _exit_status[:] = [code]\n    sys.exit(code)"
+  replacement: "        os._exit(code)\n    sys.exit(code)"
   tests: [tests/test_cli.py::test_exit_now_runs_the_exit_handlers_flushes_and_keeps_the_status]
   why: the console script ends without running the exit handlers (multiprocessing's, logging's, temporary files)
+- id: cli-exit-keeps-the-teardown
+  file: tiltrotor_drake/cli.py
+  original: 'atexit.register(_end_without_teardown)'
+  replacement: 'pass  # atexit.register(_end_without_teardown)'
+  tests: [tests/test_cli.py::test_exit_now_skips_the_interpreter_teardown]
+  why: every command line spends about a second freeing its modules (numba's LLVM, pydrake) before it ends
 - id: numba-cache-hook-installs-nothing
   file: tiltrotor_drake/_numba_cache.py
   original: "            _execute(module)\n            install()"
