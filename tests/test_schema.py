@@ -16,7 +16,9 @@ from tiltrotor_drake.experiments.schema import (
     check_rules,
     check_types,
     field_rules,
+    interval,
     parse_yaml,
+    replaced,
     rules,
     vector,
 )
@@ -93,3 +95,35 @@ def test_a_rule_for_a_missing_field_is_a_programming_error():
 
     with pytest.raises(TypeError, match="unknown fields"):
         field_rules(Typo)
+
+
+@replaced(old="span[1]")
+@rules(span=interval(".inf: open"))
+@dataclass
+class _Box:
+    span: list[float] | None = None
+
+
+@pytest.mark.parametrize("span", [[0.0, 1.0], [-math.inf, 1.0], [0.0, math.inf], [-math.inf, math.inf]])
+def test_an_interval_may_be_open_on_either_side(span):
+    check_types(_Box, {"span": span}, "")
+    check_rules(build(_Box, {"span": span}))
+
+
+@pytest.mark.parametrize("span, message", [
+    ([1.0, 0.0], r"^span: must be \[lower, upper\] with lower < upper, got \[1\.0, 0\.0\]$"),
+    ([1.0, 1.0], r"^span: must be \[lower, upper\] with lower < upper, got \[1\.0, 1\.0\]$"),
+    ([math.inf, math.inf], r"^span: must be \[lower, upper\] with lower < upper"),
+    ([math.nan, 1.0], r"^span\[0\]: must be finite or \.inf \(\.inf: open\), got nan$"),
+    ([0.0], r"^span: must have 2 entries, got 1$"),
+])
+def test_an_interval_names_the_field(span, message):
+    with pytest.raises(ConfigError, match=message):
+        check_rules(build(_Box, {"span": span}))
+
+
+def test_a_replaced_field_says_what_replaces_it():
+    with pytest.raises(ConfigError, match=r"^box\.old: no longer a field: set box\.span\[1\] instead$"):
+        check_types(_Box, {"old": 1.0}, "box")
+    with pytest.raises(ConfigError, match=r"^spam: unknown field \(did you mean 'span'\?\)$"):
+        check_types(_Box, {"spam": 1.0}, "")

@@ -13,7 +13,8 @@ names the file and line (YAML-level mistakes) or the field (schema-level mistake
 * :func:`load_yaml_file` adds the file handling: missing, a directory, not UTF-8, empty or
   comments only.
 * :func:`check_types` walks raw data against a dataclass schema (unknown keys with "did you
-  mean", wrong types, a null where a block is expected); :func:`build` then constructs the
+  mean", a field that :func:`replaced` names with what replaces it, wrong types, a null where a
+  block is expected); :func:`build` then constructs the
   dataclasses directly (Drake's ``yaml_load_typed`` re-parses a dump of the data and took
   27 s on the same file).
 * :func:`rules` attaches :class:`Rule` objects (range, finiteness, vector length, choices)
@@ -198,37 +199,21 @@ def _parse(text: str, where: str) -> Any:
     while True:
         event = get()
         kind = type(event)
-        if kind is scalar_event:
+        if kind is scalar_event:  # the common event first, inline
             value = _scalar(event, where)
             if event.anchor:
                 anchors[event.anchor] = value
         elif kind is seq_start or kind is map_start:
-            if event.tag not in (None, "!", _Y + "seq", _Y + "map", _Y + "omap"):
-                raise ConfigError(f"{where}:{event.start_mark.line + 1}: unsupported tag {event.tag!r}")
-            if len(stack) >= MAX_DEPTH:
-                raise ConfigError(f"{where}:{event.start_mark.line + 1}: nested deeper than {MAX_DEPTH} levels")
-            container: Any = [] if kind is seq_start else _Mapping()
-            stack.append(container)
-            if event.anchor:
-                anchors[event.anchor] = container if kind is seq_start else container.value
+            _open(event, kind is seq_start, stack, anchors, where)
             continue
         elif kind is seq_end:
             value = stack.pop()
         elif kind is map_end:
-            mapping = stack.pop()
-            value = mapping.value
-            for merged in reversed(mapping.merge):  # explicit keys win over merged ones
-                for k, v in merged.items():
-                    value.setdefault(k, v)
+            value = _close_mapping(stack.pop())
         elif kind is alias:
-            value = anchors.get(event.anchor, anchors)
-            if value is anchors:
-                raise ConfigError(f"{where}:{event.start_mark.line + 1}: unknown alias *{event.anchor}")
-            if any(value is (c if type(c) is list else c.value) for c in stack):
-                raise ConfigError(f"{where}:{event.start_mark.line + 1}: alias *{event.anchor} refers to itself")
+            value = _alias(event, anchors, stack, where)
         else:  # document end
-            if not isinstance(get(), _ev.StreamEndEvent):
-                raise ConfigError(f"{where}: more than one YAML document (---); give one")
+            _end_document(get, where)
             return result
         if not stack:
             result = value
@@ -239,13 +224,53 @@ def _parse(text: str, where: str) -> Any:
         elif top.has_key:
             _set_value(top, value, where, event)
         else:
-            line = event.start_mark.line + 1
-            if isinstance(value, (dict, list)):
-                raise ConfigError(f"{where}:{line}: a key must be a plain value, not a mapping or list")
-            if value in top.lines:
-                raise ConfigError(f"{where}:{line}: duplicate key {value!r} (first at line {top.lines[value]})")
-            top.lines[value] = line
-            top.key, top.has_key = value, True
+            _set_key(top, value, where, event)
+
+
+def _open(event: Any, sequence: bool, stack: list[Any], anchors: dict[str, Any], where: str) -> None:
+    """Push the container a sequence or mapping start event opens (after its tag and depth checks)."""
+    if event.tag not in (None, "!", _Y + "seq", _Y + "map", _Y + "omap"):
+        raise ConfigError(f"{where}:{event.start_mark.line + 1}: unsupported tag {event.tag!r}")
+    if len(stack) >= MAX_DEPTH:
+        raise ConfigError(f"{where}:{event.start_mark.line + 1}: nested deeper than {MAX_DEPTH} levels")
+    container: Any = [] if sequence else _Mapping()
+    stack.append(container)
+    if event.anchor:
+        anchors[event.anchor] = container if sequence else container.value
+
+
+def _close_mapping(mapping: _Mapping) -> dict[Any, Any]:
+    """The dict of a finished mapping, with its merge keys applied."""
+    value = mapping.value
+    for merged in reversed(mapping.merge):  # explicit keys win over merged ones
+        for k, v in merged.items():
+            value.setdefault(k, v)
+    return value
+
+
+def _alias(event: Any, anchors: dict[str, Any], stack: list[Any], where: str) -> Any:
+    """The value an alias event refers to (shared, not copied)."""
+    value = anchors.get(event.anchor, anchors)
+    if value is anchors:
+        raise ConfigError(f"{where}:{event.start_mark.line + 1}: unknown alias *{event.anchor}")
+    if any(value is (c if type(c) is list else c.value) for c in stack):
+        raise ConfigError(f"{where}:{event.start_mark.line + 1}: alias *{event.anchor} refers to itself")
+    return value
+
+
+def _end_document(get: Callable[[], Any], where: str) -> None:
+    if not isinstance(get(), _ev.StreamEndEvent):
+        raise ConfigError(f"{where}: more than one YAML document (---); give one")
+
+
+def _set_key(top: _Mapping, value: Any, where: str, event: Any) -> None:
+    line = event.start_mark.line + 1
+    if isinstance(value, (dict, list)):
+        raise ConfigError(f"{where}:{line}: a key must be a plain value, not a mapping or list")
+    if value in top.lines:
+        raise ConfigError(f"{where}:{line}: duplicate key {value!r} (first at line {top.lines[value]})")
+    top.lines[value] = line
+    top.key, top.has_key = value, True
 
 
 def _set_value(top: _Mapping, value: Any, where: str, event: Any) -> None:
@@ -293,7 +318,8 @@ class Rule:
     is meaningful for this field (say what it means in ``note``); NaN never is.
     length : exact number of entries of a list; min_length : at least this many.
     item : rule for each entry of a list (and of nested lists). choices : an Enum (values
-    compared after lower-casing and ``-`` → ``_``) or a tuple of strings.
+    compared after lower-casing and ``-`` → ``_``) or a tuple of strings. interval : the
+    list is ``[lower, upper]`` with lower < upper (checked after its entries).
     """
 
     low: float | None = None
@@ -305,6 +331,7 @@ class Rule:
     min_length: int = 0
     item: Rule | None = None
     choices: type[enum.Enum] | tuple[str, ...] | None = None
+    interval: bool = False
     note: str = ""
 
     def describe(self) -> str:
@@ -321,14 +348,25 @@ class Rule:
 
     def check_number(self, value: float, where: str) -> None:
         if isinstance(value, float) and not math.isfinite(value):
-            if math.isnan(value) or not self.allow_inf or (value < 0 and self.low is not None):
-                extra = f" ({self.note})" if self.note and self.allow_inf else ""
-                raise ConfigError(f"{where}: must be finite{' or .inf' if self.allow_inf else ''}{extra}, got {value}")
-            return
-        bad = ((self.low is not None and (value <= self.low if self.low_open else value < self.low))
-               or (self.high is not None and (value >= self.high if self.high_open else value > self.high)))
-        if bad:
+            self._check_infinite(value, where)
+        elif self._below(value) or self._above(value):
             raise ConfigError(f"{where}: must be {self.describe()}{f' ({self.note})' if self.note else ''}, got {value}")
+
+    def _check_infinite(self, value: float, where: str) -> None:
+        """NaN never passes; ±inf only where ``allow_inf`` (and −inf only without a lower bound)."""
+        if math.isnan(value) or not self.allow_inf or (value < 0 and self.low is not None):
+            extra = f" ({self.note})" if self.note and self.allow_inf else ""
+            raise ConfigError(f"{where}: must be finite{' or .inf' if self.allow_inf else ''}{extra}, got {value}")
+
+    def _below(self, value: float) -> bool:
+        if self.low is None:
+            return False
+        return value <= self.low if self.low_open else value < self.low
+
+    def _above(self, value: float) -> bool:
+        if self.high is None:
+            return False
+        return value >= self.high if self.high_open else value > self.high
 
     def check_choice(self, value: str, where: str) -> None:
         if self.choices is None:
@@ -342,6 +380,10 @@ class Rule:
             raise ConfigError(f"{where}: must have {self.length} entries, got {len(value)}")
         if len(value) < self.min_length:
             raise ConfigError(f"{where}: must have at least {self.min_length} entries, got {len(value)}")
+
+    def check_order(self, value: list[Any], where: str) -> None:
+        if self.interval and not all(a < b for a, b in zip(value, value[1:])):
+            raise ConfigError(f"{where}: must be [lower, upper] with lower < upper, got {value}")
 
 
 def _normal(value: str) -> str:
@@ -365,6 +407,11 @@ def one_of(choices: type[enum.Enum] | tuple[str, ...]) -> Rule:
     return Rule(choices=choices)
 
 
+def interval(note: str = "") -> Rule:
+    """``[lower, upper]`` with lower < upper; ``-.inf`` / ``.inf`` leave a side open (say so in ``note``)."""
+    return Rule(length=2, item=Rule(allow_inf=True, note=note), interval=True)
+
+
 _RULES_ATTR = "__field_rules__"
 
 
@@ -380,6 +427,29 @@ def rules(**field_rules: Rule) -> Callable[[type], type]:
         return cls
 
     return attach
+
+
+_REPLACED_ATTR = "__replaced_fields__"
+
+
+def replaced(**old_to_new: str) -> Callable[[type], type]:
+    """Class decorator: fields that are gone, each with the path (relative to the block) that replaces it.
+
+    ``@replaced(integral_bound="state_box.integral")`` on the controller block makes a file
+    that still sets ``controller.integral_bound`` fail with
+    ``controller.integral_bound: no longer a field: set controller.state_box.integral instead``.
+    """
+
+    def attach(cls: type) -> type:
+        setattr(cls, _REPLACED_ATTR, {**getattr(cls, _REPLACED_ATTR, {}), **old_to_new})
+        return cls
+
+    return attach
+
+
+def replaced_fields(cls: type) -> dict[str, str]:
+    """Old field name → the path that replaces it, for the block ``cls``."""
+    return dict(cls.__dict__.get(_REPLACED_ATTR, {}))
 
 
 def field_rules(cls: type) -> dict[str, Rule]:
@@ -409,30 +479,36 @@ def _check_value(schema: Any, value: Any, rule: Rule | None, where: str) -> None
     schema = _strip_optional(schema)
     if dataclasses.is_dataclass(schema):
         check_rules(value, where)
-        return
-    origin = typing.get_origin(schema)
-    if origin is list:
-        (item_schema,) = typing.get_args(schema)
-        if rule is not None:
-            rule.check_length(value, where)
-        item_rule = rule.item if rule is not None and rule.item is not None else (FINITE if item_schema is float else None)
-        if item_schema is float and item_rule is FINITE:  # fast path for long lists of numbers
-            if all(map(math.isfinite, value)):
-                return
-        elif (item_schema == list[float] and item_rule is not None and item_rule.item in (None, FINITE)
-              and item_rule.min_length == 0):  # fast path for long lists of points
-            n = item_rule.length
-            if all((n is None or len(v) == n) and all(map(math.isfinite, v)) for v in value):
-                return
-        for i, item in enumerate(value):
-            _check_value(item_schema, item, item_rule, f"{where}[{i}]")
-        return
-    if schema is float or schema is int:
-        if isinstance(value, bool):
-            return
-        (rule or FINITE).check_number(value, where)
+    elif typing.get_origin(schema) is list:
+        _check_list_value(schema, value, rule, where)
+    elif schema is float or schema is int:
+        if not isinstance(value, bool):
+            (rule or FINITE).check_number(value, where)
     elif schema is str and rule is not None:
         rule.check_choice(value, where)
+
+
+def _check_list_value(schema: Any, value: list[Any], rule: Rule | None, where: str) -> None:
+    (item_schema,) = typing.get_args(schema)
+    if rule is not None:
+        rule.check_length(value, where)
+    item_rule = rule.item if rule is not None and rule.item is not None else (FINITE if item_schema is float else None)
+    if not _plainly_finite(item_schema, item_rule, value):
+        for i, item in enumerate(value):
+            _check_value(item_schema, item, item_rule, f"{where}[{i}]")
+    if rule is not None:
+        rule.check_order(value, where)
+
+
+def _plainly_finite(item_schema: Any, item_rule: Rule | None, value: list[Any]) -> bool:
+    """True when a long list of numbers (or of points) passes at once; False: check it entry by entry."""
+    if item_schema is float and item_rule is FINITE:
+        return all(map(math.isfinite, value))
+    if (item_schema == list[float] and item_rule is not None and item_rule.item in (None, FINITE)
+            and item_rule.min_length == 0):
+        n = item_rule.length
+        return all((n is None or len(v) == n) and all(map(math.isfinite, v)) for v in value)
+    return False
 
 
 _HINTS: dict[type, dict[str, Any]] = {}
@@ -472,53 +548,75 @@ def _show(value: Any) -> str:
 def check_types(schema: Any, data: Any, where: str = "") -> None:
     """Walk raw ``data`` against ``schema`` (a dataclass or a type hint); raise a one-line ConfigError naming the field."""
     if data is None:
-        if _optional(schema) or schema is Any:
-            return
-        if dataclasses.is_dataclass(schema):
-            raise ConfigError(f"{where or 'scenario'}: expected a mapping, got null (leave the key out for the defaults)")
-        raise ConfigError(f"{where}: expected {_kind(schema)}, got null")
+        _check_null(schema, where)
+        return
     schema = _strip_optional(schema)
     if schema is Any:
         return
     if dataclasses.is_dataclass(schema):
-        if not isinstance(data, dict):
-            raise ConfigError(f"{where or 'scenario'}: expected a mapping, got {_show(data)}")
-        hints = _hints(schema)
-        for key, value in data.items():
-            path = f"{where}.{key}" if where else str(key)
-            if not isinstance(key, str) or key not in hints:
-                raise ConfigError(f"{path}: unknown field{_closest(str(key), list(hints))}")
-            check_types(hints[key], value, path)
+        _check_block(schema, data, where)
         return
     origin = typing.get_origin(schema)
     if origin is list:
-        if not isinstance(data, list):
-            raise ConfigError(f"{where}: expected a list, got {_show(data)}")
-        (item_schema,) = typing.get_args(schema)
-        if item_schema is float and all(type(v) is float or type(v) is int for v in data):
-            return  # fast path for long lists of numbers
-        if item_schema == list[float] and all(type(p) is list and all(type(v) is float or type(v) is int for v in p)
-                                             for p in data):
-            return  # and of points
-        for i, item in enumerate(data):
-            check_types(item_schema, item, f"{where}[{i}]")
-        return
-    if origin is dict:
+        _check_list(schema, data, where)
+    elif origin is dict:
         if not isinstance(data, dict):
             raise ConfigError(f"{where}: expected a mapping, got {_show(data)}")
-        return
-    if schema is bool:
-        ok = isinstance(data, bool)
-    elif schema is int:
-        ok = isinstance(data, int) and not isinstance(data, bool)
-    elif schema is float:
-        ok = isinstance(data, (int, float)) and not isinstance(data, bool)
-    elif schema is str:
-        ok = isinstance(data, str)
-    else:
-        ok = True
-    if not ok:
+    elif not _SCALAR_TYPES.get(schema, _anything)(data):
         raise ConfigError(f"{where}: expected {_kind(schema)}, got {_show(data)}")
+
+
+def _check_null(schema: Any, where: str) -> None:
+    if _optional(schema) or schema is Any:
+        return
+    if dataclasses.is_dataclass(schema):
+        raise ConfigError(f"{where or 'scenario'}: expected a mapping, got null (leave the key out for the defaults)")
+    raise ConfigError(f"{where}: expected {_kind(schema)}, got null")
+
+
+def _check_block(schema: type, data: Any, where: str) -> None:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where or 'scenario'}: expected a mapping, got {_show(data)}")
+    hints = _hints(schema)
+    for key, value in data.items():
+        path = f"{where}.{key}" if where else str(key)
+        if not isinstance(key, str) or key not in hints:
+            raise ConfigError(f"{path}: {_unknown_field(schema, key, list(hints), where)}")
+        check_types(hints[key], value, path)
+
+
+def _unknown_field(schema: type, key: Any, known: list[str], where: str) -> str:
+    """Why ``key`` is refused: a field that was replaced (say by which) or an unknown one (the closest name)."""
+    new = replaced_fields(schema).get(key) if isinstance(key, str) else None
+    if new is not None:
+        target = f"{where}.{new}" if where else new
+        return f"no longer a field: set {target} instead"
+    return f"unknown field{_closest(str(key), known)}"
+
+
+def _check_list(schema: Any, data: Any, where: str) -> None:
+    if not isinstance(data, list):
+        raise ConfigError(f"{where}: expected a list, got {_show(data)}")
+    (item_schema,) = typing.get_args(schema)
+    if item_schema is float and all(type(v) is float or type(v) is int for v in data):
+        return  # fast path for long lists of numbers
+    if item_schema == list[float] and all(type(p) is list and all(type(v) is float or type(v) is int for v in p)
+                                         for p in data):
+        return  # and of points
+    for i, item in enumerate(data):
+        check_types(item_schema, item, f"{where}[{i}]")
+
+
+def _anything(data: Any) -> bool:
+    return True
+
+
+_SCALAR_TYPES: dict[Any, Callable[[Any], bool]] = {
+    bool: lambda d: isinstance(d, bool),
+    int: lambda d: isinstance(d, int) and not isinstance(d, bool),
+    float: lambda d: isinstance(d, (int, float)) and not isinstance(d, bool),
+    str: lambda d: isinstance(d, str),
+}
 
 
 def _kind(schema: Any) -> str:
