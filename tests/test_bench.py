@@ -1,4 +1,4 @@
-"""The benchmark sections of ``tiltrotor bench`` (bench.py) report flat numbers."""
+"""The benchmark sections of ``tiltrotor bench`` (the package tiltrotor_drake.bench) report flat numbers."""
 
 import pytest
 
@@ -6,7 +6,7 @@ from tiltrotor_drake.bench import bench_mpc, bench_multibody
 
 
 def test_bench_reports_medians_and_p95(monkeypatch):
-    import tiltrotor_drake.bench as bench
+    import tiltrotor_drake.bench.mpc as bench
 
     runs = []  # (controller, backend, duration) of every closed loop the section runs
     real = bench.run_scenario
