@@ -432,7 +432,7 @@
   tests: ["tests/test_reference_grid.py::test_grid_rows_equal_the_reference_vector[helix-facing-velocity]"]
   why: B(q_r)⁺ of the first row reused while ψ_r turns
 - id: heading-offset-evaluate-many-is-the-base
-  file: tiltrotor_drake/systems/meshcat_scene.py
+  file: tiltrotor_drake/systems/meshcat_scene/controls.py
   original: 'return dataclasses.replace(base, yaw=base.yaw + offsets[:, 0], yaw_rate=base.yaw_rate + offsets[:, 1])'
   replacement: return base
   tests: [tests/test_reference_grid.py::test_heading_offset_evaluate_many_keeps_the_offset]
@@ -490,7 +490,7 @@
   tests: [tests/test_plotting.py::test_figure_columns_are_all_a_figure_reads]
   why: the protocol's figures read the saved runs without the references they draw
 - id: protocol-figures-before-their-runs
-  file: tiltrotor_drake/experiments/reproduce.py
+  file: tiltrotor_drake/experiments/protocol/figures.py
   original: '        if key not in submitted and (needs.get(task["prefix"], set()) & expected) <= finished:'
   replacement: '        if key not in submitted:'
   tests: [tests/test_reproduce.py::test_figures_become_ready_when_all_their_runs_have_finished]
@@ -527,8 +527,8 @@
   why: a figure made under one matplotlib style is reused under another, with the old style's ticks
 - id: figures-zoom-counts-the-step-line
   file: tiltrotor_drake/experiments/plotting.py
-  original: '                  if len(line.get_xdata()) > 2 and line.get_label() != _STEPS]'
-  replacement: '                  if len(line.get_xdata()) > 2]'
+  original: '              if len(line.get_xdata()) > 2 and line.get_label() != _STEPS]'
+  replacement: '              if len(line.get_xdata()) > 2]'
   tests: [tests/test_plotting.py::test_zoom_window_scales_to_the_data_inside]
   why: a zoom window's y axis spans the disturbance-step line's axes coordinates (0 to 1) instead of the data
 - id: cli-exit-skips-atexit
