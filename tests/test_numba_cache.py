@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import inspect
 import pathlib
+import sys
 
-from numba.core import caching
+import numba
+from numba.core import caching, dispatcher
 
 import tiltrotor_drake
 from tiltrotor_drake import _numba_cache
@@ -16,7 +19,7 @@ def test_package_kernels_use_the_stamped_locator_and_others_do_not():
         locator = kernel._cache._impl._locator
         assert getattr(type(locator), "_tiltrotor_package_stamp", False)
         own, package = locator.get_source_stamp()
-        assert package == _numba_cache.stamp(locator._py_file)
+        assert package == _numba_cache.stamp(locator.package_file)
     outside = pathlib.Path(caching.__file__)
     for cls in caching.CacheImpl._locator_classes:
         if getattr(cls, "_tiltrotor_package_stamp", False):
@@ -88,3 +91,54 @@ def test_the_package_does_not_import_numba_but_stamps_kernels_defined_after_it()
             "print(json.dumps([before, [getattr(c, '_tiltrotor_package_stamp', False) for c in locators]]))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert json.loads(out.stdout.splitlines()[-1]) == [False, [True, True]]
+
+
+def _internal(what: str) -> str:
+    return (f"numba {numba.__version__}: {what} is not as tiltrotor_drake/_numba_cache.py expects "
+            "(see NUMBA_INTERNALS there); the package's kernels would be cached under numba's own key")
+
+
+def test_the_numba_internals_it_relies_on_are_there():
+    """Each entry of _numba_cache.NUMBA_INTERNALS, checked on the installed numba: a change fails here by name."""
+    classes = getattr(getattr(caching, "CacheImpl", None), "_locator_classes", None)
+    assert isinstance(classes, list), _internal("numba.core.caching.CacheImpl._locator_classes (a list)")
+    assert "_locator_classes" in inspect.getsource(caching.CacheImpl.__init__), \
+        _internal("CacheImpl.__init__ walking self._locator_classes")
+    for name in ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator"):
+        base = getattr(caching, name, None)
+        assert isinstance(base, type) and base in classes, _internal(f"numba.core.caching.{name} in _locator_classes")
+        assert list(inspect.signature(base.__init__).parameters) == ["self", "py_func", "py_file"], \
+            _internal(f"{name}.__init__(self, py_func, py_file)")
+        method = inspect.getattr_static(base, "from_function")
+        assert isinstance(method, classmethod) and \
+            list(inspect.signature(method.__func__).parameters) == ["cls", "py_func", "py_file"], \
+            _internal(f"classmethod {name}.from_function(cls, py_func, py_file)")
+        assert list(inspect.signature(base.get_source_stamp).parameters) == ["self"], \
+            _internal(f"{name}.get_source_stamp(self)")
+    assert isinstance(inspect.getattr_static(dispatcher.Dispatcher, "stats", None), property), \
+        _internal("numba.core.dispatcher.Dispatcher.stats")
+    assert "cache_path" in fast_qp._step.stats._fields and pathlib.Path(fast_qp._step.stats.cache_path).is_dir(), \
+        _internal("Dispatcher.stats.cache_path (the directory of the cache index)")
+
+
+def test_has_cache_index_sees_the_index_numba_writes(tmp_path, monkeypatch):
+    """A cached function outside the package: no index before its first call, numba's index after it."""
+    import importlib
+
+    (tmp_path / "tiltrotor_probe_kernel.py").write_text("import numba\n@numba.njit(cache=True)\ndef f(x):\n    return x + 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = importlib.import_module("tiltrotor_probe_kernel")
+    try:
+        assert _numba_cache.has_cache_index(module.f) is False
+        assert module.f(1) == 2
+        assert _numba_cache.has_cache_index(module.f), \
+            _internal(f"the cache index file name <module>.<qualname>-*.nbi (found: {sorted(tmp_path.rglob('*.nb*'))})")
+    finally:
+        sys.modules.pop("tiltrotor_probe_kernel", None)
+    assert _numba_cache.has_cache_index(object()) is True  # not a numba dispatcher: cannot tell, say nothing
+
+    @numba.njit(cache=False)
+    def uncached(x):
+        return x
+
+    assert _numba_cache.has_cache_index(uncached) is True  # not cached: nothing to tell

@@ -1,14 +1,24 @@
 """numba's on-disk kernel cache, keyed on every kernel source file of the package.
 
-numba keys a cached function on its own source file only: a kernel that calls a jitted
-function of another module (the controller sample of ``control/fast_mpc.py`` calls the QP
-kernel of ``control/fast_qp.py`` and the heading kernels of ``control/fast_heading.py``)
-would keep running the old callee after that module changed. :func:`install` puts cache
-locators in front of numba's own that, for this package's files only, add to the
-freshness stamp the hash of the file and of every kernel file of the package it imports,
-transitively (:func:`stamp`): editing a kernel file recompiles the kernels that can call
-into it, and no others. Functions outside the package are cached as numba always does.
-If numba's caching internals are not as expected, nothing is installed.
+numba keys a cached function on its own source file only (its caching notes list it as a
+limitation: invalidation does not see a change in a function defined in another file). A
+kernel that calls a jitted function of another module (the controller sample of
+``control/fast_mpc.py`` calls the QP kernel of ``control/fast_qp.py`` and the heading
+kernels of ``control/fast_heading.py``) would keep running the old callee after that module
+changed. :func:`install` puts cache locators in front of numba's own that, for this
+package's files only, add to the freshness stamp the hash of the file and of every kernel
+file of the package it imports, transitively (:func:`stamp`): editing a kernel file
+recompiles the kernels that can call into it, and no others. Functions outside the package
+are cached as numba always does.
+
+numba has no public way to extend a cache key. ``NUMBA_CACHE_DIR`` only moves every cache;
+``NUMBA_CACHE_LOCATOR_CLASSES`` (recent numba) selects locators by an environment variable,
+which every child process inherits, and numba then refuses to cache anything in a child
+whose Python cannot import the named classes. So this module (and only this module) uses
+numba's caching internals, listed in :data:`NUMBA_INTERNALS`; ``tests/test_numba_cache.py``
+checks each of them and names numba's version when one has changed. If they are not as
+expected at run time, nothing is installed and numba caches as it always does; a
+``NUMBA_CACHE_LOCATOR_CLASSES`` set by the user also takes precedence over these locators.
 
 Importing this module does not import numba (0.3 s, on the way of every command line start): the
 locators are installed right after numba's own import (:func:`install_after_numba`), before any
@@ -26,6 +36,15 @@ import re
 import sys
 
 _ROOT = pathlib.Path(__file__).resolve().parent
+
+#: What this module relies on in ``numba.core.caching`` and the dispatcher (checked by the tests).
+NUMBA_INTERNALS = (
+    "CacheImpl._locator_classes: the list of locator classes CacheImpl(py_func) tries in order, the first "
+    "whose from_function returns a locator wins",
+    "UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLocator: __init__(py_func, py_file), "
+    "classmethod from_function(py_func, py_file) (None: not this locator), get_source_stamp()",
+    "Dispatcher.stats.cache_path: the directory of a cached dispatcher's index, <module>.<qualname>-*.nbi",
+)
 
 
 #: What marks a file that defines kernels (only these are hashed).
@@ -95,23 +114,42 @@ def install() -> bool:
         bases = (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator, caching.UserWideCacheLocator)
     except (ImportError, AttributeError):
         return False
+    if not isinstance(classes, list):
+        return False
     if any(getattr(c, "_tiltrotor_package_stamp", False) for c in classes):
         return True
-    stamped = []
-    for base in bases:
-        def from_function(cls, py_func, py_file, _base=base):
-            if not _inside(py_file):
-                return None
-            return super(cls, cls).from_function.__func__(cls, py_func, py_file)
-
-        def get_source_stamp(self, _base=base):
-            return (_base.get_source_stamp(self), stamp(self._py_file))
-
-        stamped.append(type(f"Package{base.__name__}", (base,), {
-            "_tiltrotor_package_stamp": True, "from_function": classmethod(from_function),
-            "get_source_stamp": get_source_stamp}))
-    classes[0:0] = stamped
+    classes[0:0] = [_stamped(base) for base in bases]
     return True
+
+
+def _stamped(base: type) -> type:
+    """``base`` (a numba locator class) for the package's files only, its source stamp extended by :func:`stamp`."""
+
+    def __init__(self, py_func, py_file):
+        base.__init__(self, py_func, py_file)
+        #: The kernel's source file (the key of :func:`stamp`).
+        self.package_file = py_file
+
+    def from_function(cls, py_func, py_file):
+        return super(cls, cls).from_function.__func__(cls, py_func, py_file) if _inside(py_file) else None
+
+    def get_source_stamp(self):
+        return (base.get_source_stamp(self), stamp(self.package_file))
+
+    return type(f"Package{base.__name__}", (base,), {
+        "_tiltrotor_package_stamp": True, "__init__": __init__, "from_function": classmethod(from_function),
+        "get_source_stamp": get_source_stamp})
+
+
+def has_cache_index(dispatcher) -> bool:
+    """Whether numba has an on-disk cache index for ``dispatcher`` (it may still be stale); True when that
+    cannot be told (not a cached dispatcher, or numba's layout differs)."""
+    try:
+        cache_path = dispatcher.stats.cache_path
+        name = f"{dispatcher.py_func.__module__.rsplit('.', 1)[-1]}.{dispatcher.py_func.__qualname__}-"
+        return cache_path is None or any(pathlib.Path(cache_path).glob(f"{name}*.nbi"))
+    except (AttributeError, OSError):
+        return True
 
 
 class _AfterNumba(importlib.abc.MetaPathFinder):

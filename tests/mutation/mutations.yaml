@@ -549,6 +549,18 @@
   replacement: "            _execute(module)\n            pass"
   tests: [tests/test_numba_cache.py::test_the_package_does_not_import_numba_but_stamps_kernels_defined_after_it]
   why: kernels defined after numba's first import are cached under numba's own key (stale callees after an edit)
+- id: numba-cache-stamp-ignores-callees
+  file: tiltrotor_drake/_numba_cache.py
+  original: '        return (base.get_source_stamp(self), stamp(self.package_file))'
+  replacement: '        return base.get_source_stamp(self)'
+  tests: [tests/test_numba_cache.py::test_package_kernels_use_the_stamped_locator_and_others_do_not]
+  why: a kernel's cache stays valid after an edit of a kernel file it calls into (the old callee keeps running)
+- id: numba-cache-index-always-found
+  file: tiltrotor_drake/_numba_cache.py
+  original: "        return cache_path is None or any(pathlib.Path(cache_path).glob(f\"{name}*.nbi\"))"
+  replacement: '        return True'
+  tests: [tests/test_numba_cache.py::test_has_cache_index_sees_the_index_numba_writes]
+  why: a kernel compiled for the first time (25 s) says nothing before it starts
 - id: closed-loop-imports-the-meshcat-scene
   file: tiltrotor_drake/systems/closed_loop.py
   original: "from tiltrotor_drake.systems.mpc_controller import MpcController\n"

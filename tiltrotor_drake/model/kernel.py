@@ -9,24 +9,19 @@ found, compiles right away and reports the time, so that no run sits silent.
 
 from __future__ import annotations
 
-import pathlib
 import sys
 import time
 from types import ModuleType
+
+from tiltrotor_drake._numba_cache import has_cache_index
 
 _loaded: ModuleType | None = None
 
 MESSAGE = "tiltrotor_drake: compiling the model kernel once, ~25 s; cached afterwards"
 
 
-def _is_cached(dispatcher) -> bool:
-    """Whether numba has an on-disk cache index for ``dispatcher`` (it may still be stale)."""
-    try:
-        cache = dispatcher._cache
-        name = f"{dispatcher.py_func.__module__.rsplit('.', 1)[-1]}.{dispatcher.py_func.__qualname__}-"
-        return any(pathlib.Path(cache._cache_path).glob(f"{name}*.nbi"))
-    except (AttributeError, OSError):  # a numba without this layout: assume cached, say nothing
-        return True
+#: Whether numba has an on-disk cache index for a dispatcher (numba's internals stay in ``_numba_cache``).
+_is_cached = has_cache_index
 
 
 def float_kernel() -> ModuleType:
