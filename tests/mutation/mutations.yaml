@@ -583,7 +583,8 @@
   file: tiltrotor_drake/control/kernel_call.py
   original: '        self.entry = compiled_entry(self.kernel, args) or self.kernel'
   replacement: '        self.entry = self.kernel'
-  tests: [tests/test_speed_paths.py::test_fused_controller_update_equals_the_numpy_heading_path]
+  tests: [tests/test_kernel_call.py::test_kernel_call_dispatches_once_then_calls_the_entry_point,
+          tests/test_speed_paths.py::test_fused_controller_update_equals_the_numpy_heading_path]
   why: every controller sample goes through numba's dispatch again (its typing of a dozen arguments each time)
 - id: mpc-incremental-u-prev-unchecked
   file: tiltrotor_drake/control/mpc.py

@@ -1,10 +1,13 @@
-"""Calling a compiled numba kernel without numba's per-call dispatch (issue 14).
+"""Calling a compiled numba kernel through its compiled entry point, without numba's per-call dispatch.
 
-numba's dispatcher types every argument on every call (~0.25 µs per array here: 2.3 µs of
-the 9 arguments of the hard-QP step) before it finds the compiled code. A caller that passes
-the same kinds of arrays on every call can call that code's entry point directly:
-:class:`KernelCall` does so from its second call on (:func:`compiled_entry`). This module
-defines no kernel, so editing it recompiles none.
+numba's dispatcher types every argument on every call before it finds the compiled code: about
+0.25 µs for the 9 array arguments of the hard-QP step and 0.35 µs for the 11 of the controller
+sample, on calls of 10 to 16 µs (medians of interleaved rounds on the development machine).
+:class:`KernelCall` calls the compiled entry point instead from its second call on
+(:func:`compiled_entry`); its own Python call costs about 0.14 µs of that saving. The entry
+point is numba's ``Dispatcher.overloads[signature].entry_point``, not a documented API: this
+module is the one place that uses it, and ``tests/test_kernel_call.py`` checks its shape and
+names numba's version when it changes. This module defines no kernel, so editing it recompiles none.
 """
 
 from __future__ import annotations
