@@ -1,5 +1,7 @@
 """The Chapter 5 protocol command on a short horizon: files, tables, claims, report."""
 
+import dataclasses
+
 import pandas as pd
 import pytest
 
@@ -262,3 +264,26 @@ def test_worker_pool_falls_back_to_spawn_when_the_fork_server_cannot_start(monke
     monkeypatch.setattr(forkserver, "ensure_running", refuse)
     assert workers.context().get_start_method() == "spawn"
     workers.start_fork_server()  # says nothing, raises nothing
+
+
+def test_the_claims_are_a_table_of_records():
+    """Sixteen claims on a complete protocol, each judged from its record: ids unique, the rankings over the
+    dissertation's controllers, each record's own tie tolerance."""
+    ids = [c.id for c in reproduce.CLAIMS]
+    assert len(ids) == len(set(ids))
+    assert len(reproduce.RANKINGS) == 12
+    for claim in reproduce.RANKINGS:
+        assert set(claim.runs()) <= set(reproduce.CONTROLLERS) and claim.pairs
+        assert all(claim.table_value(c) > 0 for c in reproduce.CONTROLLERS)
+    runs = [_result(c, k) for k in reproduce.CASES for c in reproduce.RUNS]
+    assert len(_verdicts(runs, {})) == 16
+    # 3 % apart: lower with the default 1 % tie, a tie within a 5 % one
+    runs = [_result("lqr_a2", "nominal", tv=10.0), _result("lqr", "nominal", tv=10.0),
+            _result("i_ssmpc", "nominal", tv=9.7), _result("ni_ssmpc", "nominal", tv=9.0)]
+    evidence = reproduce.Evidence.of(runs, {})
+    claim = reproduce.RANKINGS[0]
+    assert claim.text == "both MPCs have lower TV than LQR on f_r"
+    assert reproduce.judge_ranking(claim, evidence)["verdict"] == "reproduced"
+    loose = dataclasses.replace(claim, tie=0.05)
+    judged = reproduce.judge_ranking(loose, evidence)
+    assert judged["verdict"] == "differs" and "within 5 %" in judged["reason"], judged

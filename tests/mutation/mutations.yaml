@@ -495,6 +495,24 @@
   replacement: '        if key not in submitted:'
   tests: [tests/test_reproduce.py::test_figures_become_ready_when_all_their_runs_have_finished]
   why: a figure is drawn before all of its runs have finished (with the runs that happen to be done)
+- id: protocol-claims-ties-count-as-lower
+  file: tiltrotor_drake/experiments/protocol/claims.py
+  original: '        elif is_tie(a, b, tie):'
+  replacement: '        elif False:'
+  tests: [tests/test_reproduce.py::test_ties_within_one_percent_are_not_lower]
+  why: two values within 1 % of each other count as one lower than the other
+- id: protocol-claims-record-tie-ignored
+  file: tiltrotor_drake/experiments/protocol/claims.py
+  original: '    held = {b: _compare(claim.with_baseline(b), value, claim.tie) for b in ev.baselines}'
+  replacement: '    held = {b: _compare(claim.with_baseline(b), value) for b in ev.baselines}'
+  tests: [tests/test_reproduce.py::test_the_claims_are_a_table_of_records]
+  why: a claim record's own tie tolerance is ignored (every claim is judged with 1 %)
+- id: protocol-claims-floor-never-consulted
+  file: tiltrotor_drake/experiments/protocol/claims.py
+  original: '    physical = _floor_reason(claim, ev)'
+  replacement: '    physical = ""'
+  tests: [tests/test_reproduce.py::test_load_angle_claim_against_the_static_floor]
+  why: the load-angle claims end in "differs" where the γ static floor makes them not reproducible on this model
 - id: protocol-workers-spawned-not-forked
   file: tiltrotor_drake/experiments/workers.py
   original: '    ctx = multiprocessing.get_context("forkserver")'
