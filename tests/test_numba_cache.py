@@ -117,8 +117,6 @@ def test_the_numba_internals_it_relies_on_are_there():
             _internal(f"{name}.get_source_stamp(self)")
     assert isinstance(inspect.getattr_static(dispatcher.Dispatcher, "stats", None), property), \
         _internal("numba.core.dispatcher.Dispatcher.stats")
-    assert "cache_path" in fast_qp._step.stats._fields and pathlib.Path(fast_qp._step.stats.cache_path).is_dir(), \
-        _internal("Dispatcher.stats.cache_path (the directory of the cache index)")
 
 
 def test_has_cache_index_sees_the_index_numba_writes(tmp_path, monkeypatch):
@@ -129,6 +127,8 @@ def test_has_cache_index_sees_the_index_numba_writes(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(tmp_path))
     module = importlib.import_module("tiltrotor_probe_kernel")
     try:
+        assert "cache_path" in module.f.stats._fields and pathlib.Path(module.f.stats.cache_path).is_dir(), \
+            _internal("Dispatcher.stats.cache_path (the directory of the cache index)")
         assert _numba_cache.has_cache_index(module.f) is False
         assert module.f(1) == 2
         assert _numba_cache.has_cache_index(module.f), \
