@@ -147,7 +147,7 @@ def test_rerun_with_another_specification_is_refused_before_anything_runs(tmp_pa
 
 @pytest.mark.slow
 def test_stale_sweep_refused_then_overwrite_starts_clean(tmp_path, capsys):
-    """The issue's case: a sweep rerun with a changed specification (duration 1 -> 0.5 s) into the same --out."""
+    """A sweep rerun with a changed specification (duration 1 -> 0.5 s) into the same --out."""
     from tiltrotor_drake.cli import main
 
     first, second = tmp_path / "first.yaml", tmp_path / "second.yaml"
