@@ -1,4 +1,4 @@
-"""DAQP's C entry point called from the fused numba step (control/daqp_c.py, control/fast_qp.py).
+"""DAQP's C entry point called from the fused numba step (control/daqp_c.py, control/fast_qp.py and qp_kernels.py).
 
 - the structs laid out by ``CDaqp`` give ``daqp.solve``'s numbers bit for bit on random QPs;
 - the fused MPC step (build, relaxation, shortcut, C solve, check, warm start) equals the
@@ -90,9 +90,9 @@ def _python_path(mpc):
     solver = DaqpQpSolver(mpc._hard.settings)
 
     def solve(x_error, u_r, x_ref, acc, u_prev):
-        x_e, u_r2, x_ref2, acc2 = mpc._fast_inputs(x_error, u_r, x_ref, acc, u_prev)
-        c = mpc._fast.build(x_e, u_prev, u_r2, x_ref2, acc2)
-        return solver.solve_fast(mpc._fast), c, mpc._fast.pred.copy()
+        x_e, u_r2, x_ref2, acc2 = mpc._fast_inputs(x_error, u_r, x_ref, acc)
+        c = mpc.qp.build(x_e, u_prev, u_r2, x_ref2, acc2)
+        return solver.solve_fast(mpc.qp), c, mpc.qp.pred.copy()
 
     return solve
 
@@ -114,7 +114,7 @@ def test_fused_step_equals_the_python_path_sample_by_sample(name, kind, kw, shor
         warm_flags = False
         for sample in _samples(40, constrained_every=2):
             x_error, u_r, x_ref, acc, u_prev = _args(kind, kw, sample)
-            step = fused._solve(x_error, u_r, x_ref, acc, u_prev, None)
+            step = fused._solve(x_error, u_r, x_ref, acc, u_prev, None, 0.0)
             ref, c, pred = python(x_error, u_r, x_ref, acc, u_prev)
             a = step.hard
             assert a.status is ref.status and a.detail == ref.detail
@@ -132,7 +132,7 @@ def test_fused_step_equals_the_python_path_sample_by_sample(name, kind, kw, shor
                 ran_daqp += 1
             if a.iterations > 0 and warm_flags:
                 warm_reused += 1
-            warm_flags = bool(np.any(fused._fast.sense)) and a.iterations > 0
+            warm_flags = bool(np.any(fused.qp.sense)) and a.iterations > 0
         assert ran_daqp >= 2  # DAQP ran
         if not shortcut:
             assert warm_reused >= 2  # warm-started from the previous sample's working set
@@ -169,13 +169,13 @@ def test_the_inlined_fused_branch_of_solve_equals_daqp_step_field_by_field(name,
         shortcut = by_daqp = failed = 0
         for sample in _samples(16, constrained_every=2):
             x_error, u_r, x_ref, acc, u_prev = _args(kind, kw, sample)
-            step = fused._solve(x_error, u_r, x_ref, acc, u_prev, None)
-            x_e, u_r2, x_ref2, acc2 = other._fast_inputs(x_error, u_r, x_ref, acc, u_prev)
-            hard, c, result = daqp_step(other._fast, x_e, u_prev, u_r2, x_ref2, acc2)
+            step = fused._solve(x_error, u_r, x_ref, acc, u_prev, None, 0.0)
+            x_e, u_r2, x_ref2, acc2 = other._fast_inputs(x_error, u_r, x_ref, acc)
+            hard, c, result = daqp_step(other.qp, x_e, u_prev, u_r2, x_ref2, acc2)
             for name_ in _QP_FIELDS:
                 assert _same(getattr(step.hard, name_), getattr(hard, name_)), name_
             assert type(step.hard.solve_time_s) is float and type(step.solve_time_s) is float
-            assert fused._fast.relaxed_rows == other._fast.relaxed_rows
+            assert fused.qp.relaxed_rows == other.qp.relaxed_rows
             if not hard.success:
                 assert step.level is not FallbackLevel.HARD_QP
                 failed += 1
@@ -242,10 +242,10 @@ def test_fused_warm_start_resolves_the_same_qp_in_at_most_one_iteration(kind):
     checked = 0
     for sample in _samples(16, constrained_every=2):
         args = _args(kind, {}, sample)
-        first = mpc._solve(*args, None)
+        first = mpc._solve(*args, None, 0.0)
         if first.hard.iterations < 2 or first.hard.n_active == 0:
             continue
-        again = mpc._solve(*args, None)
+        again = mpc._solve(*args, None, 0.0)
         assert np.array_equal(again.hard.z, first.hard.z) or np.allclose(again.hard.z, first.hard.z, atol=1e-12)
         assert again.hard.iterations <= 1
         checked += 1
@@ -274,10 +274,10 @@ def test_step_inputs_are_converted_and_checked_as_before(kind):
     ]
     for args in variants:
         contiguous = [np.array(a, dtype=np.float64, order="C") for a in args]  # C-contiguous float64 copies
-        converted = mpc._fast_inputs(*args, None)
+        converted = mpc._fast_inputs(*args)
         for a, b in zip(converted, contiguous, strict=True):
             assert a.dtype == np.float64 and a.flags.c_contiguous and _same(a, b)
-        again = mpc._fast_inputs(*contiguous, None)
+        again = mpc._fast_inputs(*contiguous)
         assert all(a is b for a, b in zip(again, contiguous, strict=True))  # no copy of ready arrays
         extra = (u_prev,) if kind is INC else ()
         x_e, rest = args[0], args[1:]
@@ -295,7 +295,7 @@ def test_step_inputs_are_converted_and_checked_as_before(kind):
     ]
     for args, message in errors:
         with pytest.raises(ValueError) as info:
-            mpc._fast_inputs(*args, None)
+            mpc._fast_inputs(*args)
         assert str(info.value) == message
     if kind is INC:  # ũ(k−1) of the wrong size was read past its end (or typed by numba) instead of refused
         for bad, shown in ((u_prev[:3], "shape (3,)"), (np.zeros(5), "shape (5,)"), (u_prev.reshape(2, 2), "shape (2, 2)"),

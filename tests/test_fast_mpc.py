@@ -53,9 +53,9 @@ def test_an_uncached_sample_kernel_is_announced_once(monkeypatch, capsys):
     from tiltrotor_drake.model import kernel
 
     monkeypatch.setattr(fast_mpc, "_announced", False)
-    monkeypatch.setattr(kernel, "_is_cached", lambda dispatcher: False)
+    monkeypatch.setattr(kernel, "has_cache_index", lambda dispatcher: False)
     assert fast_mpc.announce_compile() and not fast_mpc.announce_compile()
     assert capsys.readouterr().err.count(fast_mpc.COMPILE_MESSAGE) == 1
     monkeypatch.setattr(fast_mpc, "_announced", False)
-    monkeypatch.setattr(kernel, "_is_cached", lambda dispatcher: True)
+    monkeypatch.setattr(kernel, "has_cache_index", lambda dispatcher: True)
     assert not fast_mpc.announce_compile()

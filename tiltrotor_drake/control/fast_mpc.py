@@ -1,18 +1,18 @@
-"""One MPC controller sample in one numba call: heading frame, hard QP, integral, memory (issue 14).
+"""One MPC controller sample in one numba call: heading frame, hard QP, integral, memory.
 
-:class:`~tiltrotor_drake.systems.mpc_controller.MpcController` spends more time between
-its steps than in them when each step is a dozen Python and numpy calls: every one of
-them runs with caches that the integrator has just emptied. :func:`sample` does the whole
-common case in one call — :func:`.fast_heading.prepare` (error, governor, heading frame),
-the fused hard QP of :mod:`.fast_qp` (build, relaxation, shortcut, DAQP's C entry, check),
-ξ(k+1) from the integral rows of the sampled model, :func:`.fast_heading.finish` and the
-controller's next memory, log and predicted positions — and says whether the hard QP
-gave the input. When it did not, the caller takes the Python path for that sample (soft QP,
-shifted plan, LQR), which starts from the same hard-QP result (:func:`hard_result`).
+A sampled controller that makes a dozen Python and numpy calls per sample spends more time
+between its QP solves than in them. :func:`sample` does the whole common case in one call —
+:func:`.fast_heading.prepare` (error, governor, heading frame), the fused hard QP of
+:mod:`.qp_kernels` (build, relaxation, shortcut, DAQP's C entry, check), ξ(k+1) from the
+integral rows of the sampled model, :func:`.fast_heading.finish` and the controller's next
+memory (:class:`~.memory.MemoryLayout`), log and predicted positions — and says whether the hard
+QP gave the input. When it did not, the caller (:class:`~.sampled.SampledMpc`) takes the Python
+path for that sample (soft QP, shifted plan, LQR), which starts from the same hard-QP result
+(:meth:`SampleKernel.hard_result`).
 
-:class:`SampleKernel` holds the constants (the integral rows, the log codes) and the
-output vector. The numpy path of the controller stays the reference; the tests compare
-the two sample by sample.
+:class:`SampleKernel` holds the constants (the integral rows, the log codes, the memory layout)
+and the output vector. The Python path of :class:`~.sampled.SampledMpc` stays the reference; the
+tests compare the two sample by sample.
 """
 
 from __future__ import annotations
@@ -21,41 +21,76 @@ import sys
 
 import numpy as np
 from numba import njit
-from numpy.typing import NDArray
 
 from tiltrotor_drake.control import fast_heading
-from tiltrotor_drake.control.fast_qp import (
-    _H_HN,
-    _H_N,
-    _H_NZ,
-    _H_OPTS,
-    _O_HAS_DAQP,
-    _O_INCREMENTAL,
-    _R_ACTIVE,
-    _R_BY,
-    _R_C,
-    _R_EXIT,
-    _R_FEAS,
-    _R_ITER,
-    _R_OBJ,
-    _R_VIOL,
-    _B_out,
-    _B_pred,
-    _seg,
-    _step,
-    fused_result,
+from tiltrotor_drake.control.fast_qp import fused_result
+from tiltrotor_drake.control.memory import MemoryLayout
+from tiltrotor_drake.control.qp_kernels import qp_step
+from tiltrotor_drake.control.qp_layout import (
+    H_HN,
+    H_N,
+    H_NZ,
+    H_OPTS,
+    O_HAS_DAQP,
+    O_INCREMENTAL,
+    R_ACTIVE,
+    R_BY,
+    R_C,
+    R_EXIT,
+    R_FEAS,
+    R_ITER,
+    R_OBJ,
+    R_RELAXED,
+    R_VIOL,
+    B_out,
+    B_pred,
+    seg,
 )
-from tiltrotor_drake.control.kernel_call import KernelCall
 from tiltrotor_drake.model.reference_grid import REFERENCE_ACCELERATION, REFERENCE_STATE
 
 # Constants vector ``k`` of :func:`sample`: the integral rows of A_z(0) (4 × 24) and B_z (4 × 4), the integral
-# box and its clamp flag, the log codes, then the columns of x_r and a_r in a reference grid row (given at run
-# time: a compiled constant would not see a change of reference_grid.py, which is no kernel file).
+# box and its clamp flag, the log codes, the columns of x_r and a_r in a reference grid row (given at run time:
+# a compiled constant would not see a change of reference_grid.py, which is no kernel file), and the memory
+# layout's offsets (MemoryLayout.offsets).
 _K_A, _K_B, _K_LO, _K_HI, _K_CLAMP, _K_BACKEND, _K_OPTIMAL, _K_LEVEL = 0, 96, 112, 116, 120, 121, 122, 123
 _K_COLUMNS = 124
-_K_SIZE = 128
+_K_MEMORY = 128
+_K_SIZE = 134
 #: Entries of the log (``LOG_FIELDS`` of control.mpc) written by :func:`sample`.
-_LOG_SIZE = 9
+LOG_SIZE = 10
+
+
+@njit(cache=True)
+def _next_integral(k, x_error, u_error):
+    """ξ(k+1) = [A_z(0)·x̃(k) + B_z·ũ(k)]_{20:24} (2.63–2.65), clipped with the anti-windup limit."""
+    xi = np.empty(4)
+    for r in range(4):
+        s = 0.0
+        for j in range(24):
+            s += k[_K_A + 24 * r + j] * x_error[j]
+        t = 0.0
+        for j in range(4):
+            t += k[_K_B + 4 * r + j] * u_error[j]
+        v = s + t
+        if k[_K_CLAMP] != 0.0:
+            v = min(max(v, k[_K_LO + r]), k[_K_HI + r])
+        xi[r] = v
+    return xi
+
+
+@njit(cache=True)
+def _write_log(k, qp, out, first):
+    """The log (``LOG_FIELDS``) of an accepted hard QP at ``out[first:]`` (the solve time left 0)."""
+    out[first] = 0.0
+    out[first + 1] = k[_K_BACKEND]
+    out[first + 2] = k[_K_OPTIMAL]
+    out[first + 3] = qp[R_ITER]
+    out[first + 4] = qp[R_ACTIVE]
+    out[first + 5] = k[_K_LEVEL]
+    out[first + 6] = qp[R_OBJ] + qp[R_C]
+    out[first + 7] = -1.0
+    out[first + 8] = qp[R_VIOL]
+    out[first + 9] = qp[R_RELAXED]
 
 
 @njit(cache=True)
@@ -64,64 +99,45 @@ def sample(ci, cf, wk, k, x, ref, memory, gov, states, accs, res, out) -> bool:
 
     ``ci, cf, wk`` the MPC's :class:`~.fast_qp.FastQp` arrays; ``k`` constants
     (:class:`SampleKernel`); ``x`` plant state (20); ``ref`` the 27-entry reference vector;
-    ``memory`` the controller's memory (ξ (4), ũ(k−1) (4), plan (4M), age, valid, governor (8));
-    ``gov`` the governor vector; ``states`` (N, 20), ``accs`` (K, 3) the world-frame horizon
-    reference; ``res`` receives [u; ũ(k); z; P·z + f] (:meth:`~.fast_qp.FastQp.step`);
-    ``out`` = [new memory; log (9); predicted positions (3N)] (the log's solve time is left 0).
+    ``memory`` the controller's memory vector (:class:`~.memory.MemoryLayout`); ``gov`` the governor
+    vector; ``states`` (N, 20), ``accs`` (K, 3) the world-frame horizon reference; ``res`` receives
+    [u; ũ(k); z; P·z + f] (:meth:`~.fast_qp.FastQp.step`); ``out`` = [new memory; log (10);
+    predicted positions (3N)] (the log's solve time is left 0).
     """
-    N, n, nz = ci[_H_HN], ci[_H_N], ci[_H_NZ]
-    opts = ci[ci[_H_OPTS]:]
-    if opts[_O_HAS_DAQP] == 0:
+    N, n, nz = ci[H_HN], ci[H_N], ci[H_NZ]
+    opts = ci[ci[H_OPTS]:]
+    if opts[O_HAS_DAQP] == 0:
         return False
     mem = memory.copy()
-    m0 = 8 + nz
-    g0 = m0 + 2
-    x_error, x_ref, acc, d, psi_r = fast_heading.prepare(x, ref[0:20], mem[0:4], mem[g0:], gov, states, accs)
+    i0, u0, p0 = int(k[_K_MEMORY]), int(k[_K_MEMORY + 1]), int(k[_K_MEMORY + 2])
+    a0, v0, g0 = int(k[_K_MEMORY + 3]), int(k[_K_MEMORY + 4]), int(k[_K_MEMORY + 5])
+    x_error, x_ref, acc, d, psi_r = fast_heading.prepare(x, ref[0:20], mem[i0:i0 + 4], mem[g0:g0 + 8], gov, states,
+                                                         accs)
     u_prev = np.zeros(4)
-    if opts[_O_INCREMENTAL] != 0:
-        u_prev[:] = mem[4:8]
+    if opts[O_INCREMENTAL] != 0:
+        u_prev[:] = mem[u0:u0 + 4]
     u_ref = ref[20:24].copy()
-    _step(ci, cf, wk, x_error, u_prev, u_ref, x_ref.ravel(), acc.ravel(), res)
-    qp = _seg(wk, ci, _B_out)  # the step's results (_R_*)
-    by = qp[_R_BY]
-    if not (by == 0.0 or (by == 1.0 and qp[_R_EXIT] == 1.0 and qp[_R_FEAS] == 1.0)):
+    qp_step(ci, cf, wk, x_error, u_prev, u_ref, x_ref.ravel(), acc.ravel(), psi_r, res)
+    qp = seg(wk, ci, B_out)  # the step's results (R_*)
+    by = qp[R_BY]
+    if not (by == 0.0 or (by == 1.0 and qp[R_EXIT] == 1.0 and qp[R_FEAS] == 1.0)):
         return False
-    # ξ(k+1) = [A_z(0)·x̃(k) + B_z·ũ(k)]_{20:24} (2.63–2.65), clipped with the anti-windup limit
-    xi = np.empty(4)
-    for r in range(4):
-        s = 0.0
-        for j in range(24):
-            s += k[_K_A + 24 * r + j] * x_error[j]
-        t = 0.0
-        for j in range(4):
-            t += k[_K_B + 4 * r + j] * res[4 + j]
-        v = s + t
-        if k[_K_CLAMP] != 0.0:
-            v = min(max(v, k[_K_LO + r]), k[_K_HI + r])
-        xi[r] = v
-    pred = _seg(wk, ci, _B_pred).reshape((N, n))
+    xi = _next_integral(k, x_error, res[4:8])
+    pred = seg(wk, ci, B_pred).reshape((N, n))
     xi_world, positions, _ = fast_heading.finish(xi, x_ref, pred, psi_r)
     for i in range(4):
-        out[i] = xi_world[i]
-        out[4 + i] = res[4 + i]
+        out[i0 + i] = xi_world[i]
+        out[u0 + i] = res[4 + i]
     for a in range(nz):
-        out[8 + a] = res[8 + a]
-    out[m0] = 0.0  # plan age
-    out[m0 + 1] = 1.0  # plan valid
+        out[p0 + a] = res[8 + a]
+    out[a0] = 0.0  # plan age
+    out[v0] = 1.0  # plan valid
     for i in range(8):
         out[g0 + i] = d[i]
-    L = g0 + 8
-    out[L] = 0.0
-    out[L + 1] = k[_K_BACKEND]
-    out[L + 2] = k[_K_OPTIMAL]
-    out[L + 3] = qp[_R_ITER]
-    out[L + 4] = qp[_R_ACTIVE]
-    out[L + 5] = k[_K_LEVEL]
-    out[L + 6] = qp[_R_OBJ] + qp[_R_C]
-    out[L + 7] = -1.0
-    out[L + 8] = qp[_R_VIOL]
+    first = memory.shape[0]
+    _write_log(k, qp, out, first)
     for i in range(3 * N):
-        out[L + _LOG_SIZE + i] = positions[i]
+        out[first + LOG_SIZE + i] = positions[i]
     return True
 
 
@@ -143,9 +159,9 @@ def announce_compile() -> bool:
     """Print :data:`COMPILE_MESSAGE` once per process when a controller sample kernel (:func:`sample`,
     :func:`sample_on_grid`) is not cached; True if printed."""
     global _announced
-    from tiltrotor_drake.model.kernel import _is_cached
+    from tiltrotor_drake.model.kernel import has_cache_index
 
-    if _announced or (_is_cached(sample) and _is_cached(sample_on_grid)):
+    if _announced or (has_cache_index(sample) and has_cache_index(sample_on_grid)):
         return False
     _announced = True
     print(COMPILE_MESSAGE, file=sys.stderr, flush=True)
@@ -159,7 +175,7 @@ class SampleKernel:
     hard QP's [u; ũ(k); z; P·z + f] of the last call (``result[0:4]`` the input to hold).
     """
 
-    def __init__(self, mpc, n_memory: int, backend_code: int, optimal_code: int, level_code: int) -> None:
+    def __init__(self, mpc, layout: MemoryLayout, backend_code: int, optimal_code: int, level_code: int) -> None:
         announce_compile()
         A, B, lo, hi = mpc.integral_rows()
         k = np.zeros(_K_SIZE)
@@ -167,33 +183,29 @@ class SampleKernel:
         k[_K_B:_K_LO] = B.reshape(-1)
         k[_K_LO:_K_HI] = lo
         k[_K_HI:_K_CLAMP] = hi
-        k[_K_CLAMP] = 1.0 if mpc._clamp_integral else 0.0
+        k[_K_CLAMP] = 1.0 if mpc.clamps_integral else 0.0
         k[_K_BACKEND], k[_K_OPTIMAL], k[_K_LEVEL] = backend_code, optimal_code, level_code
-        k[_K_COLUMNS:_K_SIZE] = (REFERENCE_STATE.start, REFERENCE_STATE.stop,
-                                 REFERENCE_ACCELERATION.start, REFERENCE_ACCELERATION.stop)
+        k[_K_COLUMNS:_K_MEMORY] = (REFERENCE_STATE.start, REFERENCE_STATE.stop,
+                                   REFERENCE_ACCELERATION.start, REFERENCE_ACCELERATION.stop)
+        k[_K_MEMORY:_K_SIZE] = layout.offsets()
         self.k = k
-        self.fast = mpc._fast
-        self.n_memory = n_memory
-        self.out = np.zeros(n_memory + _LOG_SIZE + 3 * mpc.N)
+        self.fast = mpc.qp
+        n_memory = layout.size
+        self.out = np.zeros(n_memory + LOG_SIZE + 3 * mpc.N)
         self.result = np.zeros(self.fast.result_size)
         self.memory = self.out[:n_memory]
-        self.log = self.out[n_memory:n_memory + _LOG_SIZE]
-        self.positions = self.out[n_memory + _LOG_SIZE:]
-        # The controller passes the same kinds of arrays every sample (its ports, its discrete state, the grid's
-        # rows): from the second sample on the kernels are called without numba's dispatch.
-        self._sample, self._on_grid = KernelCall(sample), KernelCall(sample_on_grid)
+        self.log = self.out[n_memory:n_memory + LOG_SIZE]
+        self.positions = self.out[n_memory + LOG_SIZE:]
 
     def __call__(self, x, ref, memory, gov, states, accs) -> bool:
         f = self.fast
-        return self._sample(f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, states, accs, self.result, self.out)
+        return sample(f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, states, accs, self.result, self.out)
 
     def on_grid(self, x, ref, memory, gov, rows) -> bool:
         """The same sample with the horizon reference from the grid's rows k…k+N (:func:`sample_on_grid`)."""
         f = self.fast
-        return self._on_grid(f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, rows, self.result, self.out)
+        return sample_on_grid(f.ci, f.cf, f.wk, self.k, x, ref, memory, gov, rows, self.result, self.out)
 
-
-def hard_result(fast, result: NDArray[np.float64], elapsed: float):
-    """(QpResult, c) of the hard QP that :func:`sample` left in ``fast``'s buffers (for its failure path)."""
-    hard, c = fused_result(fast, fast.out.tolist(), result, elapsed)
-    return hard, c
+    def hard_result(self, elapsed: float):
+        """(QpResult, c) of the hard QP that the last call left in the buffers (for its failure path)."""
+        return fused_result(self.fast, self.fast.out.tolist(), self.result.copy(), elapsed)

@@ -326,7 +326,7 @@ def _finish(
 
 
 #: DAQP exit flags (daqp/include/constants.h).
-_DAQP_STATUS: dict[int, tuple[QpStatus, str]] = {
+DAQP_STATUS: dict[int, tuple[QpStatus, str]] = {
     1: (QpStatus.OPTIMAL, "optimal"),
     2: (QpStatus.INACCURATE, "soft optimal"),
     -1: (QpStatus.INFEASIBLE, "infeasible"),
@@ -393,7 +393,7 @@ class DaqpQpSolver:
             return _finish(data, np.full(data.n_var, np.nan), QpStatus.NUMERICAL_ERROR, self.backend, 0, elapsed,
                            f"daqp raised {type(err).__name__}: {err}", self.settings)
         elapsed = time.perf_counter() - t0
-        status, detail = _DAQP_STATUS.get(int(exitflag), (QpStatus.NUMERICAL_ERROR, f"exitflag {exitflag}"))
+        status, detail = DAQP_STATUS.get(int(exitflag), (QpStatus.NUMERICAL_ERROR, f"exitflag {exitflag}"))
         return _finish(data, x, status, self.backend, iterations, elapsed,
                        f"daqp: {detail}", self.settings, (lower, upper), float(_fval))
 
@@ -410,14 +410,14 @@ class DaqpQpSolver:
             if ok:
                 self._sense = None
                 return QpResult(fast.z.copy(), QpStatus.OPTIMAL, self.backend, 0, time.perf_counter() - t0,
-                                objective, n_active, violation, _UNCONSTRAINED)
+                                objective, n_active, violation, UNCONSTRAINED)
         try:
             x, fval, exitflag, iterations = self._daqp(fast.H, fast.g, fast.C, fast.bu, fast.bl)
         except Exception as err:  # noqa: BLE001 — any solver crash is a failed solve, reported
             return _finish(fast.data, np.full(fast.nz, np.nan), QpStatus.NUMERICAL_ERROR, self.backend, 0,
                            time.perf_counter() - t0, f"daqp raised {type(err).__name__}: {err}", s)
         elapsed = time.perf_counter() - t0
-        status, detail = _DAQP_STATUS.get(int(exitflag), (QpStatus.NUMERICAL_ERROR, f"exitflag {exitflag}"))
+        status, detail = DAQP_STATUS.get(int(exitflag), (QpStatus.NUMERICAL_ERROR, f"exitflag {exitflag}"))
         detail = "daqp: " + detail
         if x.shape != (fast.nz,):
             x = np.full(fast.nz, np.nan)
@@ -430,7 +430,8 @@ class DaqpQpSolver:
         return QpResult(x, status, self.backend, iterations, elapsed, objective, n_active, violation, detail)
 
 
-_UNCONSTRAINED = "unconstrained minimizer meets every constraint (DAQP not called)"
+#: The detail of a QpResult solved by the unconstrained shortcut.
+UNCONSTRAINED = "unconstrained minimizer meets every constraint (DAQP not called)"
 
 
 #: Clarabel status strings (Drake's ClarabelSolverDetails.status).

@@ -7,30 +7,19 @@ discrete state, and holds the input between samples.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from numpy.typing import NDArray
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from tiltrotor_drake.control import fast_heading, fast_mpc, heading
-from tiltrotor_drake.control.mpc import (
-    LOG_FIELDS,
-    N_INPUT,
-    N_PHYSICAL,
-    ControllerKind,
-    FallbackLevel,
-    IncrementalMpc,
-    NonIncrementalMpc,
-    Plan,
-)
-from tiltrotor_drake.control.qp import QpStatus
+from tiltrotor_drake.control import heading
+from tiltrotor_drake.control.kinds import ControllerKind
+from tiltrotor_drake.control.mpc import LOG_FIELDS, N_INPUT, N_PHYSICAL, IncrementalMpc, NonIncrementalMpc
+from tiltrotor_drake.control.sampled import SampledMpc
 from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_state
 from tiltrotor_drake.model.reference_grid import ReferenceGrid
 from tiltrotor_drake.model.trajectories import Trajectory
 from tiltrotor_drake.systems.reference import (
     REFERENCE_ACCELERATION,
-    REFERENCE_INPUT,
     REFERENCE_SIZE,
     REFERENCE_STATE,
 )
@@ -71,10 +60,11 @@ class MpcController(LeafSystem):
     -------
     control : 4
         u = (f_r, f_l, τ_r, τ_l) [N, N, N·m, N·m], held between samples.
-    mpc_log : 9
+    mpc_log : 10
         Per-sample log in the order of :data:`~tiltrotor_drake.control.mpc.LOG_FIELDS`
         (solve time [s], backend code, QP status, iterations, active constraints,
-        fallback level, cost, soft-QP status, predicted violation), held between samples.
+        fallback level, cost, soft-QP status, predicted violation, relaxed state rows), held
+        between samples.
         The solve time is the MPC step's (``mpc.solve``) on the Python path and the whole
         one-call sample's (heading frame, QP, memory) when the sample kernel ran.
     mpc_prediction : 3·N
@@ -84,14 +74,17 @@ class MpcController(LeafSystem):
     State
     -----
     Discrete, updated every t_s (offset 0): group 0 the held input u (4); group 1 the
-    memory [ξ (4 integral states, world frame, m·s / rad·s), ũ(k−1) (4), plan moves (M·4),
-    plan age, plan valid, governor offset (8)]; group 2 the log; group 3 the predicted positions.
+    memory (:class:`~tiltrotor_drake.control.memory.MemoryLayout`: ξ, ũ(k−1), the plan and its
+    age, the governor's offset); group 2 the log; group 3 the predicted positions.
 
     The MPC is given the error to the governed reference (``governor``; the true reference
     while the error is inside its bounds) in the frame of that reference's heading ψ_r:
     positions, velocities, ξ and a_r rotated by R_z(−ψ_r), angle errors wrapped, the horizon
-    reference in the same frame. The ψ = 0 design then holds at any heading, and the state box
-    bounds φ, θ, α, γ and the heading *error*, not ψ itself (:mod:`tiltrotor_drake.control.heading`).
+    reference in the same frame. The ψ = 0 design then holds at any heading, the state box
+    bounds φ, θ, α, γ and the heading *error*, not ψ itself (:mod:`tiltrotor_drake.control.heading`),
+    and the arena stays in the world frame. The sample itself is
+    :meth:`~tiltrotor_drake.control.sampled.SampledMpc.sample`; this system evaluates the ports, the
+    horizon reference and the discrete state around it.
 
     Parameters
     ----------
@@ -131,10 +124,11 @@ class MpcController(LeafSystem):
         reference_grid: ReferenceGrid | None = None,
     ) -> None:
         super().__init__()
-        self.governor = governor if governor is not None else heading.ReferenceGovernor()
-        self._governor_vector = fast_heading.governor_vector(self.governor)
         if not isinstance(mpc, IncrementalMpc | NonIncrementalMpc):
             raise ValueError(f"mpc must be an IncrementalMpc or NonIncrementalMpc, got {type(mpc).__name__}")
+        #: The per-sample math: heading frame, governor, MPC, memory (control.sampled).
+        self.sampled = SampledMpc(mpc, governor, use_kernel=self.use_sample_kernel)
+        self.governor = self.sampled.governor
         self.mpc = mpc
         self._incremental = mpc.design.kind is ControllerKind.I_SSMPC
         self._ts = mpc.settings.sample_time
@@ -164,19 +158,14 @@ class MpcController(LeafSystem):
         self._state_port = self.DeclareVectorInputPort(name="state", size=N_PHYSICAL)
         self._reference_port = self.DeclareVectorInputPort(name="reference", size=REFERENCE_SIZE)
         self._u_index = self.DeclareDiscreteState(BasicVector(u0))
-        # memory: ξ (4), ũ(k−1) (4), plan (M·4), age, valid
-        self._n_memory = 8 + self._M * N_INPUT + 2 + heading.GOVERNOR_SIZE
-        self._memory_index = self.DeclareDiscreteState(self._n_memory)
+        self._layout = self.sampled.layout  # the memory vector (control.memory.MemoryLayout)
+        self._memory_index = self.DeclareDiscreteState(self._layout.size)
         self._log_index = self.DeclareDiscreteState(len(LOG_FIELDS))
         self._prediction_index = self.DeclareDiscreteState(3 * self._N)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._ts, offset_sec=0.0, update=self._update)
         self._control_port = self.DeclareStateOutputPort("control", self._u_index)
         self._log_port = self.DeclareStateOutputPort("mpc_log", self._log_index)
         self._prediction_port = self.DeclareStateOutputPort("mpc_prediction", self._prediction_index)
-        self._sample_kernel = None
-        if mpc._fused is not None and self.use_sample_kernel:
-            self._sample_kernel = fast_mpc.SampleKernel(mpc, self._n_memory, mpc._fused.backend.code,
-                                                        int(QpStatus.OPTIMAL), int(FallbackLevel.HARD_QP))
 
     # ---------------------------------------------------------------- ports
     def get_state_input_port(self):
@@ -202,11 +191,11 @@ class MpcController(LeafSystem):
     # ---------------------------------------------------------------- memory helpers
     def integral_state(self, context: Context) -> NDArray[np.float64]:
         """ξ(k): the integral states [m·s, m·s, m·s, rad·s] held in ``context``."""
-        return context.get_discrete_state(self._memory_index).get_value()[0:4].copy()
+        return context.get_discrete_state(self._memory_index).get_value()[self._layout.integral].copy()
 
     def previous_input_error(self, context: Context) -> NDArray[np.float64]:
         """ũ(k−1) held in ``context`` [N, N·m]."""
-        return context.get_discrete_state(self._memory_index).get_value()[4:8].copy()
+        return context.get_discrete_state(self._memory_index).get_value()[self._layout.u_error].copy()
 
     def _horizon_reference(self, t: float, x_r: NDArray[np.float64], a_r: NDArray[np.float64]):
         if self._trajectory is None:
@@ -238,72 +227,21 @@ class MpcController(LeafSystem):
 
     # ---------------------------------------------------------------- the sample
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        # Drake hands the update its discrete state preloaded with the context's (LeafSystem's dispatch must):
+        # the memory is read there, one pybind call. On the grid the sample reads the horizon reference from
+        # the grid's rows k…k+N itself.
         x = self._state_port.Eval(context)
         ref = self._reference_port.Eval(context)
         t = context.get_time()
-        kernel = self._sample_kernel
-        if kernel is not None and self.mpc._hard is self.mpc._fused:
-            # The common case in one numba call (control.fast_mpc): the numpy path below is its reference.
-            # Drake hands the update its discrete state preloaded with the context's (LeafSystem's dispatch
-            # must): the memory is read there, one pybind call. On the grid, the kernel slices the horizon
-            # reference from the grid's rows k…k+N itself.
-            memory = discrete_state.get_mutable_value(self._memory_index)
-            grid = self._grid
-            k = grid.index(t) if grid is not None else None
-            t0 = time.perf_counter()
-            if k is not None:
-                accepted = kernel.on_grid(x, ref, memory, self._governor_vector, grid.rows(k, self._N + 1))
-            else:
-                x_ref_world, acc = self._horizon_reference(t, ref[REFERENCE_STATE], ref[REFERENCE_ACCELERATION])
-                accepted = kernel(x, ref, memory, self._governor_vector, x_ref_world, acc.reshape(-1, 3))
-            if accepted:
-                kernel.log[0] = time.perf_counter() - t0
-                discrete_state.set_value(self._u_index, kernel.result[0:4])  # one pybind call per group
-                discrete_state.set_value(self._memory_index, kernel.memory)
-                discrete_state.set_value(self._log_index, kernel.log)
-                discrete_state.set_value(self._prediction_index, kernel.positions)
-                return
-            # the hard QP failed: the Python path from the same hard result (soft QP, shifted plan, LQR)
-            failed = fast_mpc.hard_result(self.mpc._fast, kernel.result.copy(), time.perf_counter() - t0)
+        memory = discrete_state.get_mutable_value(self._memory_index)
+        grid = self._grid
+        k = grid.index(t) if grid is not None else None
+        if k is not None:
+            out = self.sampled.sample_on_grid(x, ref, memory, grid.rows(k, self._N + 1))
         else:
-            failed = None
-        x_r, u_r, a_r = ref[REFERENCE_STATE], ref[REFERENCE_INPUT], ref[REFERENCE_ACCELERATION]
-        memory = context.get_discrete_state(self._memory_index).get_value()
-        x_ref_world, acc = self._horizon_reference(t, x_r, a_r)
-        xi, u_prev = memory[0:4], memory[4:8]
-        m0 = 8 + self._M * N_INPUT
-        plan = Plan(memory[8:m0].reshape(self._M, N_INPUT).copy(), int(memory[m0])) if memory[m0 + 1] > 0.5 else None
-        g0 = m0 + 2
-        acc_shape = acc.shape
-        # One fused kernel (control.fast_heading; the numpy reference is control.heading): the
-        # error to the governed reference (the true one inside the governor's bounds) in the frame
-        # of its heading ψ_r(k), so the ψ = 0 model and terminal cost hold; the governed reference
-        # (offset d) over the horizon in that frame, so the state box bounds the true position and
-        # velocity and the governed heading *error*; the accelerations rotated the same way.
-        x_error, x_ref, acc, governor, psi_r = fast_heading.prepare(
-            x, x_r, xi, memory[g0:], self._governor_vector, x_ref_world, acc.reshape(-1, 3))
-        acc = acc.reshape(acc_shape)
-        if failed is not None:
-            step = self.mpc._after_hard_failure(*failed, x_error, u_r, u_prev.copy() if self._incremental else None,
-                                                plan, time.perf_counter() - failed[0].solve_time_s)
-        elif self._incremental:
-            step = self.mpc.solve(x_error, u_prev, u_r, x_ref, acc, plan)
-        else:
-            step = self.mpc.solve(x_error, u_r, x_ref, acc, plan)
-        xi_world, positions, finite = fast_heading.finish(
-            self.mpc.next_integral(x_error, step.u_error), x_ref, step.predicted_states, psi_r)
-        if not finite:  # levels 2–3: the governed reference positions
-            positions = (x_ref_world[:, 0:3] + governor[0:3]).reshape(-1)
-        new_memory = np.empty(self._n_memory)
-        new_memory[0:4] = xi_world
-        new_memory[4:8] = step.u_error
-        if step.plan is not None:
-            new_memory[8:m0] = step.plan.moves.reshape(-1)
-            new_memory[m0], new_memory[m0 + 1] = step.plan.age, 1.0
-        else:
-            new_memory[8:m0], new_memory[m0], new_memory[m0 + 1] = 0.0, 0.0, 0.0
-        new_memory[g0:] = governor
-        discrete_state.get_mutable_vector(self._u_index).SetFromVector(step.u)
-        discrete_state.get_mutable_vector(self._memory_index).SetFromVector(new_memory)
-        discrete_state.get_mutable_vector(self._log_index).SetFromVector(step.log_vector())
-        discrete_state.get_mutable_vector(self._prediction_index).SetFromVector(positions)
+            states, acc = self._horizon_reference(t, ref[REFERENCE_STATE], ref[REFERENCE_ACCELERATION])
+            out = self.sampled.sample(x, ref, memory, states, acc)
+        discrete_state.set_value(self._u_index, out.u)  # one pybind call per group
+        discrete_state.set_value(self._memory_index, out.memory)
+        discrete_state.set_value(self._log_index, out.log)
+        discrete_state.set_value(self._prediction_index, out.positions)
