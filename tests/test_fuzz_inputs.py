@@ -3,9 +3,9 @@
 The scenario and sweep cases are generated from the schemas (every field of every block,
 enabled or not, with the bad values its type and its rule admit: wrong types, null, NaN,
 ±inf, out-of-range, wrong vector lengths, unknown choices, unknown keys) and written as
-YAML files that go through ``tiltrotor run`` / ``tiltrotor sweep`` in-process. A table
-of independent cases (the defects found by the bad-input trial of issue 16, file-level
-mistakes, bad arguments) and a subset through the real command in a subprocess follow.
+YAML files that go through ``tiltrotor run`` / ``tiltrotor sweep`` in-process. Tables of
+independent cases (cross-field rules, disabled blocks, values at the edges), file-level
+mistakes and bad arguments, and a subset through the real command in a subprocess follow.
 Each case asserts: status 2, exactly one line on stderr, the field (or file, or
 argument) named, no traceback, under 10 s.
 """
@@ -79,7 +79,8 @@ def _number_cases(rule: Rule, integer: bool) -> list[tuple[str, Any, bool]]:
     if integer:
         out.append(("fraction", 1.5, True))
     else:
-        out += [("nan", math.nan, True), ("+inf", math.inf, not rule.allow_inf), ("-inf", -math.inf, True)]
+        out += [("nan", math.nan, True), ("+inf", math.inf, not rule.allow_inf),
+                ("-inf", -math.inf, not rule.allow_inf or rule.low is not None)]
     for bound, is_low in ((rule.low, True), (rule.high, False)):
         if bound is None:
             continue
@@ -119,9 +120,15 @@ def _leaf_cases(hint: Any, rule: Rule | None) -> list[tuple[str, Any, bool]]:
         if item is float:
             if rule is not None and rule.min_length > 0:
                 out.append(("too few entries", [1.0] * (rule.min_length - 1), True))
+            interval = rule is not None and rule.interval
             for label, value, bad in _number_cases(item_rule or FINITE, False):
-                if label != "list":
-                    out.append((f"entry {label}", [value] + [1.0] * (n - 1), bad))
+                if label != "list":  # an interval [value, 1.0] is also refused when value >= 1.0
+                    ordered = not interval or (isinstance(value, float) and value < 1.0)
+                    out.append((f"entry {label}", [value] + [1.0] * (n - 1), bad or not ordered))
+            if interval:
+                out += [("reversed", [1.0, 0.0], True), ("empty", [1.0, 1.0], True), ("both +inf", [math.inf] * 2, True),
+                        ("both -inf", [-math.inf] * 2, True), ("open above", [0.0, math.inf], False),
+                        ("open both sides", [-math.inf, math.inf], False)]
         elif item is str:
             if rule is not None and rule.min_length > 0:
                 out.append(("too few entries", [], True))
@@ -248,7 +255,7 @@ def test_generated_sweep_input(case: Case, tmp_path, capsys):
     assert not (tmp_path / "out").exists()  # refused before the sweep folder is made
 
 
-# ============================================================================ independent cases (issue 16's trial)
+# ============================================================================ independent cases (cross-field, disabled blocks)
 ISSUE_CASES: list[tuple[str, dict[str, Any], str]] = [
     ("gust peak NaN", {"disturbances": {"gusts": [{"dof": "x", "value": math.nan}]}}, "disturbances.gusts[0].value"),
     ("gust start inf", {"disturbances": {"gusts": [{"dof": "x", "start": math.inf}]}}, "disturbances.gusts[0].start"),

@@ -10,8 +10,7 @@ import sys
 import pytest
 import yaml
 
-from tiltrotor_drake.experiments import scenarios
-from tiltrotor_drake.experiments.scenarios import find_scenario, list_scenarios, load_scenario
+from tiltrotor_drake.experiments.scenarios import find_scenario, list_scenarios, load_scenario, names
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 DIAGRAMS = REPO / "diagrams"
@@ -43,8 +42,8 @@ def test_packaged_copy_is_used_without_a_checkout(tmp_path, monkeypatch):
     packaged = tmp_path / "scenario_files"
     packaged.mkdir()
     (packaged / "only_here.yaml").write_text("name: only_here\ndescription: from the wheel\n")
-    monkeypatch.setattr(scenarios, "SOURCE_SCENARIO_DIR", tmp_path / "absent")
-    monkeypatch.setattr(scenarios, "PACKAGED_SCENARIO_DIR", packaged)
+    monkeypatch.setattr(names, "SOURCE_SCENARIO_DIR", tmp_path / "absent")
+    monkeypatch.setattr(names, "PACKAGED_SCENARIO_DIR", packaged)
     assert find_scenario("only_here") == packaged / "only_here.yaml"
     assert [(n, d) for n, d, _ in list_scenarios()] == [("only_here", "from the wheel")]
 

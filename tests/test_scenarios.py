@@ -1,7 +1,10 @@
-"""Scenario schema: strict loading, one-line errors naming the field, overrides."""
+"""Scenario schema: strict loading, one-line errors naming the field, overrides, Table 3's boxes."""
+
+import math
 
 import pytest
 
+from tiltrotor_drake.control.constraints import Arena, StateBox
 from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.experiments.scenarios import (
     ControllerKind,
@@ -56,7 +59,8 @@ def test_uncertainty_scales_only_the_plant():
         ({"initial": {"state": [0.0, 1.0]}}, r"^initial\.state"),
         ({"visualization": {"meshcat": "yes"}}, r"^visualization\.meshcat: expected true/false"),
         ({"controller": {"integral_limit": "clip"}}, r"^controller\.integral_limit"),
-        ({"controller": {"integral_bound": 0.0}}, r"^controller\.integral_bound"),
+        ({"controller": {"integral_bound": 0.5}},
+         r"^controller\.integral_bound: no longer a field: set controller\.state_box\.integral instead$"),
         ({"controller": {"terminal_cost": "big"}}, r"^controller\.terminal_cost"),
         ({"controller": {"constraint_horizon": -1}}, r"^controller\.constraint_horizon"),
         ({"controller": {"gain": "dlqr"}}, r"^controller\.gain: unknown value 'dlqr' \(choose one of: riccati, appendix_a2\)"),
@@ -99,3 +103,74 @@ def test_file_errors_name_the_file(tmp_path):
     typo.write_text("controller:\n  horizn: 3\n")
     with pytest.raises(ValueError, match=r"typo\.yaml:2: controller\.horizn: unknown field"):  # and the line
         load_scenario(typo)
+
+
+# ----------------------------------------------------------------------------- Table 3: arena and state box
+def test_arena_and_state_box_defaults_are_table_3():
+    """Table 3 of the dissertation: x, y in [-4, 4] m, z in [0, 5.5] m; ±30° (0.5236 rad) on the angles and on
+    the heading error, 3 m/s, 3 rad/s, ±0.5 on the integral states."""
+    s = scenario_from_dict({})
+    assert (s.arena.x, s.arena.y, s.arena.z) == ([-4.0, 4.0], [-4.0, 4.0], [0.0, 5.5])
+    box = s.state_box()
+    assert isinstance(box, StateBox)
+    assert (box.angle, box.heading_error, box.velocity, box.angular_rate, box.integral) == (0.5236, 0.5236, 3.0, 3.0, 0.5)
+    arena = s.arena_box()
+    assert isinstance(arena, Arena)
+    assert arena.lower == (-4.0, -4.0, 0.0) and arena.upper == (4.0, 4.0, 5.5)
+    assert s.controller.integral_bound == 0.5  # read-only: the integral entry of the state box
+
+
+def test_arena_and_state_box_from_yaml_and_set(tmp_path):
+    path = tmp_path / "boxes.yaml"
+    path.write_text("arena:\n  x: [-2, 2]\n  z: [0.5, .inf]\ncontroller:\n  state_box: {angle: 0.3, integral: .inf}\n")
+    s = load_scenario(path)
+    assert s.arena_box() == Arena(x=(-2.0, 2.0), y=(-4.0, 4.0), z=(0.5, math.inf))
+    assert s.state_box() == StateBox(angle=0.3, integral=math.inf)
+    s = load_scenario(path, ["arena.y=[-.inf, 1]", "controller.state_box.velocity=2.5",
+                             "controller.state_box.integral=0.01"])
+    assert s.arena_box().y == (-math.inf, 1.0) and s.arena_box().x == (-2.0, 2.0)
+    assert s.state_box() == StateBox(angle=0.3, velocity=2.5, integral=0.01) and s.controller.integral_bound == 0.01
+    assert load_scenario(path, ["arena.x=[-.inf, .inf]"]).arena_box().x == (-math.inf, math.inf)
+    assert scenario_from_dict(s.to_dict()) == s  # round trip, .inf included
+    assert load_scenario(_written(tmp_path / "again.yaml", s.to_yaml())) == s
+
+
+def _written(path, text):
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"arena": {"x": [4, -4]}}, r"^arena\.x: must be \[lower, upper\] with lower < upper, got \[4\.0, -4\.0\]$"),
+    ({"arena": {"z": [1.0, 1.0]}}, r"^arena\.z: must be \[lower, upper\] with lower < upper, got \[1\.0, 1\.0\]$"),
+    ({"arena": {"y": [".inf", 1]}}, r"^arena\.y\[0\]: expected a number, got '\.inf'$"),
+    ({"arena": {"y": [math.inf, math.inf]}}, r"^arena\.y: must be \[lower, upper\] with lower < upper"),
+    ({"arena": {"x": [math.nan, 1.0]}}, r"^arena\.x\[0\]: must be finite or \.inf .*got nan$"),
+    ({"arena": {"x": [0.0]}}, r"^arena\.x: must have 2 entries, got 1$"),
+    ({"arena": {"x": 4.0}}, r"^arena\.x: expected a list, got 4\.0$"),
+    ({"arena": {"zz": [0, 1]}}, r"^arena\.zz: unknown field \(did you mean 'z'\?\)$"),
+    ({"arena": None}, r"^arena: expected a mapping, got null"),
+    ({"controller": {"state_box": {"angle": 0.0}}},
+     r"^controller\.state_box\.angle: must be positive \(\.inf disables it\), got 0\.0$"),
+    ({"controller": {"state_box": {"velocity": -3.0}}}, r"^controller\.state_box\.velocity: must be positive"),
+    ({"controller": {"state_box": {"integral": math.nan}}},
+     r"^controller\.state_box\.integral: must be finite or \.inf \(\.inf disables it\), got nan$"),
+    ({"controller": {"state_box": {"angular_rate": -math.inf}}}, r"^controller\.state_box\.angular_rate: must be finite"),
+    ({"controller": {"state_box": {"heading_error": "wide"}}},
+     r"^controller\.state_box\.heading_error: expected a number, got 'wide'$"),
+    ({"controller": {"state_box": {"angel": 0.3}}},
+     r"^controller\.state_box\.angel: unknown field \(did you mean 'angle'\?\)$"),
+])
+def test_bad_arena_and_state_box_values(data, message):
+    with pytest.raises(ValueError, match=message) as info:
+        scenario_from_dict(data)
+    assert "\n" not in str(info.value)
+
+
+def test_integral_bound_is_refused_with_its_replacement(tmp_path):
+    with pytest.raises(ValueError, match=r"^controller\.integral_bound: .*set controller\.state_box\.integral instead$"):
+        scenario_from_dict({}, ["controller.integral_bound=0.5"])
+    path = _written(tmp_path / "old.yaml", "name: old\ncontroller:\n  kind: lqr\n  integral_bound: 0.5\n")
+    with pytest.raises(ValueError, match=r"^old\.yaml:4: controller\.integral_bound: no longer a field: "
+                                         r"set controller\.state_box\.integral instead$"):
+        load_scenario(path)

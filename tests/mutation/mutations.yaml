@@ -162,29 +162,43 @@
 
 # ------------------------------------------------------------------ scenarios
 - id: scenarios-cable-length-scale-ignored
-  file: tiltrotor_drake/experiments/scenarios.py
+  file: tiltrotor_drake/experiments/scenarios/uncertainty.py
   original: cable_length=params.cable_length * self.cable_length_scale,
   replacement: cable_length=params.cable_length,
   tests: [tests/test_uncertainty_scales.py]
   why: cable_length_scale ignored
 - id: scenarios-m3-unscaled
-  file: tiltrotor_drake/experiments/scenarios.py
+  file: tiltrotor_drake/experiments/scenarios/uncertainty.py
   original: m3=params.m3 * self.mass_scale,
   replacement: m3=params.m3,
   tests: [tests/test_uncertainty_scales.py]
   why: left rotor mass not scaled
 - id: scenarios-load-inertia-unscaled
-  file: tiltrotor_drake/experiments/scenarios.py
+  file: tiltrotor_drake/experiments/scenarios/uncertainty.py
   original: I4=s(params.I4, self.load_mass_scale),
   replacement: I4=params.I4,
   tests: [tests/test_uncertainty_scales.py]
   why: load inertia not scaled with its mass
 - id: scenarios-inertia-scaled-by-mass
-  file: tiltrotor_drake/experiments/scenarios.py
+  file: tiltrotor_drake/experiments/scenarios/uncertainty.py
   original: I2=s(params.I2, self.inertia_scale),
   replacement: I2=s(params.I2, self.mass_scale),
   tests: [tests/test_uncertainty_scales.py]
   why: a rotor inertia follows the mass scale
+- id: scenarios-arena-axes-swapped
+  file: tiltrotor_drake/experiments/scenarios/arena.py
+  original: return Arena(tuple(self.x), tuple(self.y), tuple(self.z))
+  replacement: return Arena(tuple(self.y), tuple(self.x), tuple(self.z))
+  tests: [tests/test_scenarios.py::test_arena_and_state_box_from_yaml_and_set]
+  why: arena x and y bounds swapped on the way to the controller
+- id: scenarios-state-box-angle-for-heading
+  file: tiltrotor_drake/experiments/scenarios/controller.py
+  original: return StateBox(self.angle, self.heading_error, self.velocity, self.angular_rate, self.integral)
+  replacement: return StateBox(self.angle, self.angle, self.velocity, self.angular_rate, self.integral)
+  tests: [tests/test_scenarios.py::test_arena_and_state_box_from_yaml_and_set]
+  why: controller.state_box.heading_error ignored (the angle bound used for it)
+
+# ------------------------------------------------------------------ sweep
 
 # ------------------------------------------------------------------ sweep
 - id: sweep-status-forced-ok
