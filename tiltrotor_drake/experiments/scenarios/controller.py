@@ -109,7 +109,6 @@ class ControllerConfig:
     governor: GovernorConfig = field(default_factory=GovernorConfig)
     gain: str = "riccati"
 
-
     @property
     def integral_bound(self) -> float:
         """The bound on the integral states, ``state_box.integral`` (read-only; set ``state_box.integral``)."""
