@@ -194,7 +194,6 @@ class Scenario:
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
 
 
-
 def _control_layer(make, prefix: str):
     """``make()`` (an Arena or a StateBox), its ValueError as a ConfigError (its message names the field)."""
     try:
@@ -233,7 +232,6 @@ def scenario_from_dict(data: dict[str, Any] | None, overrides: list[str] | None 
     data = apply_overrides(data or {}, overrides)
     check_types(Scenario, data, "")
     return build(Scenario, data).validate()
-
 
 
 def yaml_error(path: pathlib.Path | str, err: yaml.YAMLError) -> ValueError:
