@@ -55,6 +55,14 @@ def test_solver_stats_by_hand():
     assert s["fallback_steps"] == 4
     assert (s["fallback_level_1_steps"], s["fallback_level_2_steps"], s["fallback_level_3_steps"]) == (2, 1, 1)
     assert s["qp_failures"] == 3
+    assert "relaxed_constraint_samples" not in s  # no such column logged
+
+
+def test_relaxed_constraint_samples_count_the_samples_whose_qp_relaxed_a_row():
+    f = small_frame(6)
+    f["relaxed_rows"] = [0, 5, 0, 2, np.nan, 1]  # the NaN (no sample yet) is ignored
+    s = solver_stats(f)
+    assert s["relaxed_constraint_samples"] == 3 and s["relaxed_constraint_rows_max"] == 5
 
 
 def test_solver_stats_absent_without_a_controller_log():

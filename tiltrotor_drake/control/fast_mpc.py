@@ -32,7 +32,6 @@ from tiltrotor_drake.control.qp_layout import (
     H_NZ,
     H_OPTS,
     O_HAS_DAQP,
-    O_INCREMENTAL,
     R_ACTIVE,
     R_BY,
     R_C,
@@ -113,9 +112,7 @@ def sample(ci, cf, wk, k, x, ref, memory, gov, states, accs, res, out) -> bool:
     a0, v0, g0 = int(k[_K_MEMORY + 3]), int(k[_K_MEMORY + 4]), int(k[_K_MEMORY + 5])
     x_error, x_ref, acc, d, psi_r = fast_heading.prepare(x, ref[0:20], mem[i0:i0 + 4], mem[g0:g0 + 8], gov, states,
                                                          accs)
-    u_prev = np.zeros(4)
-    if opts[O_INCREMENTAL] != 0:
-        u_prev[:] = mem[u0:u0 + 4]
+    u_prev = mem[u0:u0 + 4].copy()  # ũ(k−1): the I-SSMPC's state; for NI-SSMPC read by input-increment rows only
     u_ref = ref[20:24].copy()
     qp_step(ci, cf, wk, x_error, u_prev, u_ref, x_ref.ravel(), acc.ravel(), psi_r, res)
     qp = seg(wk, ci, B_out)  # the step's results (R_*)

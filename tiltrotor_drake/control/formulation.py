@@ -64,7 +64,8 @@ def unit_rows(columns: ArrayLike, n: int = N_ERROR) -> NDArray[np.float64]:
 @dataclass(frozen=True)
 class InputConstraint:
     """lower ≤ u(k+j) ≤ upper at every move j of the control horizon (4.18) [N, N, N·m, N·m];
-    with ``increment=True``, lower ≤ Δũ(k+j) = ũ(k+j) − ũ(k+j−1) ≤ upper instead.
+    with ``increment=True``, lower ≤ Δũ(k+j) = ũ(k+j) − ũ(k+j−1) ≤ upper instead (Δũ(k) against
+    the ũ(k−1) that the sampled controller keeps, for either MPC).
 
     Input constraints are hard on every level of the fallback ladder (the saturation applies the
     same box): the soft QP keeps them as they are, and the last levels clip to the input box.
@@ -100,7 +101,9 @@ class StateConstraint:
     penalty : ℓ₁ weight of its slacks per unit of normalized violation (None: the settings'
         ``soft_penalty``); an exact penalty must exceed the rows' multipliers.
     relax_to_fallback : rows the fallback LQR's plan violates are widened to that plan's
-        prediction when the settings ask for it (:class:`~tiltrotor_drake.control.mpc.BoxRelaxation`).
+        prediction when the settings ask for it (:class:`~tiltrotor_drake.control.mpc.BoxRelaxation`):
+        Table 3's blocks are, so that a row the horizon cannot bring back asks no more than the
+        fallback achieves; a block of your own is a bound the plan must meet (default False).
     """
 
     name: str
@@ -111,7 +114,7 @@ class StateConstraint:
     world_frame: bool = False
     soft: bool = True
     penalty: float | None = None
-    relax_to_fallback: bool = True
+    relax_to_fallback: bool = False
 
     def __post_init__(self) -> None:
         S = np.array(self.selector, dtype=float)
@@ -152,12 +155,13 @@ def table3_constraints(arena: Arena, state_box: StateBox, integral_rows: bool) -
     integral states ξ when they are QP rows (``integral_rows``; else they are clamped or free)."""
     half = np.array(state_box.half_widths())
     blocks = [
-        StateConstraint("arena", unit_rows([0, 1, 2]), arena.lower, arena.upper, world_frame=True),
-        StateConstraint("state_box", unit_rows(range(3, N_PHYSICAL)), -half[:17], half[:17]),
+        StateConstraint("arena", unit_rows([0, 1, 2]), arena.lower, arena.upper, world_frame=True,
+                        relax_to_fallback=True),
+        StateConstraint("state_box", unit_rows(range(3, N_PHYSICAL)), -half[:17], half[:17], relax_to_fallback=True),
     ]
     if integral_rows:
         blocks.append(StateConstraint("integral", unit_rows(range(N_PHYSICAL, N_ERROR)), -half[17:], half[17:],
-                                      absolute=False))
+                                      absolute=False, relax_to_fallback=True))
     return tuple(blocks)
 
 

@@ -122,7 +122,7 @@ class SampledMpc:
         u_r = ref[_U_R]
         plan = Plan(memory[lay.plan].reshape(mpc.M, 4).copy(), int(memory[lay.age])) \
             if memory[lay.valid] > 0.5 else None
-        u_prev = memory[lay.u_error].copy() if self._incremental else None
+        u_prev = memory[lay.u_error].copy()
         acc_shape = np.shape(accs)
         x_error, x_ref, acc, governor, psi_r = fast_heading.prepare(
             x, ref[_X_R], memory[lay.integral], memory[lay.governor], self._governor_vector, states,
@@ -130,11 +130,12 @@ class SampledMpc:
         acc = acc.reshape(acc_shape)
         if failed is not None:
             hard, c = failed
-            step = mpc.fallback(hard, c, x_error, u_r, u_prev, plan, time.perf_counter() - hard.solve_time_s)
+            step = mpc.fallback(hard, c, x_error, u_r, u_prev if self._incremental else None, plan,
+                                time.perf_counter() - hard.solve_time_s)
         elif self._incremental:
             step = mpc.solve(x_error, u_prev, u_r, x_ref, acc, plan, psi_r)
         else:
-            step = mpc.solve(x_error, u_r, x_ref, acc, plan, psi_r)
+            step = mpc.solve(x_error, u_r, x_ref, acc, plan, psi_r, u_prev)
         xi_world, positions, finite = fast_heading.finish(mpc.next_integral(x_error, step.u_error), x_ref,
                                                           step.predicted_states, psi_r)
         if not finite:  # levels 2–3: the governed reference positions

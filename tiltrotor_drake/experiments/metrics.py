@@ -4,7 +4,7 @@ Column contract (``simulate.Results.frame``): ``time``; the 20 states by name
 (``x`` … ``gamma_2_dot``); the references ``<coordinate>_ref`` for the 10 coordinates
 (and ``<coordinate>_dot_ref``); the applied inputs ``f_r, f_l, tau_r, tau_l`` (after
 saturation) and the commanded ones ``<input>_cmd``; optional controller log columns
-``solve_time_s``, ``fallback_level``, ``qp_status``.
+``solve_time_s``, ``fallback_level``, ``qp_status``, ``relaxed_rows``.
 """
 
 from __future__ import annotations
@@ -95,7 +95,9 @@ def final_error(frame: pd.DataFrame) -> dict[str, float]:
 
 
 def solver_stats(frame: pd.DataFrame) -> dict[str, float]:
-    """Median / p95 solve time [s], QP failures and fallback counts, if the controller logged them."""
+    """Median / p95 solve time [s], QP failures, fallback counts and the logged samples whose QP relaxed a state
+    constraint (``relaxed_constraint_samples``; the most rows in one sample, ``relaxed_constraint_rows_max``), if the
+    controller logged them."""
     out: dict[str, float] = {}
     if "solve_time_s" in frame:
         t = frame["solve_time_s"].dropna().to_numpy()
@@ -107,6 +109,10 @@ def solver_stats(frame: pd.DataFrame) -> dict[str, float]:
         out["fallback_steps"] = int((levels > 0).sum())
         for level in range(1, 4):
             out[f"fallback_level_{level}_steps"] = int((levels == level).sum())
+    if "relaxed_rows" in frame:  # state-constraint rows not held as declared (widened to the fallback, or slack)
+        relaxed = frame["relaxed_rows"].dropna().to_numpy()
+        out["relaxed_constraint_samples"] = int((relaxed > 0).sum())
+        out["relaxed_constraint_rows_max"] = int(relaxed.max(initial=0))
     if "qp_status" in frame:  # the controller's log (control.qp.QpStatus): 0 optimal, 1 inaccurate, ≥ 2 failed
         status = frame["qp_status"].dropna().to_numpy().astype(int)
         out["qp_failures"] = int((status >= _QP_FAILED).sum())

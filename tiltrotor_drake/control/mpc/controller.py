@@ -166,14 +166,15 @@ class _SsMpc:
 
         A copy of what the builder leaves in its buffers. Shapes: x_error (24,) x̃(k); u_ref (4,) held
         or (M, 4): u_r(k…k+M−1) [N, N·m]; x_ref (20,) held or (N, 20): x_r(k+1…k+N); acceleration (3,)
-        or (N, 3): a_r(k…k+N−1) [m/s²]; u_error_prev (4,) ũ(k−1) (I-SSMPC only); heading ψ_r of the
+        or (N, 3): a_r(k…k+N−1) [m/s²]; u_error_prev (4,) ũ(k−1) (I-SSMPC; for NI-SSMPC only its input-increment
+        blocks read it, zero when omitted); heading ψ_r of the
         frame the errors are given in [rad].
         """
         u_prev = None
-        if self.kind is ControllerKind.I_SSMPC:
+        if self.kind is ControllerKind.I_SSMPC or u_error_prev is not None:
             u_prev = _contiguous(u_error_prev if u_error_prev is not None else np.zeros(N_INPUT), _FLOAT64)
             if u_prev.shape != _U_SHAPE:
-                raise ValueError(f"IncrementalMpc needs u_error_prev = ũ(k−1) with {N_INPUT} entries")
+                raise ValueError(f"u_error_prev = ũ(k−1) must have {N_INPUT} entries, got shape {u_prev.shape}")
         x_error, u_ref, x_ref, acc = self._fast_inputs(x_error, u_ref, x_ref, acceleration)
         c = self.qp.build(x_error, u_prev, u_ref, x_ref, acc, heading)
         d = self.qp.data
@@ -383,14 +384,20 @@ class NonIncrementalMpc(_SsMpc):
     settings_type = NonIncrementalMpcSettings
 
     def solve(self, x_error: ArrayLike, u_ref: ArrayLike, x_ref: ArrayLike, acceleration: ArrayLike = (0.0, 0.0, 0.0),
-              plan: Plan | None = None, heading: float = 0.0) -> MpcStep:
+              plan: Plan | None = None, heading: float = 0.0, u_error_prev: ArrayLike | None = None) -> MpcStep:
         """One sample: ũ(k) (4.35) from x̃(k) (24), the reference and the previous plan.
 
         Shapes as in :meth:`qp_data` (``heading``: ψ_r of the frame the errors are given in, which
-        the world-frame constraint blocks rotate by [rad]); the returned ``u`` = u_r(k) + ũ(k)
+        the world-frame constraint blocks rotate by [rad]; ``u_error_prev``: the last applied ũ(k−1),
+        read only by input-increment blocks, zero when omitted); the returned ``u`` = u_r(k) + ũ(k)
         [N, N·m] is the input to apply, ``plan`` the plan to pass next time.
         """
-        return self._solve(x_error, u_ref, x_ref, acceleration, None, plan, heading)
+        u_prev = None
+        if u_error_prev is not None:
+            u_prev = _contiguous(u_error_prev, _FLOAT64)
+            if u_prev.shape != _U_SHAPE:
+                raise ValueError(f"u_error_prev = ũ(k−1) must have {N_INPUT} entries, got shape {u_prev.shape}")
+        return self._solve(x_error, u_ref, x_ref, acceleration, u_prev, plan, heading)
 
 
 class IncrementalMpc(_SsMpc):
