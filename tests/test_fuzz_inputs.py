@@ -317,6 +317,9 @@ FILE_CASES: list[tuple[str, bytes, str]] = [
     ("unknown alias", b"duration: *d\n", "s.yaml:1: unknown alias"),
     ("self-referencing alias", b"initial: &a {position: *a}\n", "refers to itself"),
     ("nesting 100 deep", b"name: " + b"[" * 100 + b"]" * 100 + b"\n", "nested deeper than"),
+    ("alias bomb", b"a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + b"".join(
+        b"a%d: &a%d [%s]\n" % (i, i, b", ".join([b"*a" + (b"%d" % (i - 1) if i > 1 else b"")] * 10)) for i in range(1, 9)),
+     "the aliases stand for more than"),
     ("a list at the top", b"- 1\n- 2\n", "s.yaml:1: a scenario must be a mapping"),
     ("a mapping as a key", b"? {a: 1}\n: 2\n", "s.yaml:1: a key must be a plain value"),
     ("NUL byte", b"duration: 1\x00\n", "s.yaml:1: not valid YAML"),

@@ -2,6 +2,7 @@
 
 import math
 import pathlib
+import re
 import time
 from dataclasses import dataclass
 
@@ -9,6 +10,7 @@ import pytest
 import yaml
 
 from tiltrotor_drake.errors import ConfigError
+from tiltrotor_drake.experiments import schema
 from tiltrotor_drake.experiments.schema import (
     POSITIVE,
     between,
@@ -17,6 +19,7 @@ from tiltrotor_drake.experiments.schema import (
     check_types,
     field_rules,
     interval,
+    load_yaml_file,
     parse_yaml,
     replaced,
     rules,
@@ -127,3 +130,32 @@ def test_a_replaced_field_says_what_replaces_it():
         check_types(_Box, {"old": 1.0}, "box")
     with pytest.raises(ConfigError, match=r"^spam: unknown field \(did you mean 'span'\?\)$"):
         check_types(_Box, {"spam": 1.0}, "")
+
+
+def _alias_bomb(levels: int, width: int = 10) -> str:
+    """``a0: &a0 [1, 1, …]``, ``a1: &a1 [*a0, *a0, …]``, …: a few hundred bytes standing for width**levels values."""
+    lines = [f"a0: &a0 [{', '.join(['1'] * width)}]"]
+    lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * width)}]" for i in range(1, levels)]
+    return "\n".join(lines) + "\n"
+
+
+def test_aliases_may_not_stand_for_more_than_the_limit():
+    data = parse_yaml(_alias_bomb(4))  # 10**4 values: allowed, shared (not copied)
+    assert len(data["a3"]) == 10 and data["a3"][0] is data["a2"]
+    t0 = time.process_time()
+    with pytest.raises(ConfigError, match=r"^b\.yaml:6: the aliases stand for more than 1,000,000 values; "
+                                          r"write the data without them$"):
+        parse_yaml(_alias_bomb(9), "b.yaml")  # 10**9 values; line 6 is the first to pass 10**6
+    assert time.process_time() - t0 < 1.0
+    merged = parse_yaml("base: &b {x: 1, y: 2}\nc:\n  <<: *b\nd:\n  <<: *b\n  y: 3\n")  # the usual use is untouched
+    assert merged["c"] == {"x": 1, "y": 2} and merged["d"] == {"x": 1, "y": 3}
+
+
+def test_a_file_larger_than_the_limit_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    path = tmp_path / "big.yaml"
+    path.write_text("name: x\n" + "# padding\n" * 20)
+    assert schema.MAX_FILE_BYTES >= 10_000_000  # a 10 MB scenario of waypoints loads
+    assert load_yaml_file(path) == {"name": "x"}
+    monkeypatch.setattr(schema, "MAX_FILE_BYTES", 100)
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(path))}: 208 bytes, more than the 100 a scenario file may have$"):
+        load_yaml_file(path)

@@ -5,13 +5,14 @@ here before any work starts, and every mistake becomes one :class:`ConfigError` 
 names the file and line (YAML-level mistakes) or the field (schema-level mistakes):
 
 * :func:`parse_yaml` reads YAML from libyaml's event stream (the C parser when PyYAML has
-  it) straight into dicts and lists: duplicate keys, YAML syntax errors, unknown tags and
-  nesting deeper than :data:`MAX_DEPTH` are errors with the line; plain scalars resolve as
+  it) straight into dicts and lists: duplicate keys, YAML syntax errors, unknown tags,
+  nesting deeper than :data:`MAX_DEPTH` and aliases standing for more than
+  :data:`MAX_ALIAS_VALUES` values are errors with the line; plain scalars resolve as
   in PyYAML's ``SafeLoader`` plus the YAML 1.2 floats (``1e3``, ``-2E-4``) that YAML 1.1
   leaves as strings. Measured on a 9 MB scenario: 1.0 s CPU, against 4.4 s for
   ``yaml.CSafeLoader`` and ≈ 25 s for the pure-Python loader.
-* :func:`load_yaml_file` adds the file handling: missing, a directory, not UTF-8, empty or
-  comments only.
+* :func:`load_yaml_file` adds the file handling: missing, a directory, larger than
+  :data:`MAX_FILE_BYTES`, not UTF-8, empty or comments only.
 * :func:`check_types` walks raw data against a dataclass schema (unknown keys with "did you
   mean", a field that :func:`replaced` names with what replaces it, wrong types, a null where a
   block is expected); :func:`build` then constructs the
@@ -43,6 +44,12 @@ from tiltrotor_drake.errors import ConfigError
 
 #: Deepest nesting of lists and mappings a config file may have (the schemas need 5).
 MAX_DEPTH = 32
+#: Largest config file [bytes] (a 10 MB scenario of waypoints loads in about a second).
+MAX_FILE_BYTES = 64 * 1024 * 1024
+#: Most values the aliases of one document may stand for, counted as if each alias were
+#: written out (anchors and aliases are shared, but every later walk over the data expands
+#: them: nine nested aliases of ten entries stand for 10**9 values).
+MAX_ALIAS_VALUES = 1_000_000
 
 
 # ============================================================================ YAML → data
@@ -194,6 +201,7 @@ def _parse(text: str, where: str) -> Any:
     anchors: dict[str, Any] = {}
     stack: list[Any] = []
     result: Any = None
+    budget = _AliasBudget()
     scalar_event, seq_start, map_start = _ev.ScalarEvent, _ev.SequenceStartEvent, _ev.MappingStartEvent
     seq_end, map_end, alias = _ev.SequenceEndEvent, _ev.MappingEndEvent, _ev.AliasEvent
     while True:
@@ -212,6 +220,7 @@ def _parse(text: str, where: str) -> Any:
             value = _close_mapping(stack.pop())
         elif kind is alias:
             value = _alias(event, anchors, stack, where)
+            budget.spend(value, where, event)
         else:  # document end
             _end_document(get, where)
             return result
@@ -258,6 +267,31 @@ def _alias(event: Any, anchors: dict[str, Any], stack: list[Any], where: str) ->
     return value
 
 
+class _AliasBudget:
+    """Counts the values that the aliases of a document stand for (at most :data:`MAX_ALIAS_VALUES`)."""
+
+    __slots__ = ("sizes", "spent")
+
+    def __init__(self) -> None:
+        self.sizes: dict[int, int] = {}  # id of a container → its number of values, aliases written out
+        self.spent = 0
+
+    def spend(self, value: Any, where: str, event: Any) -> None:
+        self.spent += self._size(value)
+        if self.spent > MAX_ALIAS_VALUES:
+            raise ConfigError(f"{where}:{event.start_mark.line + 1}: the aliases stand for more than "
+                              f"{MAX_ALIAS_VALUES:,} values; write the data without them")
+
+    def _size(self, value: Any) -> int:
+        if not isinstance(value, (list, dict)):
+            return 1
+        size = self.sizes.get(id(value))
+        if size is None:  # a finished container (an alias cannot refer to an open one), its size fixed
+            items = value.values() if isinstance(value, dict) else value
+            size = self.sizes[id(value)] = 1 + sum(self._size(v) for v in items)
+        return size
+
+
 def _end_document(get: Callable[[], Any], where: str) -> None:
     if not isinstance(get(), _ev.StreamEndEvent):
         raise ConfigError(f"{where}: more than one YAML document (---); give one")
@@ -289,6 +323,9 @@ def load_yaml_file(path: str | pathlib.Path, what: str = "scenario") -> Any:
     """Read and parse one YAML file; every problem is a one-line :class:`ConfigError` naming the file."""
     path = pathlib.Path(path)
     try:
+        size = path.stat().st_size if path.is_file() else 0
+        if size > MAX_FILE_BYTES:
+            raise ConfigError(f"{path}: {size:,} bytes, more than the {MAX_FILE_BYTES:,} a {what} file may have")
         raw = path.read_bytes()
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such {what} file") from None
