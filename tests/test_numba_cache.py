@@ -11,11 +11,11 @@ from numba.core import caching, dispatcher
 
 import tiltrotor_drake
 from tiltrotor_drake import _numba_cache
-from tiltrotor_drake.control import fast_mpc, qp_kernels
+from tiltrotor_drake.control import fast_mpc, qp_step_kernels
 
 
 def test_package_kernels_use_the_stamped_locator_and_others_do_not():
-    for kernel in (qp_kernels.qp_step, fast_mpc.sample):
+    for kernel in (qp_step_kernels.qp_step, fast_mpc.sample):
         locator = kernel._cache._impl._locator
         assert getattr(type(locator), "_tiltrotor_package_stamp", False)
         own, package = locator.get_source_stamp()
@@ -23,7 +23,7 @@ def test_package_kernels_use_the_stamped_locator_and_others_do_not():
     outside = pathlib.Path(caching.__file__)
     for cls in caching.CacheImpl._locator_classes:
         if getattr(cls, "_tiltrotor_package_stamp", False):
-            assert cls.from_function(qp_kernels.qp_step.py_func, str(outside)) is None
+            assert cls.from_function(qp_step_kernels.qp_step.py_func, str(outside)) is None
 
 
 def test_a_kernel_stamp_follows_the_kernel_files_it_imports_and_only_those(tmp_path, monkeypatch):
@@ -64,7 +64,8 @@ def test_the_real_kernel_graph():
             root / "control/daqp_c.py", root / "model/_generated_model_float.py"} <= kernels
     assert root / "control/mpc/controller.py" not in kernels and root / "control/fast_qp.py" not in kernels
     deps = _numba_cache.dependencies(str(root / "control/fast_mpc.py"))
-    assert {root / "control/qp_kernels.py", root / "control/qp_layout.py", root / "control/fast_heading.py",
+    assert {root / "control/qp_step_kernels.py", root / "control/qp_kernels.py", root / "control/qp_layout.py",
+            root / "control/fast_heading.py",
             root / "control/daqp_c.py"} <= deps
     assert root / "model/_generated_model_float.py" not in _numba_cache.dependencies(str(root / "control/qp_kernels.py"))
     assert root / "model/_generated_model_float.py" in _numba_cache.dependencies(str(root / "model/_reference_kernel.py"))
@@ -87,8 +88,8 @@ def test_the_package_does_not_import_numba_but_stamps_kernels_defined_after_it()
     code = ("import json, sys\n"
             "import tiltrotor_drake\n"
             "before = 'numba' in sys.modules\n"
-            "from tiltrotor_drake.control import fast_heading, qp_kernels\n"
-            "locators = [type(k._cache._impl._locator) for k in (qp_kernels.qp_step, fast_heading.prepare)]\n"
+            "from tiltrotor_drake.control import fast_heading, qp_step_kernels\n"
+            "locators = [type(k._cache._impl._locator) for k in (qp_step_kernels.qp_step, fast_heading.prepare)]\n"
             "print(json.dumps([before, [getattr(c, '_tiltrotor_package_stamp', False) for c in locators]]))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert json.loads(out.stdout.splitlines()[-1]) == [False, [True, True]]

@@ -3,7 +3,7 @@
 A sampled controller that makes a dozen Python and numpy calls per sample spends more time
 between its QP solves than in them. :func:`sample` does the whole common case in one call —
 :func:`.fast_heading.prepare` (error, governor, heading frame), the fused hard QP of
-:mod:`.qp_kernels` (build, relaxation, shortcut, DAQP's C entry, check), ξ(k+1) from the
+:mod:`.qp_step_kernels` (build, relaxation, shortcut, DAQP's C entry, check), ξ(k+1) from the
 integral rows of the sampled model, :func:`.fast_heading.finish` and the controller's next
 memory (:class:`~.memory.MemoryLayout`), log and predicted positions — and says whether the hard
 QP gave the input. When it did not, the caller (:class:`~.sampled.SampledMpc`) takes the Python
@@ -25,7 +25,6 @@ from numba import njit
 from tiltrotor_drake.control import fast_heading
 from tiltrotor_drake.control.fast_qp import fused_result
 from tiltrotor_drake.control.memory import MemoryLayout
-from tiltrotor_drake.control.qp_kernels import qp_step
 from tiltrotor_drake.control.qp_layout import (
     H_HN,
     H_N,
@@ -45,6 +44,7 @@ from tiltrotor_drake.control.qp_layout import (
     B_pred,
     seg,
 )
+from tiltrotor_drake.control.qp_step_kernels import qp_step
 from tiltrotor_drake.model.reference_grid import REFERENCE_ACCELERATION, REFERENCE_STATE
 
 # Constants vector ``k`` of :func:`sample`: the integral rows of A_z(0) (4 × 24) and B_z (4 × 4), the integral

@@ -10,7 +10,7 @@ allocation, only vectors and the a-dependent matrices change), :meth:`FastQp.ste
 
 With a fallback gain (``MpcSettings.box_relaxation = "fallback"``, the default), every build
 then widens the state rows that the fallback LQR's plan violates to that plan
-(:func:`.qp_kernels.relax`).
+(:func:`.qp_step_kernels.relax`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from tiltrotor_drake.control import daqp_c, qp_kernels
+from tiltrotor_drake.control import daqp_c, qp_kernels, qp_step_kernels
 from tiltrotor_drake.control.formulation import N_ERROR, InputRows, StateRows
 from tiltrotor_drake.control.qp import DAQP_STATUS, UNCONSTRAINED, QpBackend, QpData, QpResult, QpStatus
 from tiltrotor_drake.control.qp_layout import (
@@ -176,7 +176,7 @@ class FastQp:
         u_ref = u_ref if u_ref.ndim == 1 else u_ref.ravel()
         c = qp_kernels.build(self.ci, self.cf, self.wk, x_error, u_prev, u_ref, x_ref if x_ref.ndim == 1 else x_ref.ravel(),
                              acceleration if acceleration.ndim == 1 else acceleration.ravel(), float(heading))
-        self.relaxed_rows = qp_kernels.relax(self.ci, self.cf, self.wk, x_error, u_prev, u_ref[0:4], self._incremental) \
+        self.relaxed_rows = qp_step_kernels.relax(self.ci, self.cf, self.wk, x_error, u_prev, u_ref[0:4], self._incremental) \
             if self.opts[O_RELAX] else 0
         return c
 
@@ -217,7 +217,7 @@ class FastQp:
         warm start, shortcut and check tolerances are those given to :meth:`bind_daqp`.
         """
         u_prev = self._zero if u_prev is None else u_prev
-        qp_kernels.qp_step(self.ci, self.cf, self.wk, x_error, u_prev, u_ref if u_ref.ndim == 1 else u_ref.ravel(),
+        qp_step_kernels.qp_step(self.ci, self.cf, self.wk, x_error, u_prev, u_ref if u_ref.ndim == 1 else u_ref.ravel(),
                          x_ref if x_ref.ndim == 1 else x_ref.ravel(),
                          acceleration if acceleration.ndim == 1 else acceleration.ravel(), heading, result)
         values = self.out.tolist()
@@ -226,11 +226,11 @@ class FastQp:
 
     def solve_unconstrained(self, feasibility_tol: float, active_tol: float) -> tuple[bool, float, int, float]:
         """(ok, objective, n_active, violation) of z* = −H⁻¹g (in :attr:`z`, predictions in :attr:`pred`)."""
-        return qp_kernels.unconstrained(self.ci, self.wk, feasibility_tol, active_tol)
+        return qp_step_kernels.unconstrained(self.ci, self.wk, feasibility_tol, active_tol)
 
     def check(self, z, feasibility_tol: float, active_tol: float) -> tuple[float, int, bool]:
         """:func:`~tiltrotor_drake.control.qp.check_solution` of ``z`` (and :attr:`pred` = P·z + f)."""
-        return qp_kernels.check(self.ci, self.wk, z, feasibility_tol, active_tol)
+        return qp_step_kernels.check(self.ci, self.wk, z, feasibility_tol, active_tol)
 
 
 def daqp_step(fast: FastQp, x_error, u_prev, u_ref, x_ref, acceleration, heading: float = 0.0
