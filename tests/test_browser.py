@@ -103,13 +103,14 @@ def test_recording_shows_the_vehicle_inside_the_frame(meshcat, browser, tmp_path
 def _closed_loop(meshcat, overrides):
     from pydrake.systems.analysis import Simulator
 
+    from tiltrotor_drake.experiments.diagram_config import closed_loop_config
     from tiltrotor_drake.experiments.scenarios import load_scenario
     from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram, SetInitialConditions
 
     scenario = load_scenario("hover_gust", ["duration=2", "disturbances.gusts=[]", *overrides])
-    loop = MakeClosedLoopDiagram(scenario, meshcat=meshcat, live_controls=True)
+    loop = MakeClosedLoopDiagram(closed_loop_config(scenario), meshcat=meshcat, live_controls=True)
     simulator = Simulator(loop.diagram)
-    SetInitialConditions(scenario, loop, simulator.get_mutable_context())
+    SetInitialConditions(closed_loop_config(scenario), loop, simulator.get_mutable_context())
     return scenario, simulator, loop
 
 

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from tiltrotor_drake.experiments.diagram_config import closed_loop_config
 from tiltrotor_drake.experiments.scenarios import scenario_from_dict
 from tiltrotor_drake.experiments.simulate import run_scenario
 from tiltrotor_drake.model.equilibrium import hover_equilibrium
@@ -54,9 +55,9 @@ def _plan_inputs(system, mpc, step, u_prev):
 
 @pytest.mark.parametrize("kind", ["ni_ssmpc", "i_ssmpc"])
 def test_mpc_plans_and_applies_inputs_within_the_scenario_bounds(kind):
-    """Issue 15: the MPC's input constraints are the scenario's actuator bounds, not the 0–17 N / ±2 N·m default."""
+    """The MPC's input constraints are the scenario's actuator bounds, not the 0–17 N / ±2 N·m default."""
     scenario = _scenario(controller={"kind": kind, "qp_solver": "daqp"})
-    system = MakeClosedLoopDiagram(scenario).controller
+    system = MakeClosedLoopDiagram(closed_loop_config(scenario)).controller
     mpc = system.mpc
     np.testing.assert_array_equal(mpc.settings.input_lower, LOWER)
     np.testing.assert_array_equal(mpc.settings.input_upper, UPPER)
@@ -89,7 +90,7 @@ def test_disturbance_source_follows_the_scenario():
         "steps": [{"dof": "y", "value": 0.7, "time": 1.0}, {"dof": "y", "value": -0.2, "time": 2.0},
                   {"dof": "gamma_2", "value": 0.05, "time": 0.5}],
         "gusts": [{"dof": "z", "value": 1.5, "start": 0.5, "duration": 1.0}]}})
-    source = MakeDisturbanceSource(s)
+    source = MakeDisturbanceSource(closed_loop_config(s).disturbances)
     assert source.get_name() == "disturbances"
     y, z, g2 = 1, 2, 9
     by_hand = {  # t → (F_y, F_z, F_γ2); the gust is ½·peak·(1 − cos 2π(t − start)/duration)
@@ -103,20 +104,21 @@ def test_disturbance_source_follows_the_scenario():
         F = source.disturbance(t)
         np.testing.assert_allclose(F[[y, z, g2]], [fy, fz, fg], rtol=0, atol=1e-15, err_msg=f"t = {t}")
         assert np.count_nonzero(F) == np.count_nonzero([fy, fz, fg])
-    assert MakeDisturbanceSource(scenario_from_dict({})) is None
+    assert MakeDisturbanceSource(closed_loop_config(scenario_from_dict({})).disturbances) is None
 
 
 def test_initial_state_takes_position_velocity_and_load_offset():
     eq = hover_equilibrium()
     s = scenario_from_dict({"initial": {"position": [1, 2, 3], "velocity": [0.1, -0.2, 0.3],
                                         "load_offset": [0.05, -0.04], "at_equilibrium": True}})
-    x0 = InitialState(s, eq)
+    x0 = InitialState(closed_loop_config(s).initial, eq)
     expected = eq.state([1.0, 2.0, 3.0])
     expected[8:10] += [0.05, -0.04]
     expected[10:13] = [0.1, -0.2, 0.3]
     np.testing.assert_array_equal(x0, expected)
     state = [float(v) for v in np.linspace(0.1, 2.0, 20)]
-    np.testing.assert_array_equal(InitialState(scenario_from_dict({"initial": {"state": state}}), eq), state)
+    np.testing.assert_array_equal(InitialState(closed_loop_config(scenario_from_dict({"initial": {"state": state}})).initial,
+                                               eq), state)
 
 
 SENSORS = {"enabled": True,
@@ -133,7 +135,7 @@ ESTIMATION = {"rate_hz": 250.0, "acceleration_psd": 0.101, "angular_acceleration
 def test_sensor_models_take_every_scenario_field():
     from tiltrotor_drake.systems.sensor_loop import sensor_models
 
-    models = sensor_models(scenario_from_dict({"sensors": SENSORS}))
+    models = sensor_models(closed_loop_config(scenario_from_dict({"sensors": SENSORS})).sensor_loop.sensors)
     for group, fields in SENSORS.items():
         if group == "enabled":
             continue
@@ -147,7 +149,8 @@ def test_estimator_is_tuned_to_the_scenario():
     from tiltrotor_drake.systems.sensor_loop import make_estimator
 
     s = scenario_from_dict({"sensors": SENSORS, "estimation": ESTIMATION})
-    st = make_estimator(s, hover_equilibrium()).settings
+    loop = closed_loop_config(s).sensor_loop
+    st = make_estimator(loop.sensors, loop.estimator, hover_equilibrium()).settings
     assert st.period == pytest.approx(1 / 250.0, rel=1e-15)
     assert st.position_std == 0.031
     assert st.sonar_std == pytest.approx(math.sqrt(0.021**2 + 0.022**2 / 12), rel=1e-15)  # noise ⊕ quantization
@@ -161,8 +164,8 @@ def test_estimator_is_tuned_to_the_scenario():
 
 
 def test_link_settings_take_every_scenario_field():
+    from tiltrotor_drake.experiments.diagram_config import link_settings
     from tiltrotor_drake.sensing.link import LossModel
-    from tiltrotor_drake.systems.sensor_loop import link_settings
 
     s = scenario_from_dict({"link": {"enabled": True, "period": 0.006, "loss_probability": 0.15,
                                      "loss_model": "gilbert_elliott", "burst_length": 3.0, "latency": 0.001,
@@ -183,3 +186,29 @@ def test_metrics_count_violations_against_the_scenario_bounds():
     excess = np.maximum(u - UPPER, 0) + np.maximum(LOWER - u, 0)
     assert results.metrics["input_violation_count"] == int(outside.sum()) > 0
     assert results.metrics["input_violation_max"] == pytest.approx(excess.max(), abs=1e-8)
+
+
+def test_the_default_scenario_maps_onto_the_default_config():
+    """The systems layer's defaults are a default scenario's: the mapping changes nothing but the name."""
+    from tiltrotor_drake.experiments.scenarios import Scenario
+    from tiltrotor_drake.systems.config import ClosedLoopConfig
+
+    assert closed_loop_config(Scenario()) == ClosedLoopConfig(name="scenario")
+
+
+def test_the_builder_takes_its_config_not_a_scenario():
+    with pytest.raises(TypeError, match="closed_loop_config"):
+        MakeClosedLoopDiagram(scenario_from_dict({}))
+
+
+def test_the_table3_boxes_reach_the_mpc():
+    """The scenario's arena and state box are the MPC's, as the control layer's objects."""
+    from tiltrotor_drake.control.constraints import Arena, StateBox
+
+    scenario = scenario_from_dict({"arena": {"z": [0.5, 4.0]},
+                                   "controller": {"kind": "ni_ssmpc", "qp_solver": "daqp", "integral_limit": "anti_windup",
+                                                  "state_box": {"integral": 0.25, "velocity": 2.5}}})
+    settings = MakeClosedLoopDiagram(closed_loop_config(scenario)).controller.mpc.settings
+    assert settings.arena == Arena(z=(0.5, 4.0))
+    assert settings.state_box == StateBox(integral=0.25, velocity=2.5)
+    assert settings.integral_limit.value == "anti_windup"

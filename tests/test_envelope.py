@@ -177,12 +177,13 @@ def test_the_envelope_lqr_is_the_mpcs_fallback_law():
     from tiltrotor_drake.control.design import NominalDesign
     from tiltrotor_drake.control.lqr import LqrController
     from tiltrotor_drake.control.mpc import MPC_KINDS
+    from tiltrotor_drake.experiments.diagram_config import closed_loop_config
     from tiltrotor_drake.systems.closed_loop import MakeController, MakeNominalDesign
 
     scenario = scenario_from_dict(dict(envelope.envelope_cases(0.1)[0]["scenario"], controller={"kind": "lqr"}))
-    design = MakeNominalDesign(scenario)
+    design = MakeNominalDesign(closed_loop_config(scenario))
     assert isinstance(design, NominalDesign)
-    flown = MakeController(scenario, scenario.trajectory.build(), design).controller
+    flown = MakeController(closed_loop_config(scenario), scenario.trajectory.build(), design).controller
     assert isinstance(flown, LqrController)
     for kind in MPC_KINDS:
         np.testing.assert_array_equal(flown.K_hover, design.mpc_design(kind).lqr_gain)

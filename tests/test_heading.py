@@ -145,6 +145,7 @@ def test_ni_ssmpc_follows_a_1_rad_heading_ramp_on_the_chapter_5_circle():
     unturned one (the dynamics are invariant to a rotation about z)."""
     from pydrake.systems.analysis import Simulator
 
+    from tiltrotor_drake.experiments.diagram_config import closed_loop_config
     from tiltrotor_drake.experiments.metrics import compute_metrics
     from tiltrotor_drake.experiments.scenarios import chapter5_scenario
     from tiltrotor_drake.experiments.simulate import input_bounds
@@ -159,9 +160,9 @@ def test_ni_ssmpc_follows_a_1_rad_heading_ramp_on_the_chapter_5_circle():
     for target in (0.0, 1.0, math.pi):
         trajectory = HeadingOffset(scenario.trajectory.build(), rate=0.5)
         trajectory.Retarget(0.5, target)
-        loop = MakeClosedLoopDiagram(scenario, trajectory=trajectory)
+        loop = MakeClosedLoopDiagram(closed_loop_config(scenario), trajectory=trajectory)
         simulator = Simulator(loop.diagram)
-        SetInitialConditions(scenario, loop, simulator.get_mutable_context())
+        SetInitialConditions(closed_loop_config(scenario), loop, simulator.get_mutable_context())
         simulator.AdvanceTo(6.0)
         frame = loop.frame(simulator.get_context())
         yaw_error = frame["psi"].to_numpy()[-1] - frame["psi_ref"].to_numpy()[-1]

@@ -66,16 +66,18 @@ def test_a_closed_loop_on_the_el_plant_imports_neither_multibody_nor_meshcat():
     (pydrake.multibody, pydrake.geometry) only come with a multibody plant or a Meshcat."""
     loaded = _modules_after("import tiltrotor_drake.experiments.reproduce as r\n"
                             "from tiltrotor_drake.experiments.scenarios import chapter5_scenario\n"
+                            "from tiltrotor_drake.experiments.diagram_config import closed_loop_config\n"
                             "from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram\n"
-                            "MakeClosedLoopDiagram(chapter5_scenario('ni_ssmpc', 0.0, 1.0))")
+                            "MakeClosedLoopDiagram(closed_loop_config(chapter5_scenario('ni_ssmpc', 0.0, 1.0)))")
     heavy = {"pydrake.multibody", "pydrake.geometry", "tiltrotor_drake.systems.multibody",
              "tiltrotor_drake.systems.meshcat_scene"}
     assert not heavy & loaded, heavy & loaded
     assert "tiltrotor_drake.systems.multibody" in _modules_after(
         "from tiltrotor_drake.experiments.scenarios import chapter5_scenario, scenario_from_dict\n"
+        "from tiltrotor_drake.experiments.diagram_config import closed_loop_config\n"
         "from tiltrotor_drake.systems.closed_loop import MakePlant\n"
         "s = chapter5_scenario('lqr', 0.0, 1.0)\n"
-        "MakePlant(scenario_from_dict(s.to_dict(), ['plant.model=multibody']))")
+        "MakePlant(closed_loop_config(scenario_from_dict(s.to_dict(), ['plant.model=multibody'])).plant)")
 
 
 def test_the_protocol_plans_its_figures_without_matplotlib():

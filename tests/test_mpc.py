@@ -37,6 +37,7 @@ from tiltrotor_drake.control.mpc import (
     make_mpc,
 )
 from tiltrotor_drake.control.qp import QpBackend, QpResult, QpSolverSettings, QpStatus, make_qp_solver
+from tiltrotor_drake.experiments.diagram_config import closed_loop_config
 from tiltrotor_drake.experiments.scenarios import chapter5_scenario, table_4_steps
 from tiltrotor_drake.model.equilibrium import hover_equilibrium
 from tiltrotor_drake.model.params import TiltrotorParams
@@ -437,7 +438,8 @@ def _closed_loop(mpc, trajectory, duration, disturbances=None, log_period=None, 
     scenario.logging.period = log_period
     eq = hover_equilibrium()
     controller = MpcController(mpc, eq.u, trajectory if use_future_reference else None, eq)
-    return MakeClosedLoopDiagram(scenario, controller=controller, trajectory=trajectory, log_prediction=True)
+    return MakeClosedLoopDiagram(closed_loop_config(scenario), controller=controller, trajectory=trajectory,
+                                 log_prediction=True)
 
 
 _LOGGER_KEYS = {"state": "state", "reference": "reference", "control": "command", "mpc_log": "controller",

@@ -200,19 +200,20 @@ def test_reference_source_reads_the_grid_on_grid_and_computes_off_grid():
 
 
 def test_closed_loop_shares_one_grid_at_the_controller_sample_time():
+    from tiltrotor_drake.experiments.diagram_config import closed_loop_config
     from tiltrotor_drake.experiments.scenarios import chapter5_scenario
     from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram
     from tiltrotor_drake.systems.meshcat_scene import HeadingOffset
 
     for kind in ("lqr", "ni_ssmpc"):
         scenario = chapter5_scenario(kind, duration=1.0)
-        loop = MakeClosedLoopDiagram(scenario)
+        loop = MakeClosedLoopDiagram(closed_loop_config(scenario))
         assert loop.reference.grid is not None and loop.reference.grid.sample_time == scenario.controller.sample_time
         sample_time = getattr(loop.controller, "sample_time", None) or loop.controller.mpc.settings.sample_time
         assert sample_time == scenario.controller.sample_time
         if kind == "ni_ssmpc":
             assert loop.controller._grid is loop.reference.grid
-    heading = MakeClosedLoopDiagram(chapter5_scenario("ni_ssmpc", duration=1.0),
+    heading = MakeClosedLoopDiagram(closed_loop_config(chapter5_scenario("ni_ssmpc", duration=1.0)),
                                     trajectory=HeadingOffset(Circle()))  # can be retargeted: no grid
     assert heading.reference.grid is None and heading.controller._grid is None
 

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from tiltrotor_drake.cli import main
+from tiltrotor_drake.experiments.diagram_config import closed_loop_config
 from tiltrotor_drake.experiments.scenarios import chapter5_scenario, load_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import cli_main, run_scenario
 from tiltrotor_drake.model.equilibrium import hover_equilibrium
@@ -19,7 +20,7 @@ DIAGRAMS = sorted((pathlib.Path(__file__).parent.parent / "diagrams").glob("*.ya
 
 
 def test_diagram_has_named_systems_and_ports():
-    loop = MakeClosedLoopDiagram(chapter5_scenario("ni_ssmpc", duration=1.0))
+    loop = MakeClosedLoopDiagram(closed_loop_config(chapter5_scenario("ni_ssmpc", duration=1.0)))
     names = {s.get_name() for s in loop.diagram.GetSystems()}
     assert {"plant", "reference", "controller", "saturation", "disturbances"} <= names
     assert loop.controller.GetInputPort("state").size() == 20
@@ -51,9 +52,9 @@ def test_chapter5_yaml_equals_embedded_default():
 def test_initial_state_chapter5_and_equilibrium():
     eq = hover_equilibrium()
     s = chapter5_scenario()
-    np.testing.assert_array_equal(InitialState(s, eq), np.r_[3.0, 0.0, 1.0, np.zeros(17)])
+    np.testing.assert_array_equal(InitialState(closed_loop_config(s).initial, eq), np.r_[3.0, 0.0, 1.0, np.zeros(17)])
     s2 = scenario_from_dict({"initial": {"position": [0, 0, 2], "at_equilibrium": True, "load_offset": [0.1, 0.0]}})
-    x0 = InitialState(s2, eq)
+    x0 = InitialState(closed_loop_config(s2).initial, eq)
     assert x0[4] == pytest.approx(eq.theta) and x0[8] == pytest.approx(eq.gamma_1 + 0.1)
 
 
@@ -69,8 +70,8 @@ def test_results_round_trip_and_saved_metrics_match_the_saved_frame(tmp_path):
                  for e in meta.row_group(g).column(c).encodings}
     assert encodings and not any("DICTIONARY" in e for e in encodings), encodings
     saved = json.loads(paths["metrics"].read_text())["metrics"]
-    # metrics.json against the saved time series, computed here without the metrics module (it used to be
-    # compared with compute_metrics itself); equal up to the order of the floating-point sums
+    # metrics.json against the saved time series, computed here without the metrics module (not compared with
+    # compute_metrics itself); equal up to the order of the floating-point sums
     by_hand = {
         "mse_x": np.mean((loaded["x"] - loaded["x_ref"]) ** 2),
         "mse_gamma_2": np.mean((loaded["gamma_2"] - loaded["gamma_2_ref"]) ** 2),
@@ -152,8 +153,8 @@ def test_cli_record_writes_meshcat_html_or_skips_viewer(tmp_path, capsys):
 
 
 def test_integral_limit_setting_reaches_the_controller():
-    """The anti-windup clamp holds ξ within ±integral_bound; with ``none`` it does not."""
-    base = {"duration": 3.0, "controller": {"kind": "ni_ssmpc", "qp_solver": "daqp", "integral_bound": 0.01,
+    """The anti-windup clamp holds ξ within ±state_box.integral; with ``none`` it does not."""
+    base = {"duration": 3.0, "controller": {"kind": "ni_ssmpc", "qp_solver": "daqp", "state_box": {"integral": 0.01},
                                              "integral_limit": "anti_windup"},
             "trajectory": {"hover": {"position": [0, 0, 1]}},
             "initial": {"position": [0, 0, 1], "at_equilibrium": True},

@@ -35,6 +35,7 @@ from tiltrotor_drake.control.mpc import (
     make_mpc,
 )
 from tiltrotor_drake.control.qp import DaqpQpSolver, QpBackend, QpSolverSettings, make_qp_solver
+from tiltrotor_drake.experiments.diagram_config import closed_loop_config
 from tiltrotor_drake.experiments.scenarios import chapter5_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.simulate import run_scenario
 from tiltrotor_drake.model.equilibrium import hover_equilibrium, reference_state
@@ -271,7 +272,7 @@ def test_closed_loop_through_the_fast_path_equals_the_reference_path():
     scenario = chapter5_scenario("ni_ssmpc", duration=1.5)
     scenario.controller.qp_solver = "daqp"
     scenario.initial.position = [3.4, 0.0, 0.7]  # off the reference: the thrust bounds bind at first
-    design = MakeNominalDesign(scenario)
+    design = MakeNominalDesign(closed_loop_config(scenario))
     trajectory = scenario.trajectory.build()
     mpc_design = build_design(NONINC, design.params, model=design.error_model)
     settings = NonIncrementalMpcSettings(backend="daqp")
@@ -280,10 +281,11 @@ def test_closed_loop_through_the_fast_path_equals_the_reference_path():
         mpc._cold = DaqpQpSolver(COLD)
         controller = MpcController(mpc, initial_input=design.equilibrium.u, trajectory=trajectory,
                                    equilibrium=design.equilibrium)
-        loop = MakeClosedLoopDiagram(scenario, design=design, controller=controller, trajectory=trajectory)
+        loop = MakeClosedLoopDiagram(closed_loop_config(scenario), design=design, controller=controller,
+                                     trajectory=trajectory)
         simulator = Simulator(loop.diagram)
         root = simulator.get_mutable_context()
-        SetInitialConditions(scenario, loop, root)
+        SetInitialConditions(closed_loop_config(scenario), loop, root)
         simulator.AdvanceTo(scenario.duration)
         frames.append(loop.frame(root))
     fast, ref = frames
@@ -467,7 +469,7 @@ def test_fused_controller_update_equals_the_numpy_heading_path():
     scenario = chapter5_scenario("ni_ssmpc", duration=1.5)
     scenario.controller.qp_solver = "daqp"
     scenario.initial.position = [3.0, -1.0, 0.7]
-    design = MakeNominalDesign(scenario)
+    design = MakeNominalDesign(closed_loop_config(scenario))
     trajectory = Helix(radius=1.5, period=2.0, face_velocity=True)  # ψ_r = ωt + π/2 wraps at t = 0.5 s
     mpc_design = build_design(NONINC, design.params, model=design.error_model)
     settings = NonIncrementalMpcSettings(backend="daqp")
@@ -476,10 +478,11 @@ def test_fused_controller_update_equals_the_numpy_heading_path():
     for cls in (MpcController, _NumpyHeadingController):
         controller = cls(make_mpc(mpc_design, settings), initial_input=design.equilibrium.u, trajectory=trajectory,
                          equilibrium=design.equilibrium, governor=governor)
-        loop = MakeClosedLoopDiagram(scenario, design=design, controller=controller, trajectory=trajectory)
+        loop = MakeClosedLoopDiagram(closed_loop_config(scenario), design=design, controller=controller,
+                                     trajectory=trajectory)
         simulator = Simulator(loop.diagram)
         root = simulator.get_mutable_context()
-        SetInitialConditions(scenario, loop, root)
+        SetInitialConditions(closed_loop_config(scenario), loop, root)
         simulator.AdvanceTo(scenario.duration)
         frames.append(loop.frame(root))
         memory = controller.GetMyContextFromRoot(root).get_discrete_state(controller._memory_index).get_value()

@@ -6,6 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from tiltrotor_drake.experiments.diagram_config import closed_loop_config
 from tiltrotor_drake.experiments.scenarios import scenario_from_dict
 from tiltrotor_drake.model.params import TiltrotorParams
 from tiltrotor_drake.systems.closed_loop import MakePlant
@@ -37,6 +38,6 @@ def test_one_scale_changes_only_its_parameters(scale):
 @pytest.mark.parametrize("model", ["euler_lagrange", "multibody"])
 def test_the_simulated_plant_gets_the_scaled_parameters(model):
     s = scenario_from_dict({"plant": {"model": model}, "uncertainty": {"cable_length_scale": 1.2, "mass_scale": 0.8}})
-    plant = MakePlant(s)
+    plant = MakePlant(closed_loop_config(s).plant)
     assert plant.params == s.plant_params() != s.nominal_params()
     assert plant.params.cable_length == pytest.approx(1.2 * 0.5, rel=1e-15)

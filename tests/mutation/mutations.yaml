@@ -126,29 +126,37 @@
 
 # ------------------------------------------------------------------ closed-loop builder
 - id: closed-loop-torque-saturation-17
-  file: tiltrotor_drake/systems/closed_loop.py
+  file: tiltrotor_drake/systems/config.py
   original: |2-
-            lower = np.array([a.thrust_min, a.thrust_min, -a.torque_max, -a.torque_max])
-            upper = np.array([a.thrust_max, a.thrust_max, a.torque_max, a.torque_max])
+            return (self.thrust_min, self.thrust_min, -self.torque_max, -self.torque_max)
+
+        @property
+        def upper(self) -> tuple[float, float, float, float]:
+            """u_max, same order as :attr:`lower`."""
+            return (self.thrust_max, self.thrust_max, self.torque_max, self.torque_max)
   replacement: |2-
-            lower = np.array([a.thrust_min, a.thrust_min, -a.thrust_max, -a.thrust_max])
-            upper = np.array([a.thrust_max, a.thrust_max, a.thrust_max, a.thrust_max])
+            return (self.thrust_min, self.thrust_min, -self.thrust_max, -self.thrust_max)
+
+        @property
+        def upper(self) -> tuple[float, float, float, float]:
+            """u_max, same order as :attr:`lower`."""
+            return (self.thrust_max, self.thrust_max, self.thrust_max, self.thrust_max)
   tests: [tests/test_closed_loop_wiring.py::test_saturation_clips_every_input_at_the_scenario_bounds]
   why: torque saturation at ±17 N·m instead of ±torque_max
 - id: closed-loop-mpc-default-input-bounds
   file: tiltrotor_drake/systems/closed_loop.py
-  original: '            **_input_settings(scenario),'
+  original: '        input_lower=a.lower, input_upper=a.upper,'
   replacement: ''
   tests: [tests/test_closed_loop_wiring.py::test_mpc_plans_and_applies_inputs_within_the_scenario_bounds]
-  why: the defect of issue 15 (MPC plans with 0–17 N, ±2 N·m)
+  why: the MPC plans with the default bounds (0–17 N, ±2 N·m) instead of the scenario's actuator limits
 - id: closed-loop-step-arguments-swapped
-  file: tiltrotor_drake/systems/closed_loop.py
+  file: tiltrotor_drake/experiments/diagram_config.py
   original: DisturbanceStep(s.dof, s.time, s.value)
   replacement: DisturbanceStep(s.dof, s.value, s.time)
   tests: [tests/test_closed_loop_wiring.py::test_disturbance_source_follows_the_scenario]
   why: step time and value swapped
 - id: closed-loop-gust-arguments-swapped
-  file: tiltrotor_drake/systems/closed_loop.py
+  file: tiltrotor_drake/experiments/diagram_config.py
   original: WindGust(g.dof, g.start, g.duration, g.value)
   replacement: WindGust(g.dof, g.start, g.value, g.duration)
   tests: [tests/test_closed_loop_wiring.py::test_disturbance_source_follows_the_scenario]
@@ -258,7 +266,7 @@
 
 # ------------------------------------------------------------------ sensing, estimation, link wiring
 - id: sensor-loop-imu-stds-swapped
-  file: tiltrotor_drake/systems/sensor_loop.py
+  file: tiltrotor_drake/experiments/diagram_config.py
   original: ImuModel(s.imu.rate_hz, s.imu.attitude_std, s.imu.gyro_std, s.imu.gyro_bias_std)
   replacement: ImuModel(s.imu.rate_hz, s.imu.gyro_std, s.imu.attitude_std, s.imu.gyro_bias_std)
   tests: [tests/test_closed_loop_wiring.py::test_sensor_models_take_every_scenario_field]
@@ -276,7 +284,7 @@
   tests: [tests/test_closed_loop_wiring.py::test_estimator_is_tuned_to_the_scenario]
   why: force walk applied to φ, θ
 - id: sensor-loop-latency-jitter-swapped
-  file: tiltrotor_drake/systems/sensor_loop.py
+  file: tiltrotor_drake/experiments/diagram_config.py
   original: latency=k.latency, jitter=k.jitter
   replacement: latency=k.jitter, jitter=k.latency
   tests: [tests/test_closed_loop_wiring.py::test_link_settings_take_every_scenario_field]
@@ -487,8 +495,8 @@
 # ------------------------------------------------------------------ issue 14, fifth pass
 - id: plant-non-pd-mass-matrix-ignored
   file: tiltrotor_drake/systems/plant.py
-  original: '                if code == 3:'
-  replacement: '                if code == 99:'
+  original: '        if code == 3:'
+  replacement: '        if code == 99:'
   tests: [tests/test_plant.py::test_mass_matrix_that_is_not_positive_definite_raises_naming_it]
   why: the plant returns the half-written derivative of a kernel whose Cholesky factor met a non-PD M
 - id: figure-layout-tick-labels-unmeasured

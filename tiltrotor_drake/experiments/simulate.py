@@ -21,11 +21,13 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from tqdm import tqdm
 
 from tiltrotor_drake.errors import ArgumentParser, UsageError, nonnegative_float, positive_or_inf
+from tiltrotor_drake.experiments.diagram_config import closed_loop_config
 from tiltrotor_drake.experiments.metrics import InputBounds, compute_metrics
 from tiltrotor_drake.experiments.outputs import TIME_SERIES_PARQUET, RunOutput
 from tiltrotor_drake.experiments.scenarios import Scenario, load_scenario
 from tiltrotor_drake.model.params import INPUT_NAMES
 from tiltrotor_drake.systems.closed_loop import ClosedLoop, MakeClosedLoopDiagram, SetInitialConditions
+from tiltrotor_drake.systems.config import ClosedLoopConfig
 
 #: The run stops as "diverged" when a position leaves ±DIVERGED_POSITION_M of the reference
 #: or an angle exceeds DIVERGED_ANGLE_RAD: far outside anything the controllers can recover.
@@ -149,78 +151,130 @@ def run_scenario(
     if wall_time_limit is None:
         wall_time_limit = scenario.wall_time_limit
     live_controls = live_controls and meshcat is not None
-    loop = MakeClosedLoopDiagram(scenario, meshcat=meshcat, live_controls=live_controls)
-    diagram = loop.diagram
-    simulator = Simulator(diagram)
-    configure_integrator(simulator, scenario)
-    if meshcat is not None and realtime_rate > 0.0:
-        simulator.set_target_realtime_rate(realtime_rate)
+    config = closed_loop_config(scenario)
+    loop = MakeClosedLoopDiagram(config, meshcat=meshcat, live_controls=live_controls)
+    simulator = _make_simulator(scenario, config, loop, realtime_rate if meshcat is not None else 0.0)
     root = simulator.get_mutable_context()
-    SetInitialConditions(scenario, loop, root)
-    plant = loop.plant
-    reference = loop.trajectory
     stop = {"status": "ok", "reason": ""}
     t_start = time.perf_counter()
-
     # The divergence monitor runs between chunks of AdvanceTo that end on the controller's sample times
     # (k·n·t_s, n·t_s ≈ MONITOR_PERIOD_S, computed as Drake computes its periodic event times): the
     # integrator stops there anyway, so the chunks change no step, and no Python monitor runs after
     # every integrator step (one call per step cost ~3 % of a run, measured). Its thresholds are far
     # outside anything recoverable, and the plant's NaN guard stops a blow-up at once.
-    monitor = _Monitor(plant.GetMyContextFromRoot(root), plant, reference, loop.reference.grid, stop, t_start,
-                       wall_time_limit)
+    monitor = _Monitor(loop.plant.GetMyContextFromRoot(root), loop.plant, loop.trajectory, loop.reference.grid, stop,
+                       t_start, wall_time_limit)
     scene = loop.scene
     buttons = _LiveButtons(meshcat, scene, scenario, record) if live_controls and scene is not None else None
-    recording = scene is not None and (record is not None or buttons is not None)
-    if recording:
-        scene.StartRecording(live=buttons is not None or realtime_rate > 0.0)
+    run = _ChunkedRun(scenario, simulator, monitor, buttons, _start_recording(scene, record, buttons, realtime_rate))
     simulator.Initialize()
-    bar = None
-    if progress:
-        bar = tqdm(total=scenario.duration, unit="sim-s", desc=scenario.name, file=sys.stderr,
-                   bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]")
+    bar = _progress_bar(scenario) if progress else None
     try:
-        ts = scenario.controller.sample_time
-        per_chunk = max(1, round(MONITOR_PERIOD_S / ts))  # samples per chunk; buttons answer within one
-        t, k = 0.0, 0
-        # The real-time factor for the early warning is measured from the end of the first chunk: that chunk
-        # carries the one-time costs (kernels loaded or compiled on the first sample), which must not be
-        # extrapolated over the whole run.
-        rate_start, warned = None, not math.isfinite(wall_time_limit)
-        monitor(root)  # the initial state too
-        while t < scenario.duration - 1e-12 and stop["status"] == "ok":
-            if buttons is not None:
-                recording = buttons.Poll(simulator, root, recording)
-            k += per_chunk
-            t = float(k) * ts
-            if t > scenario.duration - 1e-12:  # the last chunk ends on the duration, not an ulp short of it
-                t = scenario.duration
-            status = simulator.AdvanceTo(t)
-            if bar is not None:
-                bar.update(root.get_time() - bar.n)
-            if status.reason() == status.ReturnReason.kReachedTerminationCondition or not monitor(root):
-                break
-            now = time.perf_counter()
-            if rate_start is None:
-                rate_start = (now, t)
-                continue
-            elapsed, flown = now - rate_start[0], t - rate_start[1]
-            if not warned and (elapsed > 2.0 or t >= 0.05 * scenario.duration):
-                warned = True
-                planned = (now - t_start) + elapsed / flown * (scenario.duration - t)
-                if planned > wall_time_limit:
-                    warnings.warn(WallTimeLimitWarning(
-                        f"at the measured real-time factor ({flown / max(elapsed, 1e-9):.2g}) the {scenario.duration:g} s run "
-                        f"needs about {planned:.2g} s of wall-clock time, more than wall_time_limit = "
-                        f"{wall_time_limit:g} s: it will stop early with status 'timeout' (raise --wall-time-limit)"),
-                        stacklevel=2)
+        run.advance(bar, _EarlyWarning(scenario.duration, t_start, wall_time_limit))
     except Exception as err:  # the plant's NaN guard, a solver error…: the run failed, say why
         stop.update(status="failed", reason=f"{type(err).__name__}: {str(err).splitlines()[0]}")
     finally:
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t_start
-    extras: dict[str, Any] = {"closed_loop": loop, "diagram": diagram, "simulator": simulator, "scene": scene}
+    extras = _close_live_run(loop, simulator, buttons, run.recording, record, root)
+    frame = loop.frame(root)
+    metrics = compute_metrics(frame, input_bounds(scenario)) if len(frame) > 1 else {}
+    return Results(scenario, frame, metrics, stop["status"], stop["reason"], wall, root.get_time(), extras=extras)
+
+
+def _make_simulator(scenario: Scenario, config: ClosedLoopConfig, loop: ClosedLoop, realtime_rate: float) -> Simulator:
+    """The Simulator of ``loop``: the scenario's integrator, paced at ``realtime_rate`` (0: as fast as
+    possible), the plant at the initial state."""
+    simulator = Simulator(loop.diagram)
+    configure_integrator(simulator, scenario)
+    if realtime_rate > 0.0:
+        simulator.set_target_realtime_rate(realtime_rate)
+    SetInitialConditions(config, loop, simulator.get_mutable_context())
+    return simulator
+
+
+def _start_recording(scene, record, buttons: _LiveButtons | None, realtime_rate: float) -> bool:
+    """Start recording the Meshcat scene when the run is saved (``record``) or live; whether it records."""
+    recording = scene is not None and (record is not None or buttons is not None)
+    if recording:
+        scene.StartRecording(live=buttons is not None or realtime_rate > 0.0)
+    return recording
+
+
+def _progress_bar(scenario: Scenario) -> tqdm:
+    return tqdm(total=scenario.duration, unit="sim-s", desc=scenario.name, file=sys.stderr,
+                bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]")
+
+
+class _ChunkedRun:
+    """The simulation of :func:`run_scenario` in chunks of AdvanceTo that end on controller sample times,
+    with the monitor and the live buttons between chunks; ``recording`` says whether the scene records."""
+
+    def __init__(self, scenario: Scenario, simulator: Simulator, monitor: _Monitor, buttons: _LiveButtons | None,
+                 recording: bool) -> None:
+        self.duration, self.ts = scenario.duration, scenario.controller.sample_time
+        self.simulator, self.root = simulator, simulator.get_mutable_context()
+        self.monitor, self.buttons, self.recording = monitor, buttons, recording
+
+    def advance(self, bar: tqdm | None, warning: _EarlyWarning) -> None:
+        """Run to the duration, or until the monitor or a termination condition stops the run."""
+        root, duration, ts = self.root, self.duration, self.ts
+        per_chunk = max(1, round(MONITOR_PERIOD_S / ts))  # samples per chunk; buttons answer within one
+        t, k = 0.0, 0
+        self.monitor(root)  # the initial state too
+        while t < duration - 1e-12 and self.monitor.stop["status"] == "ok":
+            if self.buttons is not None:
+                self.recording = self.buttons.Poll(self.simulator, root, self.recording)
+            k += per_chunk
+            t = float(k) * ts
+            if t > duration - 1e-12:  # the last chunk ends on the duration, not an ulp short of it
+                t = duration
+            status = self.simulator.AdvanceTo(t)
+            if bar is not None:
+                bar.update(root.get_time() - bar.n)
+            if status.reason() == status.ReturnReason.kReachedTerminationCondition or not self.monitor(root):
+                break
+            warning(t)
+
+
+class _EarlyWarning:
+    """Warns once (:class:`WallTimeLimitWarning`) when the measured real-time factor predicts that the run
+    will not finish within its wall-clock limit.
+
+    The factor is measured from the end of the first chunk: that chunk carries the one-time costs (kernels
+    loaded or compiled on the first sample), which must not be extrapolated over the whole run.
+    """
+
+    def __init__(self, duration: float, t_start: float, wall_time_limit: float) -> None:
+        self.duration, self.t_start, self.wall_time_limit = duration, t_start, wall_time_limit
+        self.rate_start: tuple[float, float] | None = None
+        self.warned = not math.isfinite(wall_time_limit)
+
+    def __call__(self, t: float) -> None:
+        """After the chunk that ends at simulated time ``t``."""
+        now = time.perf_counter()
+        if self.rate_start is None:
+            self.rate_start = (now, t)
+            return
+        elapsed, flown = now - self.rate_start[0], t - self.rate_start[1]
+        if self.warned or not (elapsed > 2.0 or t >= 0.05 * self.duration):
+            return
+        self.warned = True
+        planned = (now - self.t_start) + elapsed / flown * (self.duration - t)
+        if planned > self.wall_time_limit:
+            warnings.warn(WallTimeLimitWarning(
+                f"at the measured real-time factor ({flown / max(elapsed, 1e-9):.2g}) the {self.duration:g} s run "
+                f"needs about {planned:.2g} s of wall-clock time, more than wall_time_limit = "
+                f"{self.wall_time_limit:g} s: it will stop early with status 'timeout' (raise --wall-time-limit)"),
+                stacklevel=4)  # the caller of run_scenario
+
+
+def _close_live_run(loop: ClosedLoop, simulator: Simulator, buttons: _LiveButtons | None, recording: bool,
+                    record, root) -> dict[str, Any]:
+    """Save or stop the recording, remove the live buttons and sliders; the Results' extras."""
+    scene = loop.scene
+    extras: dict[str, Any] = {"closed_loop": loop, "diagram": loop.diagram, "simulator": simulator, "scene": scene}
     if recording and record is not None:
         extras["recording"] = scene.SaveRecording(record, root)
     elif recording:
@@ -230,9 +284,7 @@ def run_scenario(
         buttons.Remove()
     if loop.live_controls is not None:
         loop.live_controls.Remove()
-    frame = loop.frame(root)
-    metrics = compute_metrics(frame, input_bounds(scenario)) if len(frame) > 1 else {}
-    return Results(scenario, frame, metrics, stop["status"], stop["reason"], wall, root.get_time(), extras=extras)
+    return extras
 
 
 class _Monitor:
@@ -344,6 +396,39 @@ def cli_main(argv: list[str] | None = None) -> int:
     Every input is checked before the run starts; a bad one raises a one-line
     :class:`~tiltrotor_drake.errors.ConfigError` (``tiltrotor`` prints it, exit status 2).
     """
+    args = _run_parser().parse_args(argv)
+    scenario = _scenario_of(args)
+    out = RunOutput(args.out, overwrite=args.overwrite) if args.out else None
+    try:
+        meshcat = _start_meshcat(args)
+        live = args.meshcat and meshcat is not None
+        results = run_scenario(scenario, meshcat=meshcat, **_run_options(args, out, meshcat, live))
+        _print_summary(scenario, results)
+        if out is not None:
+            _write_run(results, out, scenario, args.out)
+            out = None
+    finally:
+        if out is not None:
+            out.discard()
+    for path in results.extras.get("saved_recordings", []):
+        print(f"  recording saved with the record button: {path}")
+    if live and not args.no_wait:
+        _keep_viewer_open(meshcat, results.extras.get("scene"))
+    return 0 if results.status == "ok" else 1
+
+
+def _run_options(args, out: RunOutput | None, meshcat, live: bool) -> dict[str, Any]:
+    """The keyword arguments of :func:`run_scenario` for ``tiltrotor run``'s arguments: the progress bar, the
+    recording (into ``out``'s staging folder, with a Meshcat), the pace (real time by default when live)
+    and the live controls."""
+    rate = args.realtime_rate if args.realtime_rate is not None else (1.0 if args.meshcat else 0.0)
+    record = out.staging / "meshcat.html" if out is not None and args.record and meshcat is not None else None
+    return {"progress": not args.no_progress, "record": record, "realtime_rate": rate if live else 0.0,
+            "live_controls": live and not args.no_controls}
+
+
+def _run_parser() -> ArgumentParser:
+    """The arguments of ``tiltrotor run``."""
     parser = ArgumentParser(
         prog="tiltrotor run",
         description="Run one closed-loop scenario. SCENARIO is the name of an embedded scenario "
@@ -376,49 +461,51 @@ def cli_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wall-time-limit", type=positive_or_inf, default=None, metavar="S",
                         help="stop the run after S s of wall-clock time (default: the scenario's wall_time_limit)")
     parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def _scenario_of(args) -> Scenario:
+    """The scenario of ``tiltrotor run``'s arguments (its overrides, camera and wall-clock limit applied);
+    raises when the arguments do not go together."""
     overrides = list(args.overrides) + ([f"visualization.camera={args.camera}"] if args.camera else [])
     scenario = load_scenario(args.scenario, overrides)
     if args.wall_time_limit is not None:
         scenario.wall_time_limit = args.wall_time_limit
     if args.record and not args.out:
         raise UsageError("--record needs --out DIR")
-    rate = args.realtime_rate if args.realtime_rate is not None else (1.0 if args.meshcat else 0.0)
-    out = RunOutput(args.out, overwrite=args.overwrite) if args.out else None
-    try:
-        meshcat = None
-        if args.meshcat or args.record:
-            from tiltrotor_drake.systems.meshcat_scene import StartMeshcatIfAvailable
+    return scenario
 
-            meshcat = StartMeshcatIfAvailable()
-            if meshcat is None:
-                print("tiltrotor run: Meshcat is not available here (DRAKE_ALLOW_NETWORK?); running without it",
-                      file=sys.stderr)
-            elif args.meshcat:
-                print(f"Meshcat: open {meshcat.web_url()} in a browser", file=sys.stderr, flush=True)
-        record = out.staging / "meshcat.html" if out is not None and args.record and meshcat is not None else None
-        live = args.meshcat and meshcat is not None
-        results = run_scenario(scenario, meshcat=meshcat, progress=not args.no_progress, record=record,
-                               realtime_rate=rate if live else 0.0, live_controls=live and not args.no_controls)
-        print(f"{scenario.name}: {results.status}{' (' + results.reason + ')' if results.reason else ''}; "
-              f"{results.simulated_time:.1f} s simulated in {results.wall_time:.1f} s (RTF {results.real_time_factor:.1f})")
-        keys = [f"mse_{c}" for c in ("x", "y", "z", "gamma_1", "gamma_2")] + [f"tv_{u}" for u in INPUT_NAMES]
-        print("  " + "  ".join(f"{k}={results.metrics[k]:.4g}" for k in keys if k in results.metrics))
-        if out is not None:
-            paths = results.save(out.staging)
-            if "recording" in results.extras:
-                paths["html"] = results.extras["recording"]
-            out.commit({"scenario": scenario.name, "status": results.status, "version": _version()})
-            out = None
-            print(f"  wrote {len(paths)} files to {args.out}")
-    finally:
-        if out is not None:
-            out.discard()
-    for path in results.extras.get("saved_recordings", []):
-        print(f"  recording saved with the record button: {path}")
-    if live and not args.no_wait:
-        _keep_viewer_open(meshcat, results.extras.get("scene"))
-    return 0 if results.status == "ok" else 1
+
+def _start_meshcat(args):
+    """A Meshcat for ``--meshcat`` or ``--record`` (None without them, or where Meshcat is not available)."""
+    if not (args.meshcat or args.record):
+        return None
+    from tiltrotor_drake.systems.meshcat_scene import StartMeshcatIfAvailable
+
+    meshcat = StartMeshcatIfAvailable()
+    if meshcat is None:
+        print("tiltrotor run: Meshcat is not available here (DRAKE_ALLOW_NETWORK?); running without it",
+              file=sys.stderr)
+    elif args.meshcat:
+        print(f"Meshcat: open {meshcat.web_url()} in a browser", file=sys.stderr, flush=True)
+    return meshcat
+
+
+def _print_summary(scenario: Scenario, results: Results) -> None:
+    """The run's status, timing and main metrics, two lines on stdout."""
+    print(f"{scenario.name}: {results.status}{' (' + results.reason + ')' if results.reason else ''}; "
+          f"{results.simulated_time:.1f} s simulated in {results.wall_time:.1f} s (RTF {results.real_time_factor:.1f})")
+    keys = [f"mse_{c}" for c in ("x", "y", "z", "gamma_1", "gamma_2")] + [f"tv_{u}" for u in INPUT_NAMES]
+    print("  " + "  ".join(f"{k}={results.metrics[k]:.4g}" for k in keys if k in results.metrics))
+
+
+def _write_run(results: Results, out: RunOutput, scenario: Scenario, out_dir: str) -> None:
+    """Write the run's files into ``out``'s staging folder and commit it to ``out_dir``."""
+    paths = results.save(out.staging)
+    if "recording" in results.extras:
+        paths["html"] = results.extras["recording"]
+    out.commit({"scenario": scenario.name, "status": results.status, "version": _version()})
+    print(f"  wrote {len(paths)} files to {out_dir}")
 
 
 def _version() -> str:

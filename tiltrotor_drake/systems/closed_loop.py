@@ -1,4 +1,4 @@
-"""``MakeClosedLoopDiagram(scenario)``: the Figure 7 loop as a Drake Diagram.
+"""``MakeClosedLoopDiagram(config)``: the Figure 7 loop as a Drake Diagram.
 
 ::
 
@@ -12,18 +12,15 @@ Every system is named (``plant``, ``reference``, ``controller``, ``saturation``,
 records the state, reference, applied and commanded inputs, disturbance and the controller's
 per-step log at the logging period (the sensor loop adds its own loggers).
 :func:`MakeClosedLoopDiagram` returns a typed :class:`ClosedLoop`; the nominal design
-(equilibrium, error model, weights, MPC designs) is built once per scenario
+(equilibrium, error model, weights, MPC designs) is built once per configuration
 (:class:`~tiltrotor_drake.control.design.NominalDesign`) and handed to every part.
 
-The builder reads a scenario object (the schema lives in
-:mod:`tiltrotor_drake.experiments.scenarios`, a layer above this one) by its attributes
-only; the choices it branches on (:class:`PlantModel`, :class:`ControllerKind`) are
-defined here.
+The builder reads a :class:`~tiltrotor_drake.systems.config.ClosedLoopConfig`, one config per
+part; a scenario file is mapped onto one by the experiments layer.
 """
 
 from __future__ import annotations
 
-import enum
 import sys
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -37,35 +34,35 @@ from tiltrotor_drake.control import mpc
 from tiltrotor_drake.control.design import NominalDesign
 from tiltrotor_drake.control.heading import ReferenceGovernor
 from tiltrotor_drake.control.kinds import ControllerKind
-from tiltrotor_drake.control.lqr import GainSchedule, LqrController, LqrDesignError, LqrGain, LqrSettings
+from tiltrotor_drake.control.lqr import LqrController, LqrDesignError, LqrSettings
 from tiltrotor_drake.control.terminal_cost import TerminalCostError
 from tiltrotor_drake.errors import DesignError
 from tiltrotor_drake.model.equilibrium import Equilibrium
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
 from tiltrotor_drake.model.reference_grid import ReferenceGrid
 from tiltrotor_drake.model.trajectories import Trajectory
+from tiltrotor_drake.systems.config import (
+    ActuatorConfig,
+    ClosedLoopConfig,
+    ControllerSettings,
+    DisturbanceConfig,
+    InitialStateConfig,
+    PlantConfig,
+    PlantModel,
+)
 from tiltrotor_drake.systems.controllers import LqrControllerSystem
-from tiltrotor_drake.systems.disturbances import DisturbanceSource, DisturbanceStep, WindGust
+from tiltrotor_drake.systems.disturbances import DisturbanceSource
 from tiltrotor_drake.systems.mpc_controller import MpcController
 from tiltrotor_drake.systems.plant import TiltrotorPlant
 from tiltrotor_drake.systems.reference import ReferenceSource
-from tiltrotor_drake.systems.sensor_loop import AddSensorLoop
+from tiltrotor_drake.systems.sensor_loop import AddSensorLoop, SensorLoop
 
-if TYPE_CHECKING:  # the schema is a layer above; only its attributes are read here
-    from tiltrotor_drake.experiments.scenarios import Scenario
+if TYPE_CHECKING:
     from tiltrotor_drake.systems.meshcat_scene import LiveControls, MeshcatScene
 
 #: Imported where used: the multibody twin and the Meshcat scene (pydrake.multibody and pydrake.geometry,
 #: about 0.4 s) are not needed by a closed loop on the EL plant without Meshcat, e.g. a protocol worker's.
 _SCENE = "tiltrotor_drake.systems.meshcat_scene"
-
-
-# ----------------------------------------------------------------------------- choices
-class PlantModel(enum.Enum):
-    """Which plant simulates the vehicle."""
-
-    EULER_LAGRANGE = "euler_lagrange"
-    MULTIBODY = "multibody"
 
 
 #: Names of the ``reference`` logger's columns (layout of systems.reference).
@@ -100,7 +97,7 @@ class ClosedLoop:
 
     Attributes
     ----------
-    diagram : the Drake Diagram (named after the scenario).
+    diagram : the Drake Diagram (named ``config.name``).
     design : the nominal design the controller and reference were built from.
     trajectory : the reference trajectory.
     plant, reference, controller : the named subsystems.
@@ -166,112 +163,96 @@ class ClosedLoop:
 
 
 # ----------------------------------------------------------------------------- parts
-def MakePlant(scenario: Scenario):
-    """The simulated plant of ``scenario`` (its uncertainty applied), named ``plant``."""
-    params = scenario.plant_params()
-    if scenario.plant_model() is PlantModel.MULTIBODY:
+def MakePlant(config: PlantConfig):
+    """The simulated plant of ``config``, named ``plant``."""
+    if config.model is PlantModel.MULTIBODY:
         from tiltrotor_drake.systems.multibody import TiltrotorMultibodyPlant
 
-        plant = TiltrotorMultibodyPlant(params)
+        plant = TiltrotorMultibodyPlant(config.params)
     else:
-        plant = TiltrotorPlant(params)
+        plant = TiltrotorPlant(config.params)
     plant.set_name("plant")
     return plant
 
 
-def MakeNominalDesign(scenario: Scenario) -> NominalDesign:
-    """The nominal design of ``scenario`` (its nominal parameters at its controller's t_s), built
+def MakeNominalDesign(config: ClosedLoopConfig) -> NominalDesign:
+    """The nominal design of ``config`` (its nominal parameters at its controller's t_s), built
     once per process for equal parameters (:meth:`NominalDesign.cached`, read-only arrays)."""
-    return NominalDesign.cached(scenario.nominal_params(), scenario.controller.sample_time)
+    return NominalDesign.cached(config.nominal_params, config.controller.sample_time)
 
 
-def MakeController(scenario: Scenario, trajectory: Trajectory, design: NominalDesign,
+def MakeController(config: ClosedLoopConfig, trajectory: Trajectory, design: NominalDesign,
                    reference_grid: ReferenceGrid | None = None):
-    """The controller of ``scenario`` on the *nominal* model, named ``controller``.
+    """The controller of ``config`` on the *nominal* model, named ``controller``.
 
     ``reference_grid``: the reference source's grid of ``trajectory`` at the controller's t_s
     (:attr:`ReferenceSource.grid`); an MPC reads its horizon reference from it.
     """
-    kind = scenario.controller_kind()
-    c = scenario.controller
+    c = config.controller
     g = c.governor
     governor = ReferenceGovernor(g.position, g.velocity, g.heading, g.rejoin_rate, c.sample_time)
-    if kind is ControllerKind.LQR:
-        settings = LqrSettings(
-            sample_time=c.sample_time,
-            schedule=GainSchedule.REFERENCE_ACCELERATION if c.lqr_scheduled else GainSchedule.HOVER,
-            gain=LqrGain(c.gain),
-        )
-        model = design.error_model if design.sample_time == c.sample_time else None
-        system = LqrControllerSystem(LqrController(design.params, design.weights, settings, model=model), governor)
+    if c.kind is ControllerKind.LQR:
+        system = _lqr_system(c, design, governor)
     else:
-        mpc_kind = kind
-        terminal = {"lmi": mpc.TerminalWeight.LMI, "riccati": mpc.TerminalWeight.RICCATI,
-                    "none": mpc.TerminalWeight.STAGE}[c.terminal_cost]
-        settings_cls = mpc.IncrementalMpcSettings if kind is ControllerKind.I_SSMPC else mpc.NonIncrementalMpcSettings
-        settings = settings_cls(
-            prediction_horizon=c.horizon,
-            control_horizon=scenario.control_horizon(),
-            sample_time=c.sample_time,
-            state_constraints=c.state_constraints,
-            prediction=mpc.PredictionModel.TIME_VARYING if c.time_varying_prediction else mpc.PredictionModel.FROZEN,
-            backend=scenario.qp_solver(),
-            constraint_horizon=c.constraint_horizon,
-            box_relaxation=c.box_relaxation,
-            **_input_settings(scenario),
-            **_integral_settings(c),
-        )
-        system = MpcController(mpc.make_mpc(design.mpc_design(mpc_kind, terminal), settings),
+        system = MpcController(mpc.make_mpc(design.mpc_design(c.kind, c.terminal_cost), MakeMpcSettings(config)),
                                initial_input=design.equilibrium.u, trajectory=trajectory,
                                equilibrium=design.equilibrium, governor=governor, reference_grid=reference_grid)
     system.set_name("controller")
     return system
 
 
-def _input_settings(scenario: Scenario) -> dict[str, Any]:
-    """MpcSettings input bounds u_min, u_max: the scenario's actuator limits, so that the MPC plans
-    within what the saturation applies (also with ``actuators.enabled`` false: they are the vehicle's)."""
-    a = scenario.actuators
-    return {"input_lower": (a.thrust_min, a.thrust_min, -a.torque_max, -a.torque_max),
-            "input_upper": (a.thrust_max, a.thrust_max, a.torque_max, a.torque_max)}
+def _lqr_system(c: ControllerSettings, design: NominalDesign, governor: ReferenceGovernor) -> LqrControllerSystem:
+    """The LQR of ``c`` as a system (the design's error model is reused when it is sampled at t_s)."""
+    settings = LqrSettings(sample_time=c.sample_time, schedule=c.lqr_schedule, gain=c.lqr_gain)
+    model = design.error_model if design.sample_time == c.sample_time else None
+    return LqrControllerSystem(LqrController(design.params, design.weights, settings, model=model), governor)
 
 
-def _design_error(scenario: Scenario, err: Exception) -> DesignError:
-    """A controller design that does not exist at the scenario's settings, as a one-line error naming them."""
-    c = scenario.controller
+def MakeMpcSettings(config: ClosedLoopConfig) -> mpc.MpcSettings:
+    """The MPC settings of ``config.controller``; the input bounds u_min, u_max are the actuator limits, so
+    that the MPC plans within what the saturation applies (also with ``actuators.enabled`` false: they are
+    the vehicle's)."""
+    c, a = config.controller, config.actuators
+    settings_cls = mpc.IncrementalMpcSettings if c.kind is ControllerKind.I_SSMPC else mpc.NonIncrementalMpcSettings
+    horizons = {} if c.control_horizon is None else {"control_horizon": c.control_horizon}  # None: the kind's M
+    return settings_cls(
+        prediction_horizon=c.horizon,
+        sample_time=c.sample_time,
+        state_constraints=c.state_constraints,
+        prediction=c.prediction,
+        backend=c.qp_solver,
+        constraint_horizon=c.constraint_horizon,
+        box_relaxation=c.box_relaxation,
+        input_lower=a.lower, input_upper=a.upper,
+        arena=c.arena,
+        state_box=c.state_box,
+        integral_limit=c.integral_limit,
+        **horizons,
+    )
+
+
+def _design_error(c: ControllerSettings, err: Exception) -> DesignError:
+    """A controller design that does not exist at the settings of ``c``, as a one-line error naming them."""
     reason = " ".join(str(err).split())[:200]
     if isinstance(err, TerminalCostError):
         return DesignError(f"controller.terminal_cost: the terminal-cost LMI (3.47) has no solution at "
                            f"controller.sample_time = {c.sample_time:g} s ({reason}); choose another sample time "
                            "or terminal_cost: riccati")
-    return DesignError(f"controller.sample_time: no stabilizing {c.kind} design at t_s = {c.sample_time:g} s "
+    return DesignError(f"controller.sample_time: no stabilizing {c.kind.value} design at t_s = {c.sample_time:g} s "
                        f"({reason}); choose another sample time")
 
 
-def _integral_settings(c) -> dict[str, Any]:
-    """MpcSettings fields for the integral-state bound of ``c`` (a ControllerConfig)."""
-    lower, upper = np.array(mpc.STATE_LOWER, dtype=float), np.array(mpc.STATE_UPPER, dtype=float)
-    limit = mpc.IntegralLimit(c.integral_limit)
-    bound = np.inf if limit is mpc.IntegralLimit.NONE else c.integral_bound
-    lower[20:], upper[20:] = -bound, bound
-    return {"state_lower": tuple(lower), "state_upper": tuple(upper), "integral_limit": limit}
-
-
-def MakeDisturbanceSource(scenario: Scenario) -> DisturbanceSource | None:
-    """Steps and gusts of ``scenario`` as one source, or None when there are none."""
-    d = scenario.disturbances
-    if not d.steps and not d.gusts:
+def MakeDisturbanceSource(config: DisturbanceConfig) -> DisturbanceSource | None:
+    """The steps and gusts of ``config`` as one source named ``disturbances``, or None when there are none."""
+    if not config.steps and not config.gusts:
         return None
-    steps = [DisturbanceStep(s.dof, s.time, s.value) for s in d.steps]
-    gusts = [WindGust(g.dof, g.start, g.duration, g.value) for g in d.gusts]
-    source = DisturbanceSource(steps, gusts, event_driven=True)  # steps switch at their times, exactly
+    source = DisturbanceSource(list(config.steps), list(config.gusts), event_driven=True)  # steps switch exactly
     source.set_name("disturbances")
     return source
 
 
-def InitialState(scenario: Scenario, equilibrium: Equilibrium) -> np.ndarray:
-    """x_s(0) of ``scenario`` (20, order of (2.53))."""
-    ini = scenario.initial
+def InitialState(ini: InitialStateConfig, equilibrium: Equilibrium) -> np.ndarray:
+    """x_s(0) of ``ini`` (20, order of (2.53))."""
     if ini.state is not None:
         return np.asarray(ini.state, dtype=float)
     x0 = equilibrium.state(ini.position) if ini.at_equilibrium else np.concatenate([ini.position, np.zeros(17)])
@@ -282,7 +263,7 @@ def InitialState(scenario: Scenario, equilibrium: Equilibrium) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- the loop
 def MakeClosedLoopDiagram(
-    scenario: Scenario,
+    config: ClosedLoopConfig,
     meshcat=None,
     design: NominalDesign | None = None,
     controller: LeafSystem | None = None,
@@ -290,89 +271,145 @@ def MakeClosedLoopDiagram(
     log_prediction: bool = False,
     live_controls: bool = False,
 ) -> ClosedLoop:
-    """Build the closed loop of ``scenario`` and return its :class:`ClosedLoop`.
+    """Build the closed loop of ``config`` and return its :class:`ClosedLoop`.
 
     Parameters
     ----------
-    scenario : a validated scenario (:class:`~tiltrotor_drake.experiments.scenarios.Scenario`).
+    config : the loop (:class:`~tiltrotor_drake.systems.config.ClosedLoopConfig`; a scenario's is
+        :func:`tiltrotor_drake.experiments.diagram_config.closed_loop_config`).
     meshcat : a Meshcat instance to draw the vehicle, reference, load trail and the
         MPC's predicted horizon in (optional).
-    design : the nominal design to reuse (default: built from the scenario).
-    controller : a controller system to use instead of the scenario's (it must have the
+    design : the nominal design to reuse (default: built from ``config``).
+    controller : a controller system to use instead of the configured one (it must have the
         ``state`` and ``reference`` inputs and the ``control`` output; an ``mpc_log``
         output is logged when present).
-    trajectory : the reference trajectory to fly instead of the scenario's.
+    trajectory : the reference trajectory to fly instead of ``config.trajectory``.
     log_prediction : also log the MPC's ``mpc_prediction`` output (3·N predicted
         positions, columns ``pred_x_1``, ``pred_y_1``, ``pred_z_1``, …) as ``prediction``.
     live_controls : with ``meshcat``, add sliders that push the vehicle (a generalized
         force added to the disturbances, logged in the ``disturbance`` columns) and turn
         the reference heading (:class:`~tiltrotor_drake.systems.meshcat_scene.LiveControls`).
     """
-    scenario.validate()
+    if not isinstance(config, ClosedLoopConfig):
+        raise TypeError(f"MakeClosedLoopDiagram takes a ClosedLoopConfig, got {type(config).__name__} (a scenario's: "
+                        "tiltrotor_drake.experiments.diagram_config.closed_loop_config(scenario))")
     builder = DiagramBuilder()
-    design = design if design is not None else MakeNominalDesign(scenario)
-    trajectory = trajectory if trajectory is not None else scenario.trajectory.build()
+    design = design if design is not None else MakeNominalDesign(config)
     live_controls = live_controls and meshcat is not None
-    if live_controls:  # the heading slider turns the reference of the reference source and the MPC alike
+    trajectory = _flown_trajectory(config, trajectory, live_controls)
+    plant = builder.AddSystem(MakePlant(config.plant))
+    reference = _add_reference(builder, config, trajectory, design)
+    controller = _add_controller(builder, config, controller, trajectory, design, reference)
+    command = controller.GetOutputPort("control")
+    loop = _add_sensor_loop(builder, config, plant, controller, command, design)
+    saturation, applied = _add_saturation(builder, config.actuators, loop.command if loop is not None else command)
+    builder.Connect(applied, plant.GetInputPort("control"))
+    if loop is not None and loop.estimator_control is not None:  # the onboard estimator knows the applied input
+        builder.Connect(applied, loop.estimator_control)
+    disturbances, disturbance, controls = _add_disturbances(builder, config, plant, meshcat, trajectory,
+                                                            live_controls)
+    logged = _logged_signals(plant, reference, controller, applied, disturbance, log_prediction)
+    loggers = _add_loggers(builder, logged, config.period)
+    if loop is not None:  # sensors, estimate, link counters
+        for name, (logger, columns) in loop.loggers.items():
+            loggers[name] = LoggedSignal(logger, list(columns))
+    scene = _add_scene(builder, config, plant, meshcat, trajectory, design, controller) if meshcat is not None else None
+    diagram = builder.Build()
+    diagram.set_name(config.name)
+    return ClosedLoop(
+        diagram=diagram, design=design, trajectory=trajectory, plant=plant, reference=reference,
+        controller=controller, saturation=saturation, disturbances=disturbances, loggers=loggers,
+        log_period=config.period, systems=dict(loop.systems) if loop is not None else {}, scene=scene,
+        live_controls=controls,
+    )
+
+
+def _flown_trajectory(config: ClosedLoopConfig, trajectory: Trajectory | None, live_controls: bool) -> Trajectory:
+    """The trajectory the loop flies: ``trajectory`` or the configured one, behind the heading slider's
+    offset with live controls (it turns the reference of the reference source and the MPC alike)."""
+    trajectory = trajectory if trajectory is not None else config.trajectory
+    if live_controls:
         from tiltrotor_drake.systems.meshcat_scene import HeadingOffset
 
         trajectory = HeadingOffset(trajectory)
-    plant = builder.AddSystem(MakePlant(scenario))
-    # Every controller of a scenario (LQR, both MPCs) samples at controller.sample_time with offset 0: the
-    # reference is computed on that grid in chunks (ReferenceGrid), except for a HeadingOffset (live heading
-    # slider, or Retarget between runs), which can change under a precomputed chunk.
+    return trajectory
+
+
+def _add_reference(builder: DiagramBuilder, config: ClosedLoopConfig, trajectory: Trajectory,
+                   design: NominalDesign) -> ReferenceSource:
+    """The reference source, named ``reference``.
+
+    Every controller (LQR, both MPCs) samples at controller.sample_time with offset 0: the reference is
+    computed on that grid in chunks (ReferenceGrid), except for a HeadingOffset (live heading slider, or
+    Retarget between runs), which can change under a precomputed chunk.
+    """
     scene_module = sys.modules.get(_SCENE)  # not imported: no trajectory can be a HeadingOffset
     heading_offset = scene_module is not None and isinstance(trajectory, scene_module.HeadingOffset)
-    grid_time = None if heading_offset else scenario.controller.sample_time
-    reference = builder.AddNamedSystem("reference", ReferenceSource(trajectory, design.params, design.equilibrium,
-                                                                    sample_time=grid_time))
+    grid_time = None if heading_offset else config.controller.sample_time
+    return builder.AddNamedSystem("reference", ReferenceSource(trajectory, design.params, design.equilibrium,
+                                                               sample_time=grid_time))
+
+
+def _add_controller(builder: DiagramBuilder, config: ClosedLoopConfig, controller: LeafSystem | None,
+                    trajectory: Trajectory, design: NominalDesign, reference: ReferenceSource) -> LeafSystem:
+    """The configured controller (or ``controller``, renamed ``controller``), fed the reference."""
     if controller is None:
         try:
-            controller = MakeController(scenario, trajectory, design, reference.grid)
+            controller = MakeController(config, trajectory, design, reference.grid)
         except (LqrDesignError, TerminalCostError, np.linalg.LinAlgError) as err:
-            raise _design_error(scenario, err) from None
+            raise _design_error(config.controller, err) from None
     else:
         controller.set_name("controller")
     builder.AddSystem(controller)
     builder.Connect(reference.GetOutputPort("reference"), controller.GetInputPort("reference"))
-    command = controller.GetOutputPort("control")
-    period = scenario.logging.period or scenario.controller.sample_time
-    # Sensors → estimator → (link) → controller, and controller → (link) → saturation (sensor_loop.py).
-    measured, delivered, loop = plant.GetOutputPort("state"), command, None
-    if scenario.sensors.enabled or scenario.link.enabled:
-        loop = AddSensorLoop(builder, scenario, measured, command, InitialState(scenario, design.equilibrium),
-                             design.equilibrium, period)
-        measured, delivered = loop.state, loop.command
+    return controller
+
+
+def _add_sensor_loop(builder: DiagramBuilder, config: ClosedLoopConfig, plant, controller: LeafSystem,
+                     command, design: NominalDesign) -> SensorLoop | None:
+    """Sensors → estimator → (link) → the controller's ``state`` input, and the controller's ``command`` →
+    (link), when the sensor loop is configured (else the plant's state feeds the controller directly)."""
+    measured, loop = plant.GetOutputPort("state"), None
+    if config.sensor_loop.enabled:
+        loop = AddSensorLoop(builder, config.sensor_loop, measured, command,
+                             InitialState(config.initial, design.equilibrium), design.equilibrium, config.period)
+        measured = loop.state
     builder.Connect(measured, controller.GetInputPort("state"))
-    a = scenario.actuators
-    saturation = None
-    if a.enabled:
-        lower = np.array([a.thrust_min, a.thrust_min, -a.torque_max, -a.torque_max])
-        upper = np.array([a.thrust_max, a.thrust_max, a.torque_max, a.torque_max])
-        saturation = builder.AddNamedSystem("saturation", Saturation(lower, upper))
-        builder.Connect(delivered, saturation.get_input_port())
-        applied = saturation.get_output_port()
-    else:
-        applied = delivered
-    builder.Connect(applied, plant.GetInputPort("control"))
-    if loop is not None and loop.estimator_control is not None:  # the onboard estimator knows the applied input
-        builder.Connect(applied, loop.estimator_control)
-    disturbances = MakeDisturbanceSource(scenario)
+    return loop
+
+
+def _add_saturation(builder: DiagramBuilder, actuators: ActuatorConfig, delivered) -> tuple[Saturation | None, Any]:
+    """(the saturation named ``saturation`` or None, the port of the input applied to the plant)."""
+    if not actuators.enabled:
+        return None, delivered
+    saturation = builder.AddNamedSystem("saturation", Saturation(np.array(actuators.lower), np.array(actuators.upper)))
+    builder.Connect(delivered, saturation.get_input_port())
+    return saturation, saturation.get_output_port()
+
+
+def _add_disturbances(builder: DiagramBuilder, config: ClosedLoopConfig, plant, meshcat, trajectory: Trajectory,
+                      live_controls: bool) -> tuple[DisturbanceSource | None, Any, LiveControls | None]:
+    """(the disturbance source or None, the port of the generalized force on the plant or None, the live
+    controls or None): the configured steps and gusts, plus the Meshcat sliders' push on top of them."""
+    disturbances = MakeDisturbanceSource(config.disturbances)
     disturbance = None
     if disturbances is not None:
         builder.AddSystem(disturbances)
         disturbance = disturbances.get_output_port()
     controls = None
-    if live_controls:  # Meshcat sliders push the vehicle on top of the scenario's disturbances
+    if live_controls:
         from tiltrotor_drake.systems.meshcat_scene import AddLiveControls
 
         controls, disturbance = AddLiveControls(builder, meshcat, trajectory, disturbance)
     if disturbance is not None:
         builder.Connect(disturbance, plant.GetInputPort("disturbance"))
+    return disturbances, disturbance, controls
 
-    # The loop's own signals go through one Multiplexer into one logger: every subsystem costs the
-    # simulator on every step (time and state changes are propagated to each subsystem's context), and six
-    # loggers made the 100 s Chapter 5 run about 10 % slower than one (measured).
+
+def _logged_signals(plant, reference: ReferenceSource, controller: LeafSystem, applied, disturbance,
+                    log_prediction: bool) -> list[tuple[str, Any, list[str]]]:
+    """The loop's own signals as (logger name, port, column names), in the order of the Results frame."""
+    command = controller.GetOutputPort("control")
     logged = [("state", plant.GetOutputPort("state"), STATE_NAMES),
               ("reference", reference.GetOutputPort("reference"), REFERENCE_COLUMNS),
               ("input", applied, INPUT_NAMES),
@@ -385,6 +422,16 @@ def MakeClosedLoopDiagram(
         n = controller.GetOutputPort("mpc_prediction").size() // 3
         logged.append(("prediction", controller.GetOutputPort("mpc_prediction"),
                        [f"pred_{a}_{i}" for i in range(1, n + 1) for a in "xyz"]))
+    return logged
+
+
+def _add_loggers(builder: DiagramBuilder, logged: list[tuple[str, Any, list[str]]],
+                 period: float) -> dict[str, LoggedSignal]:
+    """One Multiplexer (``logged_signals``) and one logger (``logger``) for all of ``logged``.
+
+    Every subsystem costs the simulator on every step (time and state changes are propagated to each
+    subsystem's context), and six loggers made the 100 s Chapter 5 run about 10 % slower than one (measured).
+    """
     mux = builder.AddNamedSystem("logged_signals", Multiplexer([port.size() for _, port, _ in logged]))
     for i, (_, port, _) in enumerate(logged):
         builder.Connect(port, mux.get_input_port(i))
@@ -395,30 +442,24 @@ def MakeClosedLoopDiagram(
     for name, port, columns in logged:
         loggers[name] = LoggedSignal(logger, list(columns), start)
         start += port.size()
-    if loop is not None:  # sensors, estimate, link counters
-        for name, (logger, columns) in loop.loggers.items():
-            loggers[name] = LoggedSignal(logger, list(columns))
-    scene = None
-    if meshcat is not None:
-        from tiltrotor_drake.systems.meshcat_scene import AddMeshcatScene, PredictionPolyline
-
-        scene = AddMeshcatScene(builder, plant, meshcat, params=scenario.plant_params(), reference_path=trajectory,
-                                reference_duration=scenario.duration, camera=scenario.visualization.camera,
-                                initial_position=InitialState(scenario, design.equilibrium)[:3])
-        if scene is not None and controller.HasOutputPort("mpc_prediction") and scenario.visualization.show_prediction:
-            line = builder.AddNamedSystem("prediction_polyline", PredictionPolyline(meshcat, controller.mpc.N))
-            builder.Connect(controller.GetOutputPort("mpc_prediction"), line.get_input_port())
-            scene.prediction = line
-    diagram = builder.Build()
-    diagram.set_name(scenario.name)
-    return ClosedLoop(
-        diagram=diagram, design=design, trajectory=trajectory, plant=plant, reference=reference,
-        controller=controller, saturation=saturation, disturbances=disturbances, loggers=loggers,
-        log_period=period, systems=dict(loop.systems) if loop is not None else {}, scene=scene,
-        live_controls=controls,
-    )
+    return loggers
 
 
-def SetInitialConditions(scenario: Scenario, loop: ClosedLoop, root_context: Context) -> None:
-    """Put the plant of ``loop`` at the scenario's initial state x_s(0)."""
-    loop.set_initial_state(root_context, InitialState(scenario, loop.equilibrium))
+def _add_scene(builder: DiagramBuilder, config: ClosedLoopConfig, plant, meshcat, trajectory: Trajectory,
+               design: NominalDesign, controller: LeafSystem) -> MeshcatScene | None:
+    """The Meshcat scene (vehicle, reference path, load trail) and the MPC's predicted horizon when shown."""
+    from tiltrotor_drake.systems.meshcat_scene import AddMeshcatScene, PredictionPolyline
+
+    scene = AddMeshcatScene(builder, plant, meshcat, params=config.plant.params, reference_path=trajectory,
+                            reference_duration=config.duration, camera=config.scene.camera,
+                            initial_position=InitialState(config.initial, design.equilibrium)[:3])
+    if scene is not None and controller.HasOutputPort("mpc_prediction") and config.scene.show_prediction:
+        line = builder.AddNamedSystem("prediction_polyline", PredictionPolyline(meshcat, controller.mpc.N))
+        builder.Connect(controller.GetOutputPort("mpc_prediction"), line.get_input_port())
+        scene.prediction = line
+    return scene
+
+
+def SetInitialConditions(config: ClosedLoopConfig, loop: ClosedLoop, root_context: Context) -> None:
+    """Put the plant of ``loop`` at the configured initial state x_s(0)."""
+    loop.set_initial_state(root_context, InitialState(config.initial, loop.equilibrium))
