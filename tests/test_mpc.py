@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from tests.mpc_oracle import oracle_qp
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, augment_incremental
 from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.mpc import (
@@ -98,13 +99,15 @@ def test_settings_defaults_follow_the_dissertation():
     assert (ni.prediction_horizon, ni.control_horizon) == (5, 2)
     assert inc.sample_time == pytest.approx(0.012)
     assert inc.input_lower == (0.0, 0.0, -2.0, -2.0) and inc.input_upper == (17.0, 17.0, 2.0, 2.0)
-    lo, hi = np.array(inc.state_lower), np.array(inc.state_upper)
-    np.testing.assert_allclose(lo[:3], [-4, -4, 0])
-    np.testing.assert_allclose(hi[:3], [4, 4, 5.5])
-    np.testing.assert_allclose(hi[3:10], np.radians(30.0), atol=1e-4)
-    np.testing.assert_allclose(hi[10:20], 3.0)
-    np.testing.assert_allclose(hi[20:], 0.5)
-    np.testing.assert_allclose(lo[3:], -hi[3:])
+    # Table 3: the arena x, y ∈ [−4, 4] m, z ∈ [0, 5.5] m; ±30° on the angles and the heading error,
+    # ±3 m/s and ±3 rad/s on the rates, ±0.5 on the integral states.
+    assert (inc.arena.x, inc.arena.y, inc.arena.z) == ((-4.0, 4.0), (-4.0, 4.0), (0.0, 5.5))
+    half = np.array(inc.state_box.half_widths())
+    np.testing.assert_allclose(half[:7], np.radians(30.0), atol=1e-4)
+    np.testing.assert_allclose(half[7:17], 3.0)
+    np.testing.assert_allclose(half[17:], 0.5)
+    np.testing.assert_allclose(np.array(STATE_UPPER[3:]), half)
+    np.testing.assert_allclose(np.array(STATE_LOWER[3:]), -half)
     assert inc.backend is QpBackend.CLARABEL and inc.max_plan_shifts == 4
     assert inc.constraint_horizon == 0 and inc.integral_limit is IntegralLimit.ANTI_WINDUP
 
@@ -116,7 +119,9 @@ def test_settings_defaults_follow_the_dissertation():
         ({"prediction_horizon": 0}, "N"),
         ({"sample_time": -0.01}, "sample_time"),
         ({"input_lower": (0, 0, 3, -2)}, "input_lower"),
-        ({"state_lower": (0.0,) * 3}, "state_lower"),
+        ({"arena": ((-4, 4),) * 3}, "arena"),
+        ({"state_box": {"angle": 0.5}}, "state_box"),
+        ({"constraints": ("vz",)}, "constraints"),
         ({"backend": "gurobi"}, "backend"),
         ({"prediction": "sometimes"}, "prediction"),
         ({"integral_limit": "never"}, "integral_limit"),
@@ -200,10 +205,10 @@ def test_first_move_equals_closed_form(kind, designs, model, weights, rng):
     G = P.T @ Wy @ P + Wu
     if kind is INC:
         closed = np.linalg.solve(G, P.T @ Wy @ (x_target.reshape(-1) - Q @ x0))  # (4.14), û_r = 0
-        data, *_ = mpc.qp_data(x_error, u_r, x_r, acc, u_prev, x_target=x_target)
+        data, *_ = oracle_qp(mpc, x_error, u_r, x_r, acc, u_prev, x_target=x_target)
     else:
         closed = np.linalg.solve(G, P.T @ Wy @ (x_target.reshape(-1) - Q @ x0) + Wu @ v_target.reshape(-1))  # (4.34)
-        data, *_ = mpc.qp_data(x_error, u_r, x_r, acc, x_target=x_target, v_target=v_target)
+        data, *_ = oracle_qp(mpc, x_error, u_r, x_r, acc, x_target=x_target, v_target=v_target)
     result = make_qp_solver(QpBackend.DAQP, data.n_var, data.n_rows, data.has_bounds).solve(data)
     assert result.success and result.n_active == 0
     np.testing.assert_allclose(result.z, closed, rtol=1e-8, atol=1e-8 * np.abs(closed).max())

@@ -1,6 +1,6 @@
 """The fast paths of issue 14 against independent computations.
 
-- the numba QP build (control/fast_qp.py) against the numpy reference path ``qp_data``;
+- the numba QP build (control/fast_qp.py and qp_kernels.py) against the numpy reference path ``qp_data``;
 - the MPC step (shortcut, warm-started DAQP) against cold DAQP and Clarabel on the same QPs;
 - a closed loop through the fast path against one through the reference path;
 - the event-driven disturbance steps against the closed-form integral of a step;
@@ -13,13 +13,14 @@ from __future__ import annotations
 import logging
 import time
 
-import numba
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Integrator
 
+from tests.mpc_oracle import oracle_qp
+from tiltrotor_drake.control.memory import ControllerMemory
 from tiltrotor_drake.control.mpc import (
     INPUT_LOWER,
     INPUT_UPPER,
@@ -99,11 +100,11 @@ def _args(kind, kw, sample):
 @pytest.mark.parametrize("name, kind, kw", CASES, ids=[c[0] for c in CASES])
 def test_fast_build_equals_the_numpy_reference_path(designs, name, kind, kw):
     mpc = _mpc(designs, kind, kw)
-    fast = mpc._fast
+    fast = mpc.qp
     for sample in _samples(12):
         x_error, u_r, x_ref, acc, u_prev = _args(kind, kw, sample)
-        data, P, f, c = mpc.qp_data(x_error, u_r, x_ref, acc, u_prev)
-        x_e, u_r2, x_ref2, acc2 = mpc._fast_inputs(x_error, u_r, x_ref, acc, u_prev)
+        data, P, f, c = oracle_qp(mpc, x_error, u_r, x_ref, acc, u_prev)
+        x_e, u_r2, x_ref2, acc2 = mpc._fast_inputs(x_error, u_r, x_ref, acc)
         c_fast = fast.build(x_e, u_prev, u_r2, x_ref2, acc2)
         scale = max(1.0, float(np.abs(data.H).max()))
         np.testing.assert_allclose(fast.H, data.H, rtol=1e-12, atol=1e-12 * scale)
@@ -131,8 +132,8 @@ def test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths(des
     x_error = x_error.copy()
     x_error[8], x_error[9] = 0.7, -0.7
     u_prev = u_prev if kind is INC else None
-    d0 = literal.qp_data(x_error, u_r, x_ref, a_r, u_prev)[0]
-    d1 = relaxed.qp_data(x_error, u_r, x_ref, a_r, u_prev)[0]
+    d0 = oracle_qp(literal, x_error, u_r, x_ref, a_r, u_prev)[0]
+    d1 = oracle_qp(relaxed, x_error, u_r, x_ref, a_r, u_prev)[0]
     # the fallback plan, recomputed here: ũ_L = clip(−K·x̃) in the input box, held
     u_l = np.clip(-designs[kind].lqr_gain @ x_error, np.array(INPUT_LOWER) - u_r, np.array(INPUT_UPPER) - u_r)
     z = np.tile(u_l, literal.M) if kind is NONINC else np.concatenate([u_l - u_prev, np.zeros(4 * (literal.M - 1))])
@@ -144,11 +145,11 @@ def test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths(des
     assert np.all(d1.c_lower - 1e-9 <= y) and np.all(y <= d1.c_upper + 1e-9)
     assert literal.solve(*_solve_args(kind, x_error, u_prev, u_r, x_ref, a_r)).level is FallbackLevel.SOFT_QP
     assert relaxed.solve(*_solve_args(kind, x_error, u_prev, u_r, x_ref, a_r)).level is FallbackLevel.HARD_QP
-    x_e, u_r2, x_ref2, acc2 = relaxed._fast_inputs(x_error, u_r, x_ref, a_r, u_prev)
-    relaxed._fast.build(x_e, u_prev, u_r2, x_ref2, acc2)
-    assert relaxed._fast.relaxed_rows == int(violated.sum())
-    np.testing.assert_allclose(relaxed._fast.data.c_lower, d1.c_lower, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(relaxed._fast.data.c_upper, d1.c_upper, rtol=1e-12, atol=1e-12)
+    x_e, u_r2, x_ref2, acc2 = relaxed._fast_inputs(x_error, u_r, x_ref, a_r)
+    relaxed.qp.build(x_e, u_prev, u_r2, x_ref2, acc2)
+    assert relaxed.qp.relaxed_rows == int(violated.sum())
+    np.testing.assert_allclose(relaxed.qp.data.c_lower, d1.c_lower, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(relaxed.qp.data.c_upper, d1.c_upper, rtol=1e-12, atol=1e-12)
 
 
 def _solve_args(kind, x_error, u_prev, u_r, x_ref, a_r):
@@ -165,9 +166,9 @@ def test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel(designs, name, k
         shortcut = solved = 0
         for sample in _samples(16):
             x_error, u_r, x_ref, acc, u_prev = _args(kind, kw, sample)
-            data, P, f, c = mpc.qp_data(x_error, u_r, x_ref, acc, u_prev)
+            data, P, f, c = oracle_qp(mpc, x_error, u_r, x_ref, acc, u_prev)
             ref = cold.solve(data)
-            step = mpc._solve(x_error, u_r, x_ref, acc, u_prev, None)
+            step = mpc._solve(x_error, u_r, x_ref, acc, u_prev, None, 0.0)
             assert step.hard.status is ref.status
             if not ref.success:
                 continue
@@ -194,7 +195,6 @@ def test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel(designs, name, k
                 np.testing.assert_allclose(step.hard.z, other.z, atol=2e-4 * max(1.0, float(np.abs(other.z).max())))
         assert solved >= 4
         assert shortcut >= 1 and shortcut < solved  # both paths ran (unconstrained and constrained samples)
-        assert mpc._fast.step_kernel.entry is not None  # every sample after the first called the kernel's entry point
     finally:
         logging.disable(logging.NOTSET)
 
@@ -255,9 +255,9 @@ def test_a_step_of_the_fused_path_makes_its_fields_on_first_access_and_behaves_a
 class _ReferencePathMpc(NonIncrementalMpc):
     """The step as it was before the fast path: the numpy ``qp_data`` and a cold DAQP solve."""
 
-    def _solve(self, x_error, u_ref, x_ref, acceleration, u_error_prev, plan):
+    def _solve(self, x_error, u_ref, x_ref, acceleration, u_error_prev, plan, heading):
         t0 = time.perf_counter()
-        data, P, f, c = self.qp_data(x_error, u_ref, x_ref, acceleration, u_error_prev)
+        data, P, f, c = oracle_qp(self, x_error, u_ref, x_ref, acceleration, u_error_prev, heading)
         hard = self._cold.solve(data)
         assert hard.success
         u_ref0 = np.asarray(u_ref, dtype=float)
@@ -398,10 +398,10 @@ def test_fixed_step_and_default_accuracy_within_a_micrometre_of_a_tight_run():
 
 def test_shortcut_refuses_a_minimizer_outside_a_bound_or_row_by_a_hair(designs):
     mpc = _mpc(designs, NONINC, {})
-    fast = mpc._fast
+    fast = mpc.qp
     x_error, u_r, x_ref, acc, _ = _args(NONINC, {}, _samples(1)[0])
-    fast.build(*mpc._fast_inputs(x_error, u_r, x_ref, acc, None)[:1], None,
-               *mpc._fast_inputs(x_error, u_r, x_ref, acc, None)[1:])
+    fast.build(*mpc._fast_inputs(x_error, u_r, x_ref, acc)[:1], None,
+               *mpc._fast_inputs(x_error, u_r, x_ref, acc)[1:])
     z_star = -np.linalg.solve(fast.H, fast.g)
     ok, objective, _, violation = fast.solve_unconstrained(1e-6, 1e-6)
     assert ok and violation == 0.0
@@ -429,11 +429,10 @@ class _NumpyHeadingController(MpcController):
         ref = self._reference_port.Eval(context)
         x_r, u_r, a_r = ref[REFERENCE_STATE], ref[REFERENCE_INPUT], ref[REFERENCE_ACCELERATION]
         memory = context.get_discrete_state(self._memory_index).get_value()
-        xi = memory[0:4]
-        m0 = 8 + self._M * 4
-        plan = Plan(memory[8:m0].reshape(self._M, 4).copy(), int(memory[m0])) if memory[m0 + 1] > 0.5 else None
-        g0 = m0 + 2
-        governed, governor = self.governor.step(heading.world_error(x, x_r), memory[g0:])
+        lay = self.sampled.layout
+        xi = memory[lay.integral]
+        plan = lay.unpack(memory).plan
+        governed, governor = self.governor.step(heading.world_error(x, x_r), memory[lay.governor])
         psi_r = float(x_r[heading.PSI]) + governor[6]
         x_error = np.empty(24)
         x_error[:20] = heading.to_heading_frame(governed, psi_r)
@@ -445,13 +444,10 @@ class _NumpyHeadingController(MpcController):
         x_ref_world[:, heading.PSI + 10] += governor[7]
         x_ref = heading.reference_horizon(x_ref_world, psi_r)
         acc = heading.rotate_xy(acc, -psi_r)
-        step = self.mpc.solve(x_error, u_r, x_ref, acc, plan)
-        new_memory = np.empty(self._n_memory)
-        new_memory[0:4] = heading.integral_to_world(self.mpc.next_integral(x_error, step.u_error), psi_r)
-        new_memory[4:8] = step.u_error
-        new_memory[8:m0] = step.plan.moves.reshape(-1) if step.plan is not None else 0.0
-        new_memory[m0], new_memory[m0 + 1] = (step.plan.age, 1.0) if step.plan is not None else (0.0, 0.0)
-        new_memory[g0:] = governor
+        step = self.mpc.solve(x_error, u_r, x_ref, acc, plan, psi_r)
+        new_memory = lay.pack(ControllerMemory(
+            heading.integral_to_world(self.mpc.next_integral(x_error, step.u_error), psi_r), step.u_error, step.plan,
+            governor))
         discrete_state.get_mutable_vector(self._u_index).SetFromVector(step.u)
         discrete_state.get_mutable_vector(self._memory_index).SetFromVector(new_memory)
         discrete_state.get_mutable_vector(self._log_index).SetFromVector(step.log_vector())
@@ -488,9 +484,7 @@ def test_fused_controller_update_equals_the_numpy_heading_path():
         memory = controller.GetMyContextFromRoot(root).get_discrete_state(controller._memory_index).get_value()
         if cls is MpcController:  # the governor was holding an offset: its path was exercised
             assert np.abs(memory[-8:]).max() > 0.1
-            kernel = controller._sample_kernel  # after the first sample: compiled entry points
-            calls = [c for c in (kernel._sample, kernel._on_grid) if c.entry is not None]
-            assert calls and all(c.entry is not c.kernel for c in calls)
+            assert controller.sampled.kernel is not None  # the one-call sample ran
     fused, ref = frames
     assert len(fused) == len(ref) > 100
     for column in fused.columns:
@@ -622,22 +616,3 @@ def test_fused_lqr_update_equals_the_numpy_heading_path(monkeypatch):
     assert fused["psi_ref"].max() > np.pi  # the reference heading passed π
     for column in fused.columns:
         np.testing.assert_allclose(fused[column], ref[column], atol=1e-9, rtol=0, err_msg=column)
-
-
-def test_compiled_entry_is_the_kernel_without_dispatch_or_none():
-    """kernel_call.compiled_entry: the compiled entry point for the types of the arguments given (same results as
-    the dispatcher), None for types it has not compiled and for a callable that is no numba dispatcher."""
-    from tiltrotor_drake.control.fast_qp import _dot
-    from tiltrotor_drake.control.kernel_call import compiled_entry
-
-    @numba.njit
-    def weighted(a, b, n):
-        return _dot(a, b, n)
-
-    a, b = np.arange(5.0), np.linspace(0.0, 1.0, 5)
-    assert compiled_entry(weighted, (a, b, 5)) is None  # nothing compiled yet
-    expected = weighted(a, b, 5)
-    entry = compiled_entry(weighted, (a, b, 5))
-    assert entry is not None and entry(a, b, 5) == expected == float(a @ b)
-    assert compiled_entry(weighted, (a.astype(np.float32), b, 5)) is None  # other types: not compiled
-    assert compiled_entry(lambda *args: 0, (a, b, 5)) is None

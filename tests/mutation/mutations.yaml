@@ -207,8 +207,6 @@
   why: controller.state_box.heading_error ignored (the angle bound used for it)
 
 # ------------------------------------------------------------------ sweep
-
-# ------------------------------------------------------------------ sweep
 - id: sweep-status-forced-ok
   file: tiltrotor_drake/experiments/sweep.py
   original: 'row.update({"status": results.status, "reason": results.reason})'
@@ -357,15 +355,15 @@
     - {original: "return states[1:].copy(), accs[:-1].copy()", replacement: "return states[:-1].copy(), accs[:-1].copy()"}
 - id: mpc-wrapper-previous-input-forgotten
   file: tiltrotor_drake/control/fast_mpc.py
-  original: '        out[4 + i] = res[4 + i]'
-  replacement: '        out[4 + i] = 0.0'
-  tests: ["tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[i_ssmpc-nominal]"]
+  original: '        out[u0 + i] = res[4 + i]'
+  replacement: '        out[u0 + i] = 0.0'
+  tests: ['tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[i_ssmpc-nominal]']
   why: I-SSMPC forgets ũ(k−1) (the controller sample kernel, every accepted hard QP)
 - id: mpc-python-path-previous-input-forgotten
-  file: tiltrotor_drake/systems/mpc_controller.py
-  original: new_memory[4:8] = step.u_error
-  replacement: new_memory[4:8] = 0.0
-  tests: ["tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[none-i_ssmpc]"]
+  file: tiltrotor_drake/control/sampled.py
+  original: new_memory[lay.u_error] = step.u_error
+  replacement: new_memory[lay.u_error] = 0.0
+  tests: ['tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[none-i_ssmpc]']
   why: I-SSMPC forgets ũ(k−1) on the Python path (samples whose hard QP failed; all with use_sample_kernel off)
 - id: mpc-kernel-grid-horizon-from-k
   file: tiltrotor_drake/control/fast_mpc.py
@@ -375,23 +373,22 @@
   why: the controller kernel reads the horizon reference x_r(k…k+N−1) from the grid instead of x_r(k+1…k+N)
 - id: mpc-kernel-memory-not-the-current
   file: tiltrotor_drake/systems/mpc_controller.py
-  original: '            memory = discrete_state.get_mutable_value(self._memory_index)'
-  replacement: '            memory = discrete_state.get_mutable_value(self._memory_index) * 0.0'
-  tests: ["tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[none-ni_ssmpc]"]
+  original: '        memory = discrete_state.get_mutable_value(self._memory_index)'
+  replacement: '        memory = discrete_state.get_mutable_value(self._memory_index) * 0.0'
+  tests: ['tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[ni_ssmpc-nominal]']
   why: the kernel path reads a memory that is not the controller's current one (the preloaded update values)
 - id: mpc-wrapper-integral-frozen
   file: tiltrotor_drake/control/fast_mpc.py
-  original: '        out[i] = xi_world[i]'
-  replacement: '        out[i] = mem[i]'
-  tests: ["tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[ni_ssmpc-nominal]"]
+  original: '        out[i0 + i] = xi_world[i]'
+  replacement: '        out[i0 + i] = mem[i0 + i]'
+  tests: ['tests/test_chapter5_regression.py::test_chapter5_20s_indices_match_the_independent_path[ni_ssmpc-nominal]']
   why: the integral states never integrate (the controller sample kernel)
 - id: mpc-python-path-integral-frozen
-  file: tiltrotor_drake/systems/mpc_controller.py
-  original: new_memory[0:4] = xi_world
-  replacement: new_memory[0:4] = xi
-  tests: ["tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[none-ni_ssmpc]"]
+  file: tiltrotor_drake/control/sampled.py
+  original: new_memory[lay.integral] = xi_world
+  replacement: new_memory[lay.integral] = memory[lay.integral]
+  tests: ['tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[none-ni_ssmpc]']
   why: the integral states never integrate on the Python path
-
 # ------------------------------------------------------------------ added after the first full run
 - id: simulate-non-finite-unchecked
   file: tiltrotor_drake/experiments/simulate.py
@@ -404,24 +401,23 @@
 
 # ------------------------------------------------------------------ MPC state box relaxed to the fallback's plan
 - id: mpc-box-relaxation-off-by-default
-  file: tiltrotor_drake/control/mpc.py
+  file: tiltrotor_drake/control/mpc/settings.py
   original: 'box_relaxation: BoxRelaxation = BoxRelaxation.FALLBACK'
   replacement: 'box_relaxation: BoxRelaxation = BoxRelaxation.NONE'
-  tests: [tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths]
+  tests: ['tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths']
   why: the literal box again (both MPCs flip on the all-steps −30 % hover that the LQR survives)
 - id: fastqp-relax-lower-side-dropped
-  file: tiltrotor_drake/control/fast_qp.py
-  original: '        np.minimum(lo, y, out=lo)'
-  replacement: '        pass'
-  tests: [tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths]
-  why: rows below the box are not widened to the fallback's plan (the hard QP stays infeasible)
+  file: tiltrotor_drake/control/qp_step_kernels.py
+  original: '        relaxable = flags[q, 2] != 0.0'
+  replacement: '        relaxable = flags[q, 2] == 0.0'
+  tests: ['tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths']
+  why: the fallback relaxation widens the rows of the blocks that forbid it and leaves the others literal
 - id: fastqp-kernel-relax-lower-side-dropped
-  file: tiltrotor_drake/control/fast_qp.py
-  original: '                lo[r] = y'
+  file: tiltrotor_drake/control/qp_step_kernels.py
+  original: '                rlo[r] = y'
   replacement: '                pass'
-  tests: [tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths]
+  tests: ['tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths']
   why: the fast path's one-call relaxation (_relax_to_fallback) does not widen rows below the box
-
 # ------------------------------------------------------------------ reference on the sample grid (ReferenceGrid)
 - id: refgrid-roll-off-by-one
   file: tiltrotor_drake/model/reference_grid.py
@@ -462,28 +458,32 @@
 
 # ------------------------------------------------------------------ fused MPC step and controller sample (DAQP's C entry)
 - id: fused-step-warm-start-sides-swapped
-  file: tiltrotor_drake/control/fast_qp.py
+  file: tiltrotor_drake/control/qp_step_kernels.py
   original: '            sense[k] = 1 if lam[k] > 0 else (3 if lam[k] < 0 else 0)'
   replacement: '            sense[k] = 3 if lam[k] > 0 else (1 if lam[k] < 0 else 0)'
-  tests: [tests/test_daqp_c.py::test_fused_warm_start_resolves_the_same_qp_in_at_most_one_iteration]
+  tests: ['tests/test_daqp_c.py::test_fused_warm_start_resolves_the_same_qp_in_at_most_one_iteration']
   why: the next solve starts from the last working set with each bound on the wrong side
 - id: fused-step-warm-start-never-kept
-  file: tiltrotor_drake/control/fast_qp.py
-  original: "        opts[_O_WARM_VALID] = 1\n"
-  replacement: "        opts[_O_WARM_VALID] = 0\n"
-  tests: ["tests/test_daqp_c.py::test_fused_step_equals_the_python_path_sample_by_sample[NI frozen-every sample by DAQP]"]
+  file: tiltrotor_drake/control/qp_step_kernels.py
+  original: '        opts[O_WARM_VALID] = 1
+
+  '
+  replacement: '        opts[O_WARM_VALID] = 0
+
+  '
+  tests: ['tests/test_daqp_c.py::test_fused_step_equals_the_python_path_sample_by_sample[NI frozen-every sample by DAQP]']
   why: the fused step cold-starts DAQP where the Python path warm-starts it (the docstring's claim)
 - id: sample-kernel-cost-without-constant
   file: tiltrotor_drake/control/fast_mpc.py
-  original: '    out[L + 6] = qp[_R_OBJ] + qp[_R_C]'
-  replacement: '    out[L + 6] = qp[_R_OBJ]'
-  tests: ["tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[fallback-ni_ssmpc]"]
+  original: '    out[first + 6] = qp[R_OBJ] + qp[R_C]'
+  replacement: '    out[first + 6] = qp[R_OBJ]'
+  tests: ['tests/test_fast_mpc.py::test_kernel_and_python_path_log_the_same_closed_loop[fallback-ni_ssmpc]']
   why: the logged cost J of the kernel path drops the constant fᵀW_y f
 - id: fused-step-check-tolerance-unset
   file: tiltrotor_drake/control/fast_qp.py
-  original: "        self._tol[0], self._tol[1] = feasibility_tol, active_tol\n        self.opts[_O_TRY_UNCONSTRAINED]"
-  replacement: "        pass\n        self.opts[_O_TRY_UNCONSTRAINED]"
-  tests: ["tests/test_daqp_c.py::test_fused_step_equals_the_python_path_sample_by_sample[NI frozen-every sample by DAQP]"]
+  original: "        self._tol[0], self._tol[1] = feasibility_tol, active_tol\n        self.opts[O_TRY_UNCONSTRAINED]"
+  replacement: "        pass\n        self.opts[O_TRY_UNCONSTRAINED]"
+  tests: ['tests/test_daqp_c.py::test_fused_step_equals_the_python_path_sample_by_sample[NI frozen-every sample by DAQP]']
   why: the fused step checks DAQP's answer with zero tolerances, not the configured ones
 - id: lqr-sample-kernel-integral-frozen
   file: tiltrotor_drake/control/fast_heading.py
@@ -619,23 +619,16 @@
   replacement: 'pass  # gc.freeze()'
   tests: [tests/test_reproduce.py::test_worker_pool_forks_preloaded_workers]
   why: every protocol worker's first full garbage collection walks the 170,000 preloaded objects and copies their pages
-- id: kernel-call-dispatches-every-call
-  file: tiltrotor_drake/control/kernel_call.py
-  original: '        self.entry = compiled_entry(self.kernel, args) or self.kernel'
-  replacement: '        self.entry = self.kernel'
-  tests: [tests/test_kernel_call.py::test_kernel_call_dispatches_once_then_calls_the_entry_point,
-          tests/test_speed_paths.py::test_fused_controller_update_equals_the_numpy_heading_path]
-  why: every controller sample goes through numba's dispatch again (its typing of a dozen arguments each time)
 - id: mpc-incremental-u-prev-unchecked
-  file: tiltrotor_drake/control/mpc.py
-  original: '        if u_prev.shape != _U_SHAPE:'
-  replacement: '        if u_prev.ndim == 2:'
+  file: tiltrotor_drake/control/mpc/controller.py
+  original: "        if u_prev.shape != _U_SHAPE:\n            raise ValueError(f\"IncrementalMpc needs u_error_prev = ũ(k−1) with {N_INPUT} entries, got \""
+  replacement: "        if u_prev.ndim == 2:\n            raise ValueError(f\"IncrementalMpc needs u_error_prev = ũ(k−1) with {N_INPUT} entries, got \""
   tests: ['tests/test_daqp_c.py::test_step_inputs_are_converted_and_checked_as_before[I]']
   why: a ũ(k−1) of 3 or 5 entries is read past its end by the kernel instead of refused
 - id: mpc-kernel-step-u-and-u-error-swapped
-  file: tiltrotor_drake/control/mpc.py
-  original: 'd.update(u=result[0:4], u_error=result[4:8]'
-  replacement: 'd.update(u=result[4:8], u_error=result[0:4]'
+  file: tiltrotor_drake/control/mpc/step.py
+  original: d.update(u=result[0:4], u_error=result[4:8]
+  replacement: d.update(u=result[4:8], u_error=result[0:4]
   tests: ['tests/test_speed_paths.py::test_fast_step_solves_the_same_qp_as_cold_daqp_and_clarabel[NI frozen]']
   why: the step made on first access returns ũ(k) as the input to apply and u_r + ũ(k) as the error
 - id: qp-osqp-codes-of-0-6

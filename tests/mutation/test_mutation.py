@@ -15,7 +15,7 @@ from tests.mutation import harness
 
 MUTATIONS = harness.load_mutations()
 #: The layers issue 15 asks the mutations to cover, by the package folder or module they live in.
-LAYERS = ("experiments/metrics.py", "experiments/scenarios.py", "systems/closed_loop.py", "experiments/simulate.py",
+LAYERS = ("experiments/metrics.py", "experiments/scenarios/", "systems/closed_loop.py", "experiments/simulate.py",
           "experiments/sweep.py", "sensing/", "systems/mpc_controller.py")
 
 

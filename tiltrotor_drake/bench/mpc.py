@@ -134,22 +134,20 @@ def _daqp_step_figures(key: str, design, base, kind, samples, reps: int) -> dict
 
     Passes over the sample sequence, alternated ``reps`` times: a pass of MPC steps (a fresh
     MPC each time, so each pass carries the warm start as a closed loop would), then a pass
-    of ``daqp.solve`` alone on each sample's hard QP (built beforehand by the numpy path).
+    of ``daqp.solve`` alone on each sample's hard QP (built beforehand by ``qp_data``, the builder's copy).
     Each figure is the median over every pass; ``*_constrained_*`` restrict both to the
     samples whose hard QP had an active constraint. ``*_interleaved_*`` is another
-    method for comparison: the numpy path and the raw solve run between consecutive steps,
+    method for comparison: a ``qp_data`` build and the raw solve run between consecutive steps,
     so each step starts with the caches they left (slower, and it is not what a pass sees).
     """
     out: dict[str, float] = {}
     cold = DaqpQpSolver(QpSolverSettings(try_unconstrained=False, warm_start=False))
     inc = kind is ControllerKind.I_SSMPC
-    qps, numpy_path, constrained = [], [], []
+    qps, constrained = [], []
     probe = make_mpc(design, base.replace(backend=QpBackend.DAQP))
     for x_error, u_prev, u_r, x_r, a_r in samples:
-        t0 = time.perf_counter()  # the numpy path: numpy build, cold DAQP, generic checks
         data = probe.qp_data(x_error, u_r, x_r, a_r, u_prev if inc else None)[0]
         result = cold.solve(data)
-        numpy_path.append((time.perf_counter() - t0) * 1e6)
         qps.append(data)
         constrained.append(result.n_active > 0)
     steps, raw = [], []
@@ -162,8 +160,6 @@ def _daqp_step_figures(key: str, design, base, kind, samples, reps: int) -> dict
     out[f"{key}_median_us"] = float(np.median(steps_a))
     out[f"{key}_p95_us"] = float(np.percentile(steps_a, 95))
     out[f"{key}_raw_daqp_median_us"] = float(np.median(raw_a))
-    out[f"{key}_numpy_path_median_us"] = float(np.median(numpy_path[5:]))
-    out[f"{key}_speedup_over_numpy_path"] = out[f"{key}_numpy_path_median_us"] / out[f"{key}_median_us"]
     out[f"{key}_ratio_to_raw_daqp"] = out[f"{key}_median_us"] / out[f"{key}_raw_daqp_median_us"]
     out[f"{key}_constrained_fraction"] = float(np.mean(constrained[5:]))
     if mask.any():
@@ -217,7 +213,7 @@ def closed_loop_shares(duration: float = 100.0) -> dict[str, float]:
     """Where the NI-SSMPC Chapter 5 loop on DAQP spends its wall time (fractions, and ``wall_s``).
 
     Exclusive timers wrap, before the diagram is built: the raw ``daqp.solve`` calls (the
-    Python path only), the rest of the MPC math (``_SsMpc._solve``, the Python path), the
+    Python path only), the rest of the MPC math (``NonIncrementalMpc.solve``, the Python path), the
     controller sample kernel (``control.fast_mpc``: heading frame, hard QP with DAQP's C
     entry, memory — the common sample), the rest of the controller's periodic update,
     the reference source, the disturbance source's Python output (none when its steps are
@@ -228,7 +224,7 @@ def closed_loop_shares(duration: float = 100.0) -> dict[str, float]:
     import tiltrotor_drake.control.qp as qp_module
     import tiltrotor_drake.experiments.simulate as simulate_module
     from tiltrotor_drake.control.fast_mpc import SampleKernel
-    from tiltrotor_drake.control.mpc import _SsMpc
+    from tiltrotor_drake.control.mpc import NonIncrementalMpc
     from tiltrotor_drake.systems.disturbances import DisturbanceSource
     from tiltrotor_drake.systems.mpc_controller import MpcController
     from tiltrotor_drake.systems.reference import ReferenceSource
@@ -236,7 +232,7 @@ def closed_loop_shares(duration: float = 100.0) -> dict[str, float]:
     timers = _ExclusiveTimers()
     patches = [
         (qp_module.daqp, "solve", "qp_solve_raw_daqp"),
-        (_SsMpc, "_solve", "mpc_rest"),
+        (NonIncrementalMpc, "solve", "mpc_rest"),
         (SampleKernel, "__call__", "mpc_sample_kernel"),
         (SampleKernel, "on_grid", "mpc_sample_kernel"),
         (MpcController, "_update", "controller_update_rest"),

@@ -354,7 +354,7 @@ def _rotate_selectors(ci, cf, wk, heading):
 @numba.njit(cache=True, fastmath=_FM)
 def _sample_rows(ci, cf, wk, first_row, X, x_free, offset, x_ref_i):
     """Rows ``first_row``… of one predicted sample x̂ = X[:, offset:offset + n]ᵀ·z + x_free[offset:offset + n]
-    against the state bounds less S·x_r (``x_ref_i``, 20) on the absolute rows."""
+    against the state bounds less S·x_r (``x_ref_i``, 20) on the absolute rows (the constraint-horizon tail)."""
     p, nz = ci[H_NP], ci[H_NZ]
     indptr, columns = iseg(ci, I_s_indptr), iseg(ci, I_s_columns)
     sv = seg(wk, ci, B_sv)
@@ -384,13 +384,52 @@ def _sample_rows(ci, cf, wk, first_row, X, x_free, offset, x_ref_i):
 
 @numba.njit(cache=True, fastmath=_FM)
 def state_rows(ci, cf, wk, x_ref, heading):
-    """The state blocks on x̂(k+1…k+N) (4.20), x_r(k+i) = ``x_ref[min(i, rows−1)]``."""
-    n, N, nz, p, ni = ci[H_N], ci[H_HN], ci[H_NZ], ci[H_NP], ci[H_NI]
+    """The state blocks on x̂(k+1…k+N) (4.20), x_r(k+i) = ``x_ref[min(i, rows−1)]``.
+
+    Row q of sample i is S_q·(P_i·z + f_i): for the frozen model P_i's blocks are read from G and S
+    (A^(i−j)·B and their sums, contiguous per state), for the time-varying one from P itself.
+    """
+    n, m, N, M, nz, p, ni = ci[H_N], 4, ci[H_HN], ci[H_M], ci[H_NZ], ci[H_NP], ci[H_NI]
+    tv = ci[H_TV]
     _rotate_selectors(ci, cf, wk, heading)
+    indptr, columns = iseg(ci, I_s_indptr), iseg(ci, I_s_columns)
+    sv = seg(wk, ci, B_sv)
+    s_lo, s_hi = seg(cf, ci, K_s_lower), seg(cf, ci, K_s_upper)
+    flags = seg(cf, ci, K_s_flags).reshape((p, 4))
+    C = seg(wk, ci, B_C).reshape((ci[H_NROWS], nz))
+    rlo, rhi = seg(wk, ci, B_rlo), seg(wk, ci, B_rhi)
+    G = seg(wk, ci, B_G).reshape((N, n, m))
+    S = seg(wk, ci, B_S).reshape((N, n, m))
     PT = seg(wk, ci, B_PT).reshape((nz, N * n))
     f = seg(wk, ci, B_f)
+    last = x_ref.shape[0] - 1
     for i in range(N):
-        _sample_rows(ci, cf, wk, ni + i * p, PT, f, i * n, x_ref[min(i, x_ref.shape[0] - 1)])
+        xr = x_ref[min(i, last)]
+        base = i * n
+        for q in range(p):
+            row = ni + i * p + q
+            for b in range(nz):
+                C[row, b] = 0.0
+            fr = 0.0
+            ref = 0.0
+            absolute = flags[q, 0] != 0.0
+            for k in range(indptr[q], indptr[q + 1]):
+                v, col = sv[k], columns[k]
+                if tv == 0:
+                    for j in range(min(i + 1, M - 1)):
+                        for c in range(m):
+                            C[row, j * m + c] += v * G[i - j, col, c]
+                    if i >= M - 1:
+                        for c in range(m):
+                            C[row, (M - 1) * m + c] += v * S[i - M + 1, col, c]
+                else:
+                    for b in range(nz):
+                        C[row, b] += v * PT[b, base + col]
+                fr += v * f[base + col]
+                if absolute and col < 20:
+                    ref += v * xr[col]
+            rlo[row] = (s_lo[q] - ref) - fr
+            rhi[row] = (s_hi[q] - ref) - fr
 
 
 @numba.njit(cache=True, fastmath=_FM)

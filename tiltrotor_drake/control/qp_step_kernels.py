@@ -200,8 +200,11 @@ def relax(ci, cf, wk, x_error, u_prev, u_ref0, incremental) -> int:
     z = seg(wk, ci, B_zf)
     fallback_plan_into(K, x_error, u_prev, u_ref0, seg(cf, ci, K_clip_lo), seg(cf, ci, K_clip_hi), M, incremental, z)
     widened = 0
+    q = 0
     for r in range(ni, nrows):
-        if flags[(r - ni) % p, 2] == 0.0:
+        relaxable = flags[q, 2] != 0.0
+        q = q + 1 if q + 1 < p else 0
+        if not relaxable:
             continue
         y = 0.0
         for k in range(nz):

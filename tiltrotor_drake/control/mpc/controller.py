@@ -246,7 +246,8 @@ class _SsMpc:
         t0 = time.perf_counter()
         x_error, u_ref, x_ref, acc = self._fast_inputs(x_error, u_ref, x_ref, acceleration)
         u_ref0 = u_ref if u_ref.ndim == 1 else u_ref[0]
-        if self.fused_active:
+        fused = self._fused
+        if fused is not None and self._hard is fused:  # fused_active, without the property's call
             step, hard, c = self._fused_hard(x_error, u_error_prev, u_ref, x_ref, acc, heading, t0)
             if step is not None:
                 return step

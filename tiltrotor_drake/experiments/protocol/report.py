@@ -70,7 +70,7 @@ def _integral_bound(controller) -> str:
     if controller.integral_limit == "none":
         return "not enforced (`controller.integral_limit: none`)"
     how = {"anti_windup": "an anti-windup clamp of the integrators", "qp_rows": "hard QP rows (literally (4.20))"}
-    return (f"±{controller.integral_bound:g} on the integral states (4.20–4.21), enforced as "
+    return (f"±{controller.state_box.integral:g} on the integral states (4.20–4.21), enforced as "
             + how.get(controller.integral_limit, controller.integral_limit))
 
 

@@ -108,8 +108,3 @@ class ControllerConfig:
     box_relaxation: str = "fallback"
     governor: GovernorConfig = field(default_factory=GovernorConfig)
     gain: str = "riccati"
-
-    @property
-    def integral_bound(self) -> float:
-        """The bound on the integral states, ``state_box.integral`` (read-only; set ``state_box.integral``)."""
-        return self.state_box.integral
