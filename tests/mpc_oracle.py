@@ -130,6 +130,7 @@ def oracle_qp(mpc, x_error, u_ref, x_ref, acceleration=(0.0, 0.0, 0.0), u_prev=N
             for _ in range(T):
                 X.append(Phi @ X[-1])
         x_r = _held(x_ref, N, 20)
+        reference = []  # C·z at x̃ = 0 per state row: −S·f_i
         for i, Xi in enumerate(X):
             xr_i = np.concatenate([x_r[min(i, N - 1)], np.zeros(4)])
             for b in states:
@@ -137,6 +138,7 @@ def oracle_qp(mpc, x_error, u_ref, x_ref, acceleration=(0.0, 0.0, 0.0), u_prev=N
                 S = np.column_stack([S, np.zeros((S.shape[0], n - N_X))])  # ũ(k−1) is never bounded
                 ref = S[:, :N_X] @ xr_i if b.absolute else np.zeros(S.shape[0])
                 free = S @ Xi[:, nz]
+                reference += list(-free)
                 rows += list(S @ Xi[:, :nz])
                 lo += list(b.lower - ref - free)
                 hi += list(b.upper - ref - free)
@@ -147,7 +149,8 @@ def oracle_qp(mpc, x_error, u_ref, x_ref, acceleration=(0.0, 0.0, 0.0), u_prev=N
         relax = np.tile(relax, (C.shape[0] - ni) // relax.size)
         y = C[ni:] @ fallback_plan(mpc, x_error, u_prev, u_r[0])
         out = relax & ((y < lo[ni:]) | (y > hi[ni:]))
-        lo[ni:][out] = np.minimum(lo[ni:], y)[out]
-        hi[ni:][out] = np.maximum(hi[ni:], y)[out]
+        ref = np.array(reference)  # a widened row also takes in the reference when the box excludes it
+        lo[ni:][out] = np.minimum(np.minimum(lo[ni:], y), ref)[out]
+        hi[ni:][out] = np.maximum(np.maximum(hi[ni:], y), ref)[out]
     data = QpData(H, g, C, lo, hi, z_lo if has_bounds else None, z_hi if has_bounds else None)
     return data, P, f, c

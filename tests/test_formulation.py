@@ -203,3 +203,49 @@ def test_memory_record_round_trips_through_its_layout():
     assert layout.unpack(layout.pack(ControllerMemory(np.zeros(4), np.zeros(4), None, np.zeros(8)))).plan is None
     with pytest.raises(ValueError, match="26 entries"):
         layout.unpack(np.zeros(5))
+
+
+def test_a_widened_row_takes_in_the_reference_when_the_box_excludes_it(designs):
+    """On the reference at 6.5 m under a 5.5 m ceiling, 2 cm below it: every z row is violated by any plan and is
+    widened to the fallback's plan and to the reference, so the MPC climbs back as it would without the ceiling
+    (held to the fallback's held plan, it would climb only as that plan predicts)."""
+    x_ref = np.zeros(20)
+    x_ref[2] = 6.5
+    x_error = np.zeros(24)
+    x_error[2] = -0.02
+    ceiling = _solve(_mpc(designs, NONINC), x_error, x_ref=x_ref)
+    raised = _solve(_mpc(designs, NONINC, arena=Arena(z=(0.0, 8.0))), x_error, x_ref=x_ref)
+    assert ceiling.relaxed_rows == 5 and raised.relaxed_rows == 0
+    np.testing.assert_allclose(ceiling.u, raised.u, atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["ni_ssmpc", "i_ssmpc"])
+def test_a_hover_above_the_ceiling_is_flown_as_well_as_by_the_lqr(kind):
+    """diagrams/hover_high.yaml (6.5 m, 1 N gust) on Table 3's 5.5 m ceiling, the arena given to the controller
+    directly (a scenario is refused at load): every sample relaxes the z rows, and the MPC's position RMSE is within
+    10 % of the LQR's on the same loop (before the rows took in the reference, NI-SSMPC sagged 8 cm: 1.7×)."""
+    import dataclasses
+
+    from pydrake.systems.analysis import Simulator
+
+    from tiltrotor_drake.experiments.diagram_config import closed_loop_config
+    from tiltrotor_drake.experiments.scenarios import load_scenario
+    from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram, SetInitialConditions
+
+    def fly(controller_kind):
+        scenario = load_scenario("diagrams/hover_high.yaml", [f"controller.kind={controller_kind}",
+                                                              "controller.qp_solver=daqp", "duration=5.0"])
+        config = closed_loop_config(scenario)
+        config = dataclasses.replace(config, controller=dataclasses.replace(config.controller, arena=Arena()))
+        loop = MakeClosedLoopDiagram(config)
+        simulator = Simulator(loop.diagram)
+        SetInitialConditions(config, loop, simulator.get_mutable_context())
+        simulator.AdvanceTo(scenario.duration)
+        frame = loop.frame(simulator.get_context())
+        rmse = float(np.sqrt(sum(np.mean((frame[a] - frame[f"{a}_ref"]) ** 2) for a in "xyz")))
+        return rmse, frame
+
+    lqr, _ = fly("lqr")
+    mpc, frame = fly(kind)
+    assert (frame["relaxed_rows"].iloc[1:] > 0).all()
+    assert mpc <= 1.1 * lqr, (mpc, lqr)

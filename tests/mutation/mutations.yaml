@@ -414,8 +414,8 @@
   why: the fallback relaxation widens the rows of the blocks that forbid it and leaves the others literal
 - id: fastqp-kernel-relax-lower-side-dropped
   file: tiltrotor_drake/control/qp_step_kernels.py
-  original: '                rlo[r] = y'
-  replacement: '                pass'
+  original: '            rlo[r] = min(rlo[r], y, rref[r])'
+  replacement: '            pass'
   tests: ['tests/test_speed_paths.py::test_box_rows_the_fallback_plan_violates_are_widened_to_it_on_both_paths']
   why: the fast path's one-call relaxation (_relax_to_fallback) does not widen rows below the box
 # ------------------------------------------------------------------ reference on the sample grid (ReferenceGrid)

@@ -1,16 +1,17 @@
 """The nominal design of one scenario: built once, handed to every part that needs it.
 
 A scenario's controllers, reference source and diagram all work on the *nominal*
-model (the controller does not know the simulated plant's ±30 % uncertainty). Before
-this object each of them re-solved the hover equilibrium and re-linearized the plant;
-now :class:`NominalDesign` holds
+model (the controller does not know the simulated plant's ±30 % uncertainty).
+:class:`NominalDesign` holds
 
 * ``params`` — the nominal :class:`~tiltrotor_drake.model.params.TiltrotorParams`;
 * ``equilibrium`` — its hover equilibrium (Table 2), solved once;
 * ``weights`` — Σ_ρ, Σ_λ of (4.43–4.45) at that equilibrium;
 * ``error_model`` — the sampled, integral-augmented LTV error model at t_s;
 * the MPC designs (prediction basis, terminal cost from the LMI or Riccati, LQR
-  fallback), built on first use and memoized per (kind, terminal weight).
+  fallback), built on first use and memoized per (kind, terminal weight, acceleration box);
+* the terminal-cost designs of the LMI (3.47) they use, with where each came from
+  (:meth:`NominalDesign.terminal_cost`, :meth:`NominalDesign.terminal_cost_record`).
 
 It is plain math (no Drake systems); :mod:`tiltrotor_drake.systems.closed_loop` builds
 one per scenario and passes it down.
@@ -20,13 +21,23 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from tiltrotor_drake.control.linearization import SAMPLE_TIME, DiscreteErrorModel, Weights
+from tiltrotor_drake.control.linearization import DEFAULT_ACCELERATION_BOX, SAMPLE_TIME, DiscreteErrorModel, Weights
 from tiltrotor_drake.control.mpc import ControllerKind, MpcDesign, TerminalWeight, build_design
+from tiltrotor_drake.control.terminal_cost import (
+    PACKAGE_DATA_DIR,
+    TerminalCostResult,
+    TerminalCostSettings,
+    solve_terminal_cost,
+)
 from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium
 from tiltrotor_drake.model.params import TiltrotorParams
+
+#: (lower, upper) of ẍ_r, ÿ_r, z̈_r [m/s²].
+AccelerationBox = tuple[tuple[float, float], ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,7 +52,10 @@ class NominalDesign:
     equilibrium: Equilibrium
     weights: Weights
     error_model: DiscreteErrorModel
-    _mpc_designs: dict[tuple[ControllerKind, TerminalWeight], MpcDesign] = field(
+    _mpc_designs: dict[tuple[ControllerKind, TerminalWeight, AccelerationBox], MpcDesign] = field(
+        default_factory=dict, repr=False, compare=False
+    )
+    _terminal_costs: dict[TerminalCostSettings, TerminalCostResult] = field(
         default_factory=dict, repr=False, compare=False
     )
 
@@ -61,15 +75,56 @@ class NominalDesign:
         """t_s of the error model [s]."""
         return self.error_model.sample_time
 
-    def mpc_design(self, kind: ControllerKind, terminal: TerminalWeight = TerminalWeight.LMI) -> MpcDesign:
-        """The :class:`~tiltrotor_drake.control.mpc.MpcDesign` of ``kind`` (built once, then reused)."""
-        key = (kind, terminal)
+    def mpc_design(self, kind: ControllerKind, terminal: TerminalWeight = TerminalWeight.LMI,
+                   acceleration_box: AccelerationBox | None = None) -> MpcDesign:
+        """The :class:`~tiltrotor_drake.control.mpc.MpcDesign` of ``kind`` (built once, then reused).
+
+        ``acceleration_box``: the (lower, upper) reference accelerations ẍ_r, ÿ_r, z̈_r [m/s²] that the
+        terminal-cost LMI is designed over (``terminal`` ``LMI`` only; None: the dissertation's ±0.5, (4.48)).
+        Raises :class:`~tiltrotor_drake.control.terminal_cost.TerminalCostError` when the LMI has no solution.
+        """
+        box = _box(acceleration_box)
+        key = (kind, terminal, box if terminal is TerminalWeight.LMI else DEFAULT_ACCELERATION_BOX)
         design = self._mpc_designs.get(key)
         if design is None:
-            design = build_design(kind, self.params, weights=self.weights, terminal=terminal, model=self.error_model)
+            settings = None
+            if terminal is TerminalWeight.LMI:
+                settings = self.terminal_settings(kind, box)
+                self.terminal_cost(kind, box)  # solved (or loaded) and recorded once; build_design then loads it
+            design = build_design(kind, self.params, weights=self.weights, terminal=terminal, model=self.error_model,
+                                  terminal_settings=settings)
             freeze_arrays(design)
             self._mpc_designs[key] = design
         return design
+
+    def terminal_settings(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None
+                          ) -> TerminalCostSettings:
+        """The settings of the terminal-cost design of ``kind`` over ``acceleration_box`` (None: ±0.5 m/s²):
+        the model kind, t_s and discretization of the error model (those :func:`build_design` uses)."""
+        return TerminalCostSettings(kind=kind.model_kind, acceleration_box=_box(acceleration_box),
+                                    sample_time=self.error_model.sample_time, discretization=self.error_model.method)
+
+    def terminal_cost(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None
+                      ) -> TerminalCostResult:
+        """The verified terminal-cost design of ``kind`` over ``acceleration_box`` (from the shipped designs, the
+        user cache, or solved now and cached; memoized). Raises ``TerminalCostError`` when the LMI has no solution."""
+        settings = self.terminal_settings(kind, acceleration_box)
+        result = self._terminal_costs.get(settings)
+        if result is None:
+            result = freeze_arrays(solve_terminal_cost(self.params, self.weights, settings))
+            self._terminal_costs[settings] = result
+        return result
+
+    def terminal_cost_record(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None
+                             ) -> dict[str, Any]:
+        """What a run records of its terminal cost: ``acceleration_box`` (3×[lower, upper] [m/s²]), ``source``
+        (``shipped``: the package's design, ``cache``: the user cache, ``solved``: solved in this process),
+        ``solve_time_s`` (of the solve that produced it) and ``file`` (the cached design, or None)."""
+        result = self.terminal_cost(kind, acceleration_box)
+        path = result.from_cache
+        source = "solved" if path is None else ("shipped" if path.parent == PACKAGE_DATA_DIR else "cache")
+        return {"acceleration_box": [list(row) for row in _box(acceleration_box)], "source": source,
+                "solve_time_s": float(result.solve_time_s), "file": None if path is None else str(path)}
 
     @classmethod
     def cached(cls, params: TiltrotorParams, sample_time: float = SAMPLE_TIME) -> NominalDesign:
@@ -87,6 +142,13 @@ class NominalDesign:
                 _CACHE.clear()
             _CACHE[key] = design
         return design
+
+
+def _box(acceleration_box: AccelerationBox | None) -> AccelerationBox:
+    """``acceleration_box`` as a tuple of (float, float) pairs (None: the dissertation's ±0.5 m/s²)."""
+    if acceleration_box is None:
+        return DEFAULT_ACCELERATION_BOX
+    return tuple((float(lo), float(hi)) for lo, hi in acceleration_box)
 
 
 #: NominalDesign.cached: (params, t_s) → design; a few entries (sweeps vary the plant, not the nominal).

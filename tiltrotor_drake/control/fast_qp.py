@@ -52,6 +52,7 @@ def _shapes(n: int, N: int, M: int, nrows: int, nb: int, nA: int, nnz: int, ns: 
         "chol": (nz, nz), "bu": (nb + nrows,), "bl": (nb + nrows,), "r": (nb + nrows,), "zd": (nz,),
         "lam": (max(nb + nrows, 1),), "zf": (nz,), "out": (N_OUT,),
         "dres": (ctypes.sizeof(daqp_c.DaqpResult) // 8 + 1,), "sense": ((nb + nrows + 1) // 2 + 1,), "sv": (ns,),
+        "rref": (nrows,),
     }
 
 

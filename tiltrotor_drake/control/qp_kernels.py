@@ -62,6 +62,7 @@ from tiltrotor_drake.control.qp_layout import (
     B_Phi,
     B_rhi,
     B_rlo,
+    B_rref,
     B_sv,
     B_tmp,
     B_We,
@@ -361,7 +362,7 @@ def _sample_rows(ci, cf, wk, first_row, X, x_free, offset, x_ref_i):
     s_lo, s_hi = seg(cf, ci, K_s_lower), seg(cf, ci, K_s_upper)
     flags = seg(cf, ci, K_s_flags).reshape((p, 4))
     C = seg(wk, ci, B_C).reshape((ci[H_NROWS], nz))
-    rlo, rhi = seg(wk, ci, B_rlo), seg(wk, ci, B_rhi)
+    rlo, rhi, rref = seg(wk, ci, B_rlo), seg(wk, ci, B_rhi), seg(wk, ci, B_rref)
     for q in range(p):
         row = first_row + q
         k0, k1 = indptr[q], indptr[q + 1]
@@ -380,6 +381,7 @@ def _sample_rows(ci, cf, wk, first_row, X, x_free, offset, x_ref_i):
                 ref += sv[k] * x_ref_i[col]
         rlo[row] = (s_lo[q] - ref) - fr
         rhi[row] = (s_hi[q] - ref) - fr
+        rref[row] = -fr
 
 
 @numba.njit(cache=True, fastmath=_FM)
@@ -397,7 +399,7 @@ def state_rows(ci, cf, wk, x_ref, heading):
     s_lo, s_hi = seg(cf, ci, K_s_lower), seg(cf, ci, K_s_upper)
     flags = seg(cf, ci, K_s_flags).reshape((p, 4))
     C = seg(wk, ci, B_C).reshape((ci[H_NROWS], nz))
-    rlo, rhi = seg(wk, ci, B_rlo), seg(wk, ci, B_rhi)
+    rlo, rhi, rref = seg(wk, ci, B_rlo), seg(wk, ci, B_rhi), seg(wk, ci, B_rref)
     G = seg(wk, ci, B_G).reshape((N, n, m))
     S = seg(wk, ci, B_S).reshape((N, n, m))
     PT = seg(wk, ci, B_PT).reshape((nz, N * n))
@@ -430,6 +432,7 @@ def state_rows(ci, cf, wk, x_ref, heading):
                     ref += v * xr[col]
             rlo[row] = (s_lo[q] - ref) - fr
             rhi[row] = (s_hi[q] - ref) - fr
+            rref[row] = -fr
 
 
 @numba.njit(cache=True, fastmath=_FM)

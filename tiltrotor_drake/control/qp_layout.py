@@ -41,9 +41,10 @@ HEADER_SIZE = len(HEADER)
 #: Buffers of ``wk`` in order.
 BUFFERS: tuple[str, ...] = (
     "Av", "G", "S", "PT", "f", "H", "g", "C", "rlo", "rhi", "zlo", "zhi", "XT", "Phi", "LPT", "tmp", "x0", "We",
-    "z", "pred", "chol", "bu", "bl", "r", "zd", "lam", "zf", "out", "dres", "sense", "sv")
+    "z", "pred", "chol", "bu", "bl", "r", "zd", "lam", "zf", "out", "dres", "sense", "sv", "rref")
 (B_Av, B_G, B_S, B_PT, B_f, B_H, B_g, B_C, B_rlo, B_rhi, B_zlo, B_zhi, B_XT, B_Phi, B_LPT, B_tmp, B_x0, B_We, B_z,
- B_pred, B_chol, B_bu, B_bl, B_r, B_zd, B_lam, B_zf, B_out, B_dres, B_sense, B_sv) = range(len(BUFFERS))
+ B_pred, B_chol, B_bu, B_bl, B_r, B_zd, B_lam, B_zf, B_out, B_dres, B_sense, B_sv, B_rref) = range(len(BUFFERS))
+#: ``rref`` holds, per state row, the row's value C·z at which the predicted state is the reference (x̃ = 0).
 
 #: Constants of ``cf`` in order (their segment numbers follow the buffers').
 CONSTANTS: tuple[str, ...] = (

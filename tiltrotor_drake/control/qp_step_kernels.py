@@ -57,6 +57,7 @@ from tiltrotor_drake.control.qp_layout import (
     B_r,
     B_rhi,
     B_rlo,
+    B_rref,
     B_sense,
     B_z,
     B_zd,
@@ -190,12 +191,15 @@ def fallback_plan_into(K, x_error, u_prev, u_ref0, u_lo, u_hi, M, incremental, z
 @numba.njit(cache=True)
 def relax(ci, cf, wk, x_error, u_prev, u_ref0, incremental) -> int:
     """Widen the state rows that the fallback LQR's plan violates (and whose block allows it) to that plan's
-    value: the MPC may do no worse on them than its fallback, and is asked for no more. Returns the rows
-    widened; restacks DAQP's bounds when any was."""
+    value: the MPC may do no worse on them than its fallback, and is asked for no more. Such a row is also
+    widened to the reference (x̃ = 0) when the reference itself lies outside the row's bounds: a box that
+    excludes the reference would otherwise hold the MPC to the fallback's held plan, short of the reference,
+    at every sample (a hover above the arena's ceiling). Returns the rows widened; restacks DAQP's bounds
+    when any was."""
     nz, ni, nrows, M, p = ci[H_NZ], ci[H_NI], ci[H_NROWS], ci[H_M], ci[H_NP]
     K = seg(cf, ci, K_K).reshape((4, x_error.shape[0]))
     C = seg(wk, ci, B_C).reshape((nrows, nz))
-    rlo, rhi = seg(wk, ci, B_rlo), seg(wk, ci, B_rhi)
+    rlo, rhi, rref = seg(wk, ci, B_rlo), seg(wk, ci, B_rhi), seg(wk, ci, B_rref)
     flags = seg(cf, ci, K_s_flags).reshape((p, 4))
     z = seg(wk, ci, B_zf)
     fallback_plan_into(K, x_error, u_prev, u_ref0, seg(cf, ci, K_clip_lo), seg(cf, ci, K_clip_hi), M, incremental, z)
@@ -211,10 +215,8 @@ def relax(ci, cf, wk, x_error, u_prev, u_ref0, incremental) -> int:
             y += C[r, k] * z[k]
         if y < rlo[r] or y > rhi[r]:
             widened += 1
-            if y < rlo[r]:
-                rlo[r] = y
-            if y > rhi[r]:
-                rhi[r] = y
+            rlo[r] = min(rlo[r], y, rref[r])
+            rhi[r] = max(rhi[r], y, rref[r])
     if widened:
         stack_bounds(ci, wk, 0)
     return widened

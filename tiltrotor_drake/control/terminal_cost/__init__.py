@@ -39,6 +39,7 @@ Every returned design is verified (:func:`verify_terminal_cost`).
 
 Modules, in the order they depend on each other:
 
+* :mod:`.box`: :func:`reference_box` (the box of a trajectory's accelerations), :func:`design_box`;
 * :mod:`.problem`: settings, enums, :class:`TerminalCostProblem`, :func:`build_problem`, the balancing scaling;
 * :mod:`.formulation`: the structured LMI blocks and :func:`formulate_terminal_cost_program`;
 * :mod:`.verification`: :class:`Verification`, :func:`verify_terminal_cost`;
@@ -48,6 +49,16 @@ Modules, in the order they depend on each other:
 * :mod:`.cli`: :func:`cli_main` (``tiltrotor terminal-cost``).
 """
 
+from tiltrotor_drake.control.terminal_cost.box import (
+    BOX_MINIMUM_MARGIN,
+    BOX_RELATIVE_MARGIN,
+    BOX_STEP,
+    TerminalCostBoxWarning,
+    box_covers,
+    design_box,
+    reference_box,
+    samples_outside,
+)
 from tiltrotor_drake.control.terminal_cost.cache import (
     CACHE_ENV,
     FORMULATION_VERSION,
@@ -79,6 +90,9 @@ from tiltrotor_drake.control.terminal_cost.solve import TerminalCostResult, solv
 from tiltrotor_drake.control.terminal_cost.verification import Verification, verify_terminal_cost
 
 __all__ = [
+    "BOX_MINIMUM_MARGIN",
+    "BOX_RELATIVE_MARGIN",
+    "BOX_STEP",
     "CACHE_ENV",
     "CVXOPT_TOLERANCES",
     "FORMULATION_VERSION",
@@ -87,20 +101,25 @@ __all__ = [
     "InitialState",
     "TerminalObjective",
     "SdpBackend",
+    "TerminalCostBoxWarning",
     "TerminalCostError",
     "TerminalCostProblem",
     "TerminalCostProgram",
     "TerminalCostResult",
     "TerminalCostSettings",
     "Verification",
+    "box_covers",
     "build_problem",
     "cache_dir",
     "cache_filename",
     "cli_main",
+    "design_box",
     "design_key",
     "formulate_terminal_cost_program",
     "initial_state_vector",
     "single_threaded_blas",
+    "reference_box",
+    "samples_outside",
     "solve_program",
     "solve_terminal_cost",
     "verify_terminal_cost",

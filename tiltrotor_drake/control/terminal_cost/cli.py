@@ -7,14 +7,14 @@ import sys
 import time
 from collections.abc import Sequence
 
-from tiltrotor_drake.control.linearization import ModelKind
+from tiltrotor_drake.control.linearization import DEFAULT_ACCELERATION_BOX, ModelKind
 from tiltrotor_drake.control.terminal_cost.cache import _jsonable, solve_terminal_cost
 from tiltrotor_drake.control.terminal_cost.problem import SdpBackend, TerminalCostError, TerminalCostSettings
 from tiltrotor_drake.errors import ArgumentParser
 
 
 def cli_main(argv: Sequence[str] | None = None) -> int:
-    """``tiltrotor terminal-cost [--model incremental|nonincremental] [--json] [--no-cache] [--backend B]``.
+    """``tiltrotor terminal-cost [--model incremental|nonincremental] [--box AX AY AZ] [--json] [--no-cache] [--backend B]``.
 
     Prints the solve time, the eigenvalue range of L, the spectral radius of A_i + B K at
     each vertex and the worst Lyapunov decrease margin. Returns the exit code.
@@ -27,11 +27,17 @@ def cli_main(argv: Sequence[str] | None = None) -> int:
                         help="which error model the terminal cost is for (default: nonincremental)")
     parser.add_argument("--backend", choices=[b.value for b in SdpBackend], default=SdpBackend.CVXOPT.value,
                         help="SDP solver for the LMI (default: cvxopt)")
+    parser.add_argument("--box", type=float, nargs=3, metavar=("AX", "AY", "AZ"),
+                        help="design for reference accelerations within ±AX, ±AY, ±AZ m/s² (default: ±0.5 each, (4.48))")
     parser.add_argument("--no-cache", action="store_true", help="solve even if a cached design exists")
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
     parser.add_argument("--verbose", action="store_true", help="print solver progress")
     args = parser.parse_args(list(argv) if argv is not None else None)
-    settings = TerminalCostSettings(kind=ModelKind(args.model), backend=SdpBackend(args.backend))
+    box = DEFAULT_ACCELERATION_BOX if args.box is None else tuple((-abs(h), abs(h)) for h in args.box)
+    try:
+        settings = TerminalCostSettings(kind=ModelKind(args.model), acceleration_box=box, backend=SdpBackend(args.backend))
+    except ValueError as err:
+        parser.error(f"--box: {err}")
     t0 = time.perf_counter()
     try:
         result = solve_terminal_cost(settings=settings, use_cache=not args.no_cache, verbose=args.verbose)
@@ -39,13 +45,15 @@ def cli_main(argv: Sequence[str] | None = None) -> int:
         print(f"terminal-cost: {err}", file=sys.stderr)
         return 1
     total = time.perf_counter() - t0
-    summary = {"model": args.model, "wall_time_s": total, **result.summary()}
+    summary = {"model": args.model, "acceleration_box": [list(row) for row in settings.acceleration_box],
+               "wall_time_s": total, **result.summary()}
     if args.json:
         print(json.dumps(_jsonable(summary), indent=2))
         return 0
     v = result.verification
     src = f"cache {result.from_cache} (loaded in {result.load_time_s * 1e3:.1f} ms)" if result.from_cache else "solved now"
-    print(f"terminal cost, {args.model} model ({result.L.shape[0]} states), {src}")
+    bounds = ", ".join(f"±{hi:g}" for _, hi in settings.acceleration_box)
+    print(f"terminal cost, {args.model} model ({result.L.shape[0]} states), accelerations {bounds} m/s², {src}")
     print(f"  solver {result.solver}: {result.status}, solve time {result.solve_time_s:.2f} s, wall {total:.2f} s")
     print(f"  eig(L) in [{v.L_eigenvalue_range[0]:.4g}, {v.L_eigenvalue_range[1]:.4g}]")
     for i, (rho, d) in enumerate(zip(v.spectral_radii, v.decrease_max_eigenvalues)):
