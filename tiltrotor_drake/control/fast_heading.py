@@ -163,6 +163,6 @@ def lqr_sample(x, ref, xi, g, gov, K, integrated, sample_time, out) -> bool:
 
 def governor_vector(governor) -> np.ndarray:
     """The ``gov`` argument of :func:`prepare` for a :class:`~tiltrotor_drake.control.heading.ReferenceGovernor`."""
-    phi = governor._phi
+    phi = governor.transition
     return np.array([1.0 if governor.active else 0.0, governor.position, governor.velocity, governor.heading,
                      phi[0, 0], phi[0, 1], phi[1, 0], phi[1, 1]])

@@ -156,6 +156,11 @@ class ReferenceGovernor:
         object.__setattr__(self, "_phi", phi)
 
     @property
+    def transition(self) -> NDArray[np.float64]:
+        """Φ (2 × 2): the rejoin dynamics of the offset over one sample, expm([[0, 1], [−ω², −2ω]]·t_s)."""
+        return self._phi
+
+    @property
     def active(self) -> bool:
         """Whether any bound is finite."""
         return bool(np.isfinite([self.position, self.velocity, self.heading]).any())
