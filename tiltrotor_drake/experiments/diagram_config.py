@@ -9,9 +9,16 @@ sensor models, link settings, Table 3 boxes); the builder never reads a scenario
 
 from __future__ import annotations
 
+import warnings
+
+import numpy as np
+
 from tiltrotor_drake.control import mpc
+from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.lqr import GainSchedule, LqrGain
+from tiltrotor_drake.control.terminal_cost import TerminalCostBoxWarning, design_box, reference_box, samples_outside
 from tiltrotor_drake.experiments.scenarios import Scenario
+from tiltrotor_drake.model.trajectories import Trajectory, evaluate_many
 from tiltrotor_drake.sensing.link import LinkLossModel, LinkSettings, LossModel
 from tiltrotor_drake.sensing.sensors import CameraModel, EncoderModel, ImuModel, MotionCaptureModel, SonarModel
 from tiltrotor_drake.systems import config as sc
@@ -56,6 +63,7 @@ def controller_settings(scenario: Scenario) -> sc.ControllerSettings:
         state_constraints=c.state_constraints,
         prediction=mpc.PredictionModel.TIME_VARYING if c.time_varying_prediction else mpc.PredictionModel.FROZEN,
         terminal_cost=TERMINAL_COST[c.terminal_cost],
+        acceleration_box=terminal_cost_box(scenario),
         arena=scenario.arena_box(),
         state_box=scenario.state_box(),
         integral_limit=mpc.IntegralLimit(c.integral_limit),
@@ -65,6 +73,38 @@ def controller_settings(scenario: Scenario) -> sc.ControllerSettings:
         lqr_gain=LqrGain(c.gain),
         governor=sc.GovernorSettings(g.position, g.velocity, g.heading, g.rejoin_rate),
     )
+
+
+#: Most reference samples :func:`terminal_cost_box` takes over a run (at the controller's sample time, or
+#: evenly spread when the run has more).
+MAX_BOX_SAMPLES = 200_001
+_AXIS_NAMES = {"x": "ẍ_r", "y": "ÿ_r", "z": "z̈_r"}
+
+
+def terminal_cost_box(scenario: Scenario, trajectory: Trajectory | None = None) -> tuple[tuple[float, float], ...] | None:
+    """The acceleration box [m/s²] the terminal-cost LMI of ``scenario``'s MPC is designed over (None: no LMI).
+
+    ``controller.terminal_cost_box`` when given (with a :class:`TerminalCostBoxWarning` when the reference
+    leaves it); otherwise the box of the reference accelerations sampled over ``[0, duration]`` at the
+    controller's sample time, with its margin (:func:`~tiltrotor_drake.control.terminal_cost.reference_box`),
+    or the shipped design's ±0.5 m/s² when that covers it
+    (:func:`~tiltrotor_drake.control.terminal_cost.design_box`).
+    """
+    c = scenario.controller
+    if scenario.controller_kind() is ControllerKind.LQR or TERMINAL_COST[c.terminal_cost] is not mpc.TerminalWeight.LMI:
+        return None
+    trajectory = trajectory if trajectory is not None else scenario.trajectory.build()
+    n = min(MAX_BOX_SAMPLES, int(np.ceil(scenario.duration / c.sample_time)) + 1)
+    accelerations = evaluate_many(trajectory, np.linspace(0.0, scenario.duration, max(n, 2))).acceleration
+    if c.terminal_cost_box is None:
+        return design_box(reference_box(accelerations))
+    box = tuple((float(lo), float(hi)) for lo, hi in c.terminal_cost_box)
+    outside = samples_outside(box, accelerations)
+    if outside:
+        where = ", ".join(f"{_AXIS_NAMES[axis]} reaches {a:.3g} m/s²" for axis, a in outside)
+        warnings.warn(f"controller.terminal_cost_box: the reference leaves the design box ({where}); the terminal "
+                      "cost's guarantee does not hold there", TerminalCostBoxWarning, stacklevel=2)
+    return box
 
 
 def disturbance_config(scenario: Scenario) -> sc.DisturbanceConfig:

@@ -34,6 +34,7 @@ from tiltrotor_drake.control import mpc
 from tiltrotor_drake.control.design import NominalDesign
 from tiltrotor_drake.control.heading import ReferenceGovernor
 from tiltrotor_drake.control.kinds import ControllerKind
+from tiltrotor_drake.control.linearization import DEFAULT_ACCELERATION_BOX
 from tiltrotor_drake.control.lqr import LqrController, LqrDesignError, LqrSettings
 from tiltrotor_drake.control.terminal_cost import TerminalCostError
 from tiltrotor_drake.errors import DesignError
@@ -194,7 +195,8 @@ def MakeController(config: ClosedLoopConfig, trajectory: Trajectory, design: Nom
     if c.kind is ControllerKind.LQR:
         system = _lqr_system(c, design, governor)
     else:
-        system = MpcController(mpc.make_mpc(design.mpc_design(c.kind, c.terminal_cost), MakeMpcSettings(config)),
+        system = MpcController(mpc.make_mpc(design.mpc_design(c.kind, c.terminal_cost, c.acceleration_box),
+                                            MakeMpcSettings(config)),
                                initial_input=design.equilibrium.u, trajectory=trajectory,
                                equilibrium=design.equilibrium, governor=governor, reference_grid=reference_grid)
     system.set_name("controller")
@@ -234,12 +236,27 @@ def MakeMpcSettings(config: ClosedLoopConfig) -> mpc.MpcSettings:
 def _design_error(c: ControllerSettings, err: Exception) -> DesignError:
     """A controller design that does not exist at the settings of ``c``, as a one-line error naming them."""
     reason = " ".join(str(err).split())[:200]
+    box = c.acceleration_box
+    if isinstance(err, ImportError):
+        return DesignError(f"controller.terminal_cost_box: the acceleration box {_box_text(box)} needs a "
+                           f"terminal-cost design that is not cached and cannot be solved here ({reason}); install "
+                           "cvxopt (pip install tiltrotor_drake[sdp]) or set terminal_cost: riccati")
+    if isinstance(err, TerminalCostError) and box is not None and box != DEFAULT_ACCELERATION_BOX:
+        return DesignError(f"controller.terminal_cost_box: the terminal-cost LMI (3.47) has no solution over the "
+                           f"acceleration box {_box_text(box)} at t_s = {c.sample_time:g} s ({reason}); fly a slower "
+                           "trajectory, set a smaller controller.terminal_cost_box, or terminal_cost: riccati")
     if isinstance(err, TerminalCostError):
         return DesignError(f"controller.terminal_cost: the terminal-cost LMI (3.47) has no solution at "
                            f"controller.sample_time = {c.sample_time:g} s ({reason}); choose another sample time "
                            "or terminal_cost: riccati")
     return DesignError(f"controller.sample_time: no stabilizing {c.kind.value} design at t_s = {c.sample_time:g} s "
                        f"({reason}); choose another sample time")
+
+
+def _box_text(box: tuple[tuple[float, float], ...] | None) -> str:
+    """An acceleration box as ``[[lo, hi], …] m/s²`` (None: the dissertation's)."""
+    rows = box if box is not None else DEFAULT_ACCELERATION_BOX
+    return "[" + ", ".join(f"[{lo:g}, {hi:g}]" for lo, hi in rows) + "] m/s²"
 
 
 def MakeDisturbanceSource(config: DisturbanceConfig) -> DisturbanceSource | None:
@@ -356,7 +373,7 @@ def _add_controller(builder: DiagramBuilder, config: ClosedLoopConfig, controlle
     if controller is None:
         try:
             controller = MakeController(config, trajectory, design, reference.grid)
-        except (LqrDesignError, TerminalCostError, np.linalg.LinAlgError) as err:
+        except (LqrDesignError, TerminalCostError, np.linalg.LinAlgError, ImportError) as err:
             raise _design_error(config.controller, err) from None
     else:
         controller.set_name("controller")

@@ -95,6 +95,8 @@ class ControllerSettings:
     state_constraints : whether the state box (4.20) enters the QP.
     prediction : frozen A_z(k) or the time-varying A_z(k+j).
     terminal_cost : where the terminal weight L comes from.
+    acceleration_box : (lower, upper) of ẍ_r, ÿ_r, z̈_r [m/s²] that the terminal-cost LMI (3.47) is designed
+        over (``terminal_cost`` LMI only); None: the dissertation's ±0.5 m/s² (4.48).
     arena, state_box : Table 3: the position box (world frame) and the other state bounds.
     integral_limit : how the integral-state bound ``state_box.integral`` is enforced.
     constraint_horizon : extra samples after N on which the state box is imposed.
@@ -111,6 +113,7 @@ class ControllerSettings:
     state_constraints: bool = True
     prediction: mpc.PredictionModel = mpc.PredictionModel.FROZEN
     terminal_cost: mpc.TerminalWeight = mpc.TerminalWeight.LMI
+    acceleration_box: tuple[tuple[float, float], ...] | None = None
     arena: Arena = field(default_factory=Arena)
     state_box: StateBox = field(default_factory=StateBox)
     integral_limit: mpc.IntegralLimit = mpc.IntegralLimit.NONE

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 from tiltrotor_drake.control.constraints import StateBox
 from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.qp import QpBackend
-from tiltrotor_drake.experiments.schema import POSITIVE, Rule, between, one_of, replaced, rules
+from tiltrotor_drake.experiments.schema import FINITE, POSITIVE, Rule, between, one_of, replaced, rules, vector
 
 #: Range of ``controller.sample_time`` [s] in which every design exists: the LQR gain
 #: stabilizes the model up to 2 s; the terminal-cost LMI (3.47) was solved at 1 ms, 50 ms,
@@ -13,6 +13,9 @@ from tiltrotor_drake.experiments.schema import POSITIVE, Rule, between, one_of, 
 SAMPLE_TIME_RANGE: tuple[float, float] = (1e-3, 0.1)
 #: Largest prediction / constraint horizon [samples].
 MAX_HORIZON = 100
+#: ``controller.terminal_cost_box``: three [lower, upper] pairs of finite accelerations, lower < upper
+#: (``min_length`` makes the schema check each pair's order, not only that its numbers are finite).
+_ACCELERATION_BOX = vector(3, item=Rule(length=2, min_length=2, item=FINITE, interval=True))
 
 
 @rules(position=Rule(low=0.0, low_open=True, allow_inf=True, note=".inf: no bound"),
@@ -65,7 +68,8 @@ class StateBoxConfig:
        horizon=between(1, MAX_HORIZON), control_horizon=between(1, MAX_HORIZON), qp_solver=one_of(QpBackend),
        terminal_cost=one_of(("lmi", "riccati", "none")), integral_limit=one_of(("anti_windup", "qp_rows", "none")),
        box_relaxation=one_of(("fallback", "none")),
-       constraint_horizon=between(0, MAX_HORIZON), gain=one_of(("riccati", "appendix_a2")))
+       constraint_horizon=between(0, MAX_HORIZON), gain=one_of(("riccati", "appendix_a2")),
+       terminal_cost_box=_ACCELERATION_BOX)
 @dataclass
 class ControllerConfig:
     """Controller choice and settings.
@@ -76,6 +80,12 @@ class ControllerConfig:
     Section 4.3.4 state box. time_varying_prediction: build A_z(k+j) from the future
     reference accelerations instead of freezing A_z(k). terminal_cost: ``lmi`` (3.47),
     ``riccati`` (the LQR cost-to-go of the hover model) or ``none`` (L = Σ_ρ).
+    terminal_cost_box: the reference accelerations [[ẍ lo, hi], [ÿ lo, hi], [z̈ lo, hi]] [m/s²] the
+    LMI (3.47) is designed over (the polytope (4.48); ``[[-0.5, 0.5], [-0.5, 0.5], [-0.5, 0.5]]`` is the
+    dissertation's). Default null: the box of the trajectory's accelerations sampled over the whole
+    run, symmetric, with a margin of 10 % and at least 0.05 m/s² per side (rounded up to 0.05 m/s²);
+    the shipped ±0.5 m/s² design when it covers that box. A given box that the trajectory leaves
+    draws a warning.
     state_box: the state bounds of Table 3 (:class:`StateBoxConfig`).
     integral_limit: how the ±``state_box.integral`` bound on the integral states (Section
     4.3.4) is enforced: ``none`` (not enforced, default), ``anti_windup`` (clamp the
@@ -101,6 +111,7 @@ class ControllerConfig:
     state_constraints: bool = True
     time_varying_prediction: bool = False
     terminal_cost: str = "lmi"
+    terminal_cost_box: list[list[float]] | None = None
     integral_limit: str = "none"
     state_box: StateBoxConfig = field(default_factory=StateBoxConfig)
     constraint_horizon: int = 0
