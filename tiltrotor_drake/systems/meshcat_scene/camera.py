@@ -12,7 +12,7 @@ from pydrake.geometry import (
 )
 from pydrake.systems.framework import Context, LeafSystem
 
-from tiltrotor_drake.systems.meshcat_scene.common import BODY_INDEX, CAMERA_DIRECTION, CAMERA_FOV_DEG, _com_pose
+from tiltrotor_drake.systems.meshcat_scene.common import BODY_INDEX, CAMERA_DIRECTION, CAMERA_FOV_DEG, com_pose
 from tiltrotor_drake.systems.multibody import POSE_LINKS
 
 
@@ -93,6 +93,6 @@ class ChaseCamera(LeafSystem):
         self.DeclareForcedPublishEvent(self._Follow)
 
     def _Follow(self, context: Context) -> None:
-        _, p = _com_pose(self._poses.Eval(context), BODY_INDEX)
+        _, p = com_pose(self._poses.Eval(context), BODY_INDEX)
         if np.all(np.isfinite(p)):
             self._meshcat.SetCameraPose(p + self.offset, p)

@@ -30,10 +30,12 @@ CAMERA_FOV_DEG = 75.0
 CAMERA_DIRECTION = (1.0, -1.5, 0.9)
 
 
-def _rgba(values: tuple[float, ...] | list[float]) -> Rgba:
+def rgba_of(values: tuple[float, ...] | list[float]) -> Rgba:
+    """A Drake Rgba from (r, g, b, a) in [0, 1]."""
     return Rgba(*[float(v) for v in values])
 
 
-def _com_pose(body_poses: NDArray[np.float64], i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def com_pose(body_poses: NDArray[np.float64], i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(quaternion wxyz, position) of body ``i`` in the stacked body poses (7 per body)."""
     block = body_poses[7 * i : 7 * i + 7]
     return block[:4], block[4:]

@@ -32,8 +32,8 @@ from tiltrotor_drake.systems.meshcat_scene.common import (
     REFERENCE_RGBA,
     TRAIL_PATH,
     TRAIL_RGBA,
-    _com_pose,
-    _rgba,
+    com_pose,
+    rgba_of,
 )
 from tiltrotor_drake.systems.multibody import POSE_LINKS, MakeShape, PoseToRigidTransform
 
@@ -105,7 +105,7 @@ class TiltrotorGeometry(LeafSystem):
         poses = output.get_mutable_value()
         poses.clear()
         for frame_id, i, X_CF in self._frames:
-            wxyz, p = _com_pose(body_poses, i)
+            wxyz, p = com_pose(body_poses, i)
             quaternion = Quaternion(wxyz / np.linalg.norm(wxyz))
             poses.set_value(frame_id, RigidTransform(quaternion, p) @ X_CF)
 
@@ -146,7 +146,7 @@ class LoadTrail(LeafSystem):
             raise ValueError(f"LoadTrail.period must be positive, got {period}")
         self._meshcat = meshcat
         self.path = path
-        self.rgba = _rgba(rgba)
+        self.rgba = rgba_of(rgba)
         self.line_width = float(line_width)
         self._poses = self.DeclareVectorInputPort(name="body_poses", size=7 * len(POSE_LINKS))
         self._trail = self.DeclareAbstractState(Value[object](np.zeros((0, 4))))
@@ -156,7 +156,7 @@ class LoadTrail(LeafSystem):
         self.DeclareForcedPublishEvent(self._Draw)
 
     def _Append(self, context: Context, state: State) -> None:
-        _, p = _com_pose(self._poses.Eval(context), LOAD_INDEX)
+        _, p = com_pose(self._poses.Eval(context), LOAD_INDEX)
         trail = context.get_abstract_state(self._trail).get_value()
         sample = np.concatenate([[context.get_time()], p])[np.newaxis, :]
         state.get_mutable_abstract_state(self._trail).set_value(np.vstack([trail, sample]))
@@ -217,7 +217,7 @@ class PredictionPolyline(LeafSystem):
             raise ValueError(f"PredictionPolyline.point_radius must be positive, got {point_radius}")
         self._meshcat = meshcat
         self.path = path
-        self.rgba = _rgba(rgba)
+        self.rgba = rgba_of(rgba)
         self.line_width = float(line_width)
         self.horizon = horizon
         for j in range(horizon):
@@ -255,4 +255,4 @@ def SetReferencePath(meshcat: Meshcat, points: NDArray[np.float64], path: str = 
         raise ValueError(f"reference path must be an (n >= 2, 3) array, got shape {points.shape}")
     if not np.all(np.isfinite(points)):
         raise ValueError("reference path must be finite")
-    meshcat.SetLine(path, np.asfortranarray(points.T), line_width, _rgba(rgba))
+    meshcat.SetLine(path, np.asfortranarray(points.T), line_width, rgba_of(rgba))
