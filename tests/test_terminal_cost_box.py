@@ -150,3 +150,14 @@ def test_a_new_box_is_solved_cached_and_recorded(tmp_path):
     again = NominalDesign.build().terminal_cost_record(kind, FAST_EIGHT_BOX)
     assert again["source"] == "cache" and pathlib.Path(again["file"]).parent == tc.cache_dir()
     assert again["solve_time_s"] == solved["solve_time_s"]
+
+
+def test_the_closed_loop_records_its_terminal_cost():
+    from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram
+
+    loop = MakeClosedLoopDiagram(closed_loop_config(load_scenario(DIAGRAMS / "figure_eight.yaml")))
+    assert loop.terminal_cost["acceleration_box"] == [[-0.5, 0.5]] * 3 and loop.terminal_cost["source"] == "shipped"
+    assert loop.terminal_cost["solve_time_s"] > 0 and pathlib.Path(loop.terminal_cost["file"]).is_file()
+    lqr = MakeClosedLoopDiagram(closed_loop_config(load_scenario(DIAGRAMS / "figure_eight.yaml",
+                                                                 ["controller.kind=lqr"])))
+    assert lqr.terminal_cost is None

@@ -114,6 +114,8 @@ class ClosedLoop:
     scene : the Meshcat scene (None without Meshcat).
     live_controls : the Meshcat sliders pushing the vehicle and turning the heading
         (None unless built with ``live_controls``).
+    terminal_cost : what the configured MPC's terminal cost is (:func:`TerminalCostRecord`: its
+        acceleration box, where the design came from, its solve time); None without the LMI.
     """
 
     diagram: Diagram
@@ -129,6 +131,7 @@ class ClosedLoop:
     systems: dict[str, Any] = field(default_factory=dict)
     scene: MeshcatScene | None = None
     live_controls: LiveControls | None = None
+    terminal_cost: dict[str, Any] | None = None
 
     @property
     def equilibrium(self) -> Equilibrium:
@@ -201,6 +204,16 @@ def MakeController(config: ClosedLoopConfig, trajectory: Trajectory, design: Nom
                                equilibrium=design.equilibrium, governor=governor, reference_grid=reference_grid)
     system.set_name("controller")
     return system
+
+
+def TerminalCostRecord(config: ClosedLoopConfig, design: NominalDesign) -> dict[str, Any] | None:
+    """The terminal cost of ``config``'s MPC as a run records it (None for the LQR or without the LMI):
+    ``acceleration_box`` [m/s²], ``source`` (shipped / cache / solved), ``solve_time_s``, ``file``
+    (:meth:`~tiltrotor_drake.control.design.NominalDesign.terminal_cost_record`)."""
+    c = config.controller
+    if c.kind is ControllerKind.LQR or c.terminal_cost is not mpc.TerminalWeight.LMI:
+        return None
+    return design.terminal_cost_record(c.kind, c.acceleration_box)
 
 
 def _lqr_system(c: ControllerSettings, design: NominalDesign, governor: ReferenceGovernor) -> LqrControllerSystem:
@@ -316,6 +329,7 @@ def MakeClosedLoopDiagram(
     trajectory = _flown_trajectory(config, trajectory, live_controls)
     plant = builder.AddSystem(MakePlant(config.plant))
     reference = _add_reference(builder, config, trajectory, design)
+    configured = controller is None
     controller = _add_controller(builder, config, controller, trajectory, design, reference)
     command = controller.GetOutputPort("control")
     loop = _add_sensor_loop(builder, config, plant, controller, command, design)
@@ -337,7 +351,7 @@ def MakeClosedLoopDiagram(
         diagram=diagram, design=design, trajectory=trajectory, plant=plant, reference=reference,
         controller=controller, saturation=saturation, disturbances=disturbances, loggers=loggers,
         log_period=config.period, systems=dict(loop.systems) if loop is not None else {}, scene=scene,
-        live_controls=controls,
+        live_controls=controls, terminal_cost=TerminalCostRecord(config, design) if configured else None,
     )
 
 
