@@ -109,3 +109,24 @@ def test_bad_command_is_one_line_with_status_2(capsys):
     assert main(["no-such-command"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "invalid choice: 'no-such-command'" in err
+
+
+@pytest.mark.parametrize("attempt", range(3))
+def test_a_closed_pipe_with_unbuffered_output_is_a_quiet_exit(attempt):
+    """``PYTHONUNBUFFERED=1 tiltrotor list | head -1``: each ``print`` writes at once, so the command itself
+    meets the closed pipe (``BrokenPipeError``); that is the reader's choice, not a bug: no traceback, no
+    "internal error", status 141, and the interpreter's last flush does not raise again."""
+    import os
+
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    code = ("import sys\n"
+            "sys.stdin.read()\n"  # until the parent has closed its end of the output pipe
+            "sys.argv = ['tiltrotor', 'list']\n"
+            "from tiltrotor_drake.cli import entry\n"
+            "entry()")
+    child = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, env=env)
+    child.stdout.close()
+    child.stdin.close()
+    assert child.wait(timeout=120) == 141
+    assert child.stderr.read() == b""

@@ -5,7 +5,8 @@ One error path (:func:`main`): a user error anywhere — a bad scenario or sweep
 :class:`~tiltrotor_drake.errors.ConfigError`, printed as one line on stderr with exit
 status 2, and every command checks its inputs before any simulation starts. Any other
 exception is a bug: its traceback is printed, then a line asking to report it (status
-70). Warnings are printed as one line each. Exit status 1 means the command ran but a
+70). A standard output closed by its reader (``tiltrotor list | head -1``) ends the command
+quietly with status 141. Warnings are printed as one line each. Exit status 1 means the command ran but a
 run failed or diverged. The console script (:func:`entry`) ends the process without the
 interpreter's teardown (:func:`exit_now`).
 """
@@ -28,6 +29,9 @@ from tiltrotor_drake.errors import ArgumentParser, ConfigError, UsageError, fini
 
 #: Exit status of a user error and of an internal error (a bug).
 EXIT_USAGE, EXIT_INTERNAL = 2, 70
+#: Exit status when the reader of the standard output closed it early (``tiltrotor list | head -1``):
+#: 128 + SIGPIPE, as the shell reports for a program ended by the closed pipe.
+EXIT_BROKEN_PIPE = 141
 
 DESCRIPTION = (
     "Tilt-rotor UAV with a cable-suspended load, on Drake: the hover equilibrium, closed-loop runs "
@@ -178,8 +182,21 @@ def main(argv: list[str] | None = None) -> int:
     return run_command(prog, dispatch)
 
 
+def _silence_stdout() -> None:
+    """Point the standard output's file descriptor at the null device, so that the output still buffered and
+    the interpreter's last flush go nowhere instead of raising ``BrokenPipeError`` again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # stdout without a descriptor (a test's StringIO)
+        pass
+
+
 def run_command(prog: str, body: Callable[[], int | None]) -> int:
-    """Run ``body``: a ConfigError → one line and status 2; a bug → traceback, a report line, status 70."""
+    """Run ``body``: a ConfigError → one line and status 2; a bug → traceback, a report line, status 70; a
+    standard output closed by its reader (``| head -1``) → no message, status 141 (128 + SIGPIPE, what the
+    shell reports for a program the closed pipe ended)."""
 
     def one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
         print(f"{prog}: warning: {' '.join(str(message).split())}", file=sys.stderr)
@@ -196,6 +213,9 @@ def run_command(prog: str, body: Callable[[], int | None]) -> int:
             return 130
         except SystemExit:  # --help, --version
             raise
+        except BrokenPipeError:  # stdout closed by its reader (`tiltrotor list | head -1`): not a bug
+            _silence_stdout()
+            return EXIT_BROKEN_PIPE
         except Exception:  # a bug: show everything and ask for a report
             traceback.print_exc()
             print(f"{prog}: internal error (a bug in tiltrotor_drake): please report it with the command line "
