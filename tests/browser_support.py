@@ -30,6 +30,19 @@ def chromium_binaries() -> tuple[str | None, str | None]:
     return shutil.which("chromium") or shutil.which("chromium-browser"), shutil.which("chromedriver")
 
 
+def missing_browser_parts() -> str | None:
+    """What of the headless browser is missing, as a sentence naming only the missing binaries (None when both
+    chromium and chromedriver are there)."""
+    chromium, chromedriver = chromium_binaries()
+    missing = [name for name, path in (("chromium", chromium), ("chromedriver", chromedriver)) if path is None]
+    if not missing:
+        return None
+    packages = " ".join(package for name, package in (("chromium", "chromium"), ("chromedriver", "chromium-driver"))
+                        if name in missing)
+    return f"{' and '.join(missing)} {'is' if len(missing) == 1 else 'are'} not installed here " \
+           f"(apt-get install -y {packages})"
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -40,9 +53,10 @@ class Browser:
     """One headless Chromium session (a fresh profile), driven through chromedriver."""
 
     def __init__(self, width: int = 1280, height: int = 720) -> None:
+        missing = missing_browser_parts()
+        if missing is not None:
+            raise FileNotFoundError(f"the headless browser needs chromium and chromedriver: {missing}")
         chromium, chromedriver = chromium_binaries()
-        if chromium is None or chromedriver is None:
-            raise FileNotFoundError("chromium and chromedriver are needed (apt-get install chromium chromium-driver)")
         self.profile = tempfile.mkdtemp(prefix="tiltrotor-chromium-")
         port = _free_port()
         self.base = f"http://127.0.0.1:{port}"

@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.browser_support import Browser, MeshcatUser, chromium_binaries
+from tests.browser_support import Browser, MeshcatUser, missing_browser_parts
 from tiltrotor_drake.systems.meshcat_scene import HEADING_SLIDER, PUSH_SLIDERS, StartMeshcatIfAvailable
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
@@ -33,12 +33,22 @@ def meshcat():
 
 @pytest.fixture(scope="module")
 def browser():
-    chromium, chromedriver = chromium_binaries()
-    if chromium is None or chromedriver is None:
-        pytest.skip("headless Chromium is not installed here (apt-get install -y chromium chromium-driver; "
-                    ".ci/run installs it when it can)")
+    missing = missing_browser_parts()
+    if missing is not None:
+        pytest.skip(f"{missing}; .ci/run installs them when it can")
     with Browser(1280, 720) as b:
         yield b
+
+
+@pytest.mark.parametrize("present, expected", [
+    ({"chromium", "chromedriver"}, None),
+    ({"chromium"}, "chromedriver is not installed here (apt-get install -y chromium-driver)"),
+    ({"chromedriver"}, "chromium is not installed here (apt-get install -y chromium)"),
+    (set(), "chromium and chromedriver are not installed here (apt-get install -y chromium chromium-driver)"),
+])
+def test_the_skip_message_names_only_what_is_missing(monkeypatch, present, expected):
+    monkeypatch.setattr(shutil, "which", lambda name: f"/usr/bin/{name}" if name in present else None)
+    assert missing_browser_parts() == expected
 
 
 def base64_commands(html: str) -> list[bytes]:
