@@ -287,3 +287,27 @@ def test_the_claims_are_a_table_of_records():
     loose = dataclasses.replace(claim, tie=0.05)
     judged = reproduce.judge_ranking(loose, evidence)
     assert judged["verdict"] == "differs" and "within 5 %" in judged["reason"], judged
+
+
+def test_the_output_folder_is_named_before_any_run_and_said_to_stay(monkeypatch, capsys):
+    """Without --out: one line on stderr names the new temporary folder, and says it is kept, before the first
+    run starts (here the runs are replaced by an exception); --help says the same."""
+    import pathlib
+    import shutil
+
+    from tiltrotor_drake.experiments.protocol import cli as protocol_cli
+
+    def no_runs(args, out_dir, overrides):
+        raise RuntimeError("no runs in this test")
+
+    monkeypatch.setattr(protocol_cli, "_protocol", no_runs)
+    with pytest.raises(RuntimeError, match="no runs"):
+        protocol_cli.cli_main(["--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tiltrotor reproduce: writing to ") and "kept" in err[0]
+    folder = pathlib.Path(err[0].removeprefix("tiltrotor reproduce: writing to ").split(" (")[0])
+    assert folder.is_dir()
+    shutil.rmtree(folder)
+    with pytest.raises(SystemExit):
+        protocol_cli.cli_main(["--help"])
+    assert "kept after the run" in " ".join(capsys.readouterr().out.split())

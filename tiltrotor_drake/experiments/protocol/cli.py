@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
+import sys
 import tempfile
 import time
 from collections.abc import Mapping, Sequence
@@ -31,7 +32,10 @@ def _parser() -> ArgumentParser:
         epilog="Exit status 0 means the protocol ran (every run completed and the report was written), not that "
                "every claim held: read the verdicts (the last line counts them). Exit status 1: a run failed; "
                "2: bad arguments.")
-    parser.add_argument("--out", default=None, help="output directory (default: a new temporary directory)")
+    parser.add_argument("--out", default=None,
+                        help="output directory (default: a new temporary directory, named on stderr when the "
+                             "command starts; it is kept after the run, about 46 MB with the figures: remove it "
+                             "when done)")
     parser.add_argument("--jobs", type=positive_int, default=2, help="runs in parallel (default 2)")
     parser.add_argument("--qp-solver", default=None, help="MPC QP backend: clarabel (default), osqp, daqp")
     parser.add_argument("--duration", type=positive_float, default=100.0, help="simulated seconds per run (default 100)")
@@ -52,11 +56,14 @@ def _overrides(args: argparse.Namespace) -> list[str]:
 
 
 def _out_dir(args: argparse.Namespace) -> pathlib.Path:
-    """The output directory, checked and made (a new temporary directory without ``--out``)."""
+    """The output directory, checked and made (a new temporary directory without ``--out``), named in one line
+    on stderr before any run starts."""
     if args.out:
         check_output_dir(args.out)
     out_dir = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix="tiltrotor_reproduce_"))
     out_dir.mkdir(parents=True, exist_ok=True)
+    kept = "" if args.out else " (a new temporary directory, kept after the run: remove it when done)"
+    print(f"tiltrotor reproduce: writing to {out_dir}{kept}", file=sys.stderr, flush=True)
     return out_dir
 
 
