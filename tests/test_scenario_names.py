@@ -25,13 +25,28 @@ def test_every_diagram_is_listed_with_its_description():
         assert listed[path.stem][0] == data["description"].splitlines()[0]
 
 
+@pytest.mark.parametrize("given, suggested", [("helx", "helix"), ("helix.yml", "helix"),
+                                              ("ch5_lqr_nominl", "ch5_lqr_nominal"), ("zzzz", None)])
+def test_a_misspelt_name_gets_the_closest_embedded_one(tmp_path, monkeypatch, given, suggested):
+    from tiltrotor_drake.errors import ConfigError
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ConfigError) as info:
+        find_scenario(given)
+    message = str(info.value)
+    assert message.startswith(f"{given}: no such scenario file") and "(embedded: " in message
+    assert ("did you mean" in message) == (suggested is not None)
+    if suggested:
+        assert f"(did you mean {suggested!r}?)" in message
+
+
 def test_load_by_name_from_another_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert load_scenario("helix").name == "helix"
     assert load_scenario("helix.yaml").name == "helix"
     assert load_scenario(DIAGRAMS / "hover_gust.yaml").name == "hover_gust"  # a path still works
     local = tmp_path / "helix.yaml"  # a file in the working directory wins over the embedded one
-    local.write_text("name: my_helix\ntrajectory: {helix: {}}\n")
+    local.write_text("name: my_helix\nduration: 30.0\ntrajectory: {helix: {}}\n")  # climbs 1.5 m: inside the arena
     assert load_scenario("helix.yaml").name == "my_helix"
     with pytest.raises(ValueError, match="embedded: ch5_i_ssmpc_minus30"):
         load_scenario("no_such_scenario")

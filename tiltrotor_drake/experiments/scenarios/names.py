@@ -1,5 +1,6 @@
 """Scenarios by name: the YAML files of the checkout's ``diagrams/`` or of the installed copy."""
 
+import difflib
 import pathlib
 
 import yaml
@@ -21,7 +22,8 @@ def find_scenario(name_or_path: str | pathlib.Path) -> pathlib.Path:
     """The YAML file of a scenario given by path (``diagrams/helix.yaml``) or by name (``helix``).
 
     A path that exists wins; otherwise the name (with or without ``.yaml``) is looked up in
-    :func:`scenario_directories`. Raises :class:`~tiltrotor_drake.errors.ConfigError` listing the embedded names.
+    :func:`scenario_directories`. Raises :class:`~tiltrotor_drake.errors.ConfigError` listing the embedded names,
+    with the closest one to a misspelt name.
     """
     path = pathlib.Path(name_or_path)
     if path.is_file():
@@ -34,8 +36,19 @@ def find_scenario(name_or_path: str | pathlib.Path) -> pathlib.Path:
             candidate = directory / f"{stem}.yaml"
             if candidate.is_file():
                 return candidate
-    names = ", ".join(name for name, _, _ in list_scenarios())
-    raise ConfigError(f"{name_or_path}: no such scenario file or embedded scenario (embedded: {names})")
+    known = [name for name, _, _ in list_scenarios()]
+    raise ConfigError(f"{name_or_path}: no such scenario file or embedded scenario{_did_you_mean(path, known)} "
+                      f"(embedded: {', '.join(known)})")
+
+
+def _did_you_mean(path: pathlib.Path, known: list[str]) -> str:
+    """`` (did you mean 'helix'?)`` for a bare name close to an embedded one (as a misspelt ``--set`` field
+    gets), else nothing."""
+    if path.parent != pathlib.Path("."):
+        return ""
+    stem = path.name.removesuffix(".yaml")
+    close = difflib.get_close_matches(stem, known, n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def list_scenarios() -> list[tuple[str, str, pathlib.Path]]:
