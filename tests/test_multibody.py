@@ -302,7 +302,7 @@ def test_sdf_parsed_by_drake_has_the_twins_kinematics(dut: TiltrotorMultibodyPla
     parser.AddModels(str(TILTROTOR_SDF_PATH))  # warns about Table 1 inertias
     parsed.AddJoint(RpyFloatingJoint("floating", parsed.world_frame(), parsed.GetBodyByName("body").body_frame()))
     parsed.Finalize()
-    assert "rotor_r has invalid inertia" in caplog.text  # why the twin does not parse the SDF
+    assert "rotor_r has invalid inertia" in caplog.text  # why the parsed twin carries its inertias itself
     twin = dut.get_multibody_plant()
     assert parsed.num_positions() == twin.num_positions() == 10
     # Same joints, damping and masses; the coordinates are mapped by name.
@@ -333,3 +333,73 @@ def test_sdf_parsed_by_drake_has_the_twins_kinematics(dut: TiltrotorMultibodyPla
     inspector = scene_graph.model_inspector()
     n_visuals = sum(len(link.visuals) for link in MakeVehicleSpec().links)
     assert len(inspector.GetAllGeometryIds()) == n_visuals
+
+
+# ----------------------------------------------------------------------------- the twin parsed from an SDF
+#: A vehicle of the same layout with other masses, inertias (with products), offsets, β and l.
+OTHER_VEHICLE = FULL_INERTIA_PARAMS.replace(
+    m1=2.3, m2=0.34, m4=0.176, d1=(0.002, 0.001, -0.09), d2=(0.003, -0.3, 0.01), d3=(0.003, 0.3, 0.01),
+    beta=0.12, cable_length=0.65, friction=(0.0,) * 6 + (0.3, 0.28, 0.004, 0.006))
+
+
+def _sdf_of(params: TiltrotorParams, tmp_path) -> str:
+    path = tmp_path / "vehicle.sdf"
+    path.write_text(MakeTiltrotorSdf(params), encoding="utf-8")
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    "params, scale",
+    [(TiltrotorParams(), 1.0), (OTHER_VEHICLE, 1.0), (RICH_PARAMS, 1.3), (OTHER_VEHICLE, 0.7)],
+    ids=["table1", "other-vehicle", "drag+friction,+30%", "other-vehicle,-30%"],
+)
+def test_parsed_sdf_twin_equals_euler_lagrange(params: TiltrotorParams, scale: float, tmp_path) -> None:
+    """The twin parsed from an SDF (Drake's Parser, RPY floating base) has the Euler–Lagrange derivatives on
+    random states, also with the uncertainty's scaling applied to the file's masses and inertias."""
+    from tiltrotor_drake.systems.vehicle_sdf import ReadVehicleSdf
+
+    path = TILTROTOR_SDF_PATH if params == TiltrotorParams() else _sdf_of(params, tmp_path)
+    read = ReadVehicleSdf(path, params).scaled(scale)
+    assert read.source_sdf == str(path)
+    dut = TiltrotorMultibodyPlant(read)
+    plant = dut.get_multibody_plant()
+    assert plant.HasBodyNamed("body_inertia") and plant.num_positions() == 10 and plant.num_actuators() == 2
+    assert isinstance(plant.GetJointByName("floating"), RpyFloatingJoint)  # not the parser's quaternion base
+    context = dut.CreateDefaultContext()
+    rng = np.random.default_rng(20261222)
+    worst = 0.0
+    for _ in range(50):
+        x, u, d = random_case(rng)
+        dut.SetDissertationState(context, x)
+        dut.get_control_input_port().FixValue(context, u)
+        dut.get_disturbance_input_port().FixValue(context, d)
+        xdot = dut.CalcDissertationStateDerivative(context)
+        expected = dynamics.state_derivative(x, u, params.scaled(scale), d)
+        worst = max(worst, np.max(np.abs(xdot[10:] - expected[10:])) / np.max(np.abs(expected[10:])))
+    assert worst < 1e-6, worst  # measured ≤ 1e-12: the file's numbers are printed with repr
+
+
+def test_parsed_sdf_twin_poses_and_visuals_equal_the_code_twin(tmp_path) -> None:
+    """Body poses (centres of mass) of the parsed twin are those of the twin built in code."""
+    from tiltrotor_drake.systems.vehicle_sdf import ReadVehicleSdf
+
+    read = ReadVehicleSdf(_sdf_of(OTHER_VEHICLE, tmp_path))
+    parsed, code = TiltrotorMultibodyPlant(read), TiltrotorMultibodyPlant(OTHER_VEHICLE)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        x, _, _ = random_case(rng)
+        poses = []
+        for dut in (parsed, code):
+            context = dut.CreateDefaultContext()
+            dut.SetDissertationState(context, x)
+            poses.append(dut.get_body_poses_output_port().Eval(context))
+        np.testing.assert_allclose(poses[0], poses[1], rtol=0, atol=1e-9)
+
+
+def test_parsed_sdf_twin_refuses_another_geometry(tmp_path) -> None:
+    """The parsed twin takes the file's geometry: a longer cable (uncertainty) is a clear error."""
+    from tiltrotor_drake.systems.vehicle_sdf import ReadVehicleSdf
+
+    read = ReadVehicleSdf(TILTROTOR_SDF_PATH)
+    with pytest.raises(ValueError, match="cable_length"):
+        TiltrotorMultibodyPlant(read.replace(cable_length=0.6))

@@ -58,3 +58,24 @@ def test_params_are_frozen_and_accept_lists(params):
     p = TiltrotorParams(d1=[0.0, 0.0, -0.1], I4=[1e-5, 1e-5, 1e-5])
     assert p.d1 == (0.0, 0.0, -0.1) and p.I4[2][2] == 1e-5
     assert hash(p) == hash(TiltrotorParams(d1=[0.0, 0.0, -0.1], I4=[1e-5, 1e-5, 1e-5]))
+
+
+def test_implausible_inertias_are_named_and_warned_in_one_line():
+    from tiltrotor_drake.model.params import ImplausibleInertiaWarning, implausible_inertias, warn_implausible_inertias
+
+    table_1 = TiltrotorParams()
+    assert implausible_inertias(table_1) == ["I1 (body)", "I2 (rotor_r)", "I3 (rotor_l)"]  # Table 1's, as printed
+    plausible = table_1.replace(I1=(0.02, 0.015, 0.03), I2=(1e-3, 1e-3, 1.5e-3), I3=(1e-3, 1e-3, 2e-3))
+    assert implausible_inertias(plausible) == []
+    assert implausible_inertias(plausible.replace(I4=(1e-5, 1e-5, 2e-5))) == []  # the boundary: a flat disc
+    assert implausible_inertias(plausible.replace(I4=(1e-5, 1e-5, 2.01e-5))) == ["I4 (load)"]
+    with pytest.warns(ImplausibleInertiaWarning) as record:
+        assert warn_implausible_inertias(table_1, "here", only=("I2",)) == ["I2 (rotor_r)"]
+    assert len(record) == 1 and str(record[0].message).startswith("here: I2 (rotor_r): ") and "\n" not in str(
+        record[0].message)
+
+
+def test_source_sdf_is_carried_but_not_compared():
+    a = TiltrotorParams().replace(source_sdf="v.sdf")
+    assert a == TiltrotorParams() and hash(a) == hash(TiltrotorParams())
+    assert a.scaled(1.3).source_sdf == "v.sdf" and a.replace(m1=2.0).source_sdf == "v.sdf"

@@ -1,16 +1,22 @@
 """Physical parameters of the tilt-rotor UAV with suspended load (Table 1, SI units).
 
-The values are those of Table 1 of the dissertation with the errata of
-``SEED_NOTES.md`` applied: β in radians (5°), the drag-torque ratio k_τ/b as a
-single parameter defaulting to 0 (Table 1 repeats m₁ and m₂ for k_τ and b),
-the friction matrix μ of (2.59) with μ_γ₂ where (2.52) repeats μ_γ₁, g = 9.8 m/s²
-and l = 0.5 m.
+The values are those of Table 1 of the dissertation, read as the docs explain: β in
+radians (5°), the drag-torque ratio k_τ/b as a single parameter defaulting to 0
+(Table 1 repeats m₁ and m₂ for k_τ and b), the friction matrix μ of (2.59) with μ_γ₂
+where (2.52) repeats μ_γ₁, g = 9.8 m/s² and l = 0.5 m.
+
+:class:`TiltrotorParams` refuses what no model can use (a non-positive mass or length, a
+non-finite number, an inertia that is not symmetric positive definite);
+:func:`implausible_inertias` names the inertias that no rigid body can have (principal
+moments that fail the triangle inequality: Table 1's body and rotors do), which the
+model accepts and a user is warned about (:func:`warn_implausible_inertias`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,6 +71,10 @@ class TiltrotorParams:
         μ_γ = 0.005 N·m·s as printed in (2.59); Appendix A.1's load-damping entries
         correspond to 0.005 *milli*-N·m·s (1000× less), see
         :mod:`tiltrotor_drake.control.linearization`.
+    source_sdf : str or None
+        The SDF file these parameters were read from, or None. The multibody twin then
+        parses that file (:mod:`tiltrotor_drake.systems.vehicle_sdf`). Not part of the
+        parameters' equality or hash: two equal sets of numbers give the same designs.
     """
 
     m1: float = 1.54727
@@ -85,6 +95,7 @@ class TiltrotorParams:
     friction: tuple[float, ...] = field(
         default=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.30485, 0.30485, 0.005, 0.005)
     )
+    source_sdf: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         # Normalise sequences (lists from YAML, numpy arrays) into tuples of float.
@@ -104,6 +115,8 @@ class TiltrotorParams:
             raise ValueError(f"TiltrotorParams.beta must be in (-pi/2, pi/2) rad, got {self.beta}")
         if min(self.friction) < 0.0:
             raise ValueError(f"TiltrotorParams.friction must be non-negative, got {self.friction}")
+        if self.source_sdf is not None:
+            object.__setattr__(self, "source_sdf", str(self.source_sdf))
 
     # ------------------------------------------------------------------ derived
     @property
@@ -160,6 +173,44 @@ class TiltrotorParams:
     def replace(self, **changes: object) -> "TiltrotorParams":
         """A validated copy with some fields changed (``dataclasses.replace``)."""
         return dataclasses.replace(self, **changes)
+
+
+#: Names of the four bodies, in the order of m₁…m₄ and I₁…I₄.
+BODY_LABELS: tuple[str, ...] = ("body", "rotor_r", "rotor_l", "load")
+
+
+def implausible_inertias(params: TiltrotorParams, tolerance: float = 1e-12) -> list[str]:
+    """The bodies of ``params`` whose inertia no rigid body can have, each as ``"I1 (body)"``.
+
+    A rigid body's principal moments satisfy the triangle inequality λ_i ≤ λ_j + λ_k
+    (up to ``tolerance`` relative to the largest moment). Table 1's main body and rotors fail it.
+    """
+    bad = []
+    for i, (label, inertia) in enumerate(zip(BODY_LABELS, params.inertias), start=1):
+        moments = np.linalg.eigvalsh(np.asarray(inertia, dtype=float))
+        if moments[2] > moments[0] + moments[1] + tolerance * moments[2]:
+            bad.append(f"I{i} ({label})")
+    return bad
+
+
+class ImplausibleInertiaWarning(UserWarning):
+    """An inertia tensor that no rigid body can have (principal moments fail the triangle inequality)."""
+
+
+def warn_implausible_inertias(params: TiltrotorParams, where: str = "vehicle",
+                              only: tuple[str, ...] | None = None) -> list[str]:
+    """Warn (one line, :class:`ImplausibleInertiaWarning`) when :func:`implausible_inertias` names a body.
+
+    ``only``: the inertias to look at (``("I1", "I3")``; None: all four). Returns the names
+    warned about. The models accept such inertias (the equations of motion only need them
+    positive definite), but a physical vehicle cannot have them.
+    """
+    bad = [name for name in implausible_inertias(params) if only is None or name.split()[0] in only]
+    if bad:
+        warnings.warn(ImplausibleInertiaWarning(
+            f"{where}: {', '.join(bad)}: principal moments fail the triangle inequality "
+            "(no rigid body has this inertia; the models use it as given)"), stacklevel=2)
+    return bad
 
 
 #: Names of the entries of :meth:`TiltrotorParams.as_vector`.

@@ -17,15 +17,17 @@ Links (frames at zero configuration, model frame = frame B):
   x of the gimbal, so R_C4^B = Ry(γ₂)·Rx(γ₁) (2.5).
 
 The floating joint of ``body`` is not written in the SDF (SDFormat has no
-roll-pitch-yaw floating joint); parsers make the body free. Add a Drake
-``RpyFloatingJoint`` from the world to ``body`` before ``Finalize()`` to get the
-twin's coordinates.
+roll-pitch-yaw floating joint); parsers make the body free (Drake: a quaternion
+floating joint). Add a Drake ``RpyFloatingJoint`` from the world to ``body`` before
+``Finalize()`` to get the twin's coordinates.
 
 Table 1's inertias are not those of physical rigid bodies: the main body has
 I_zz > I_xx + I_yy and the rotors I_yy (identified with the servo) > I_xx + I_zz.
 The SDF carries them verbatim; Drake's SDF parser warns and substitutes a
-"plausible" inertia, which is why the twin builds its bodies in code from this spec
-(``SpatialInertia(..., skip_validity_check=True)``) and does not parse the SDF.
+"plausible" inertia. The twin built in code therefore adds its bodies with
+``SpatialInertia(..., skip_validity_check=True)``, and the twin parsed from a user's
+SDF of this layout (:mod:`tiltrotor_drake.systems.vehicle_sdf`) reads the file's
+inertias itself and carries them on bodies welded to the parsed links.
 
 Run ``python -m tiltrotor_drake.model`` to rewrite ``tiltrotor.sdf``.
 """

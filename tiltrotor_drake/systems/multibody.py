@@ -4,7 +4,8 @@
 :class:`~tiltrotor_drake.systems.plant.TiltrotorPlant` (``control``, ``disturbance``,
 ``state``, ``body_poses``) around a continuous ``MultibodyPlant`` built from
 :func:`tiltrotor_drake.model.vehicle.MakeVehicleSpec` — the description that also writes
-``models/tiltrotor.sdf``:
+``model/tiltrotor.sdf`` — or parsed from a user's SDF of the same layout
+(:func:`AddTiltrotorSdfToPlant`, :mod:`tiltrotor_drake.systems.vehicle_sdf`):
 
 * the main body on an ``RpyFloatingJoint`` (q = [φ, θ, ψ, x, y, z]; its angles are
   fixed-axis roll-pitch-yaw, R = Rz(ψ)·Ry(θ)·Rx(φ) as (2.11); its velocities are the
@@ -32,6 +33,7 @@ Coordinates. With N(η) = R_B^I·W_η the world-frame Euler-rate matrix (ω = N�
 from __future__ import annotations
 
 import math
+import pathlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +57,9 @@ from tiltrotor_drake.model import dynamics
 from tiltrotor_drake.model.params import TiltrotorParams
 from tiltrotor_drake.model.vehicle import LinkSpec, MakeVehicleSpec, Pose, ShapeKind, VehicleSpec, VisualSpec
 from tiltrotor_drake.systems.plant import BODY_NAMES, NonFiniteValueError
+from tiltrotor_drake.systems.vehicle_sdf import JOINTS as SDF_JOINTS
+from tiltrotor_drake.systems.vehicle_sdf import LINKS as SDF_LINKS
+from tiltrotor_drake.systems.vehicle_sdf import CheckSdfGeometry, MasslessSdfText, ParseSdfStructure, SdfPath
 
 #: Links of the vehicle whose centre-of-mass poses form the ``body_poses`` output, in order
 #: (the same bodies, and names, as ``TiltrotorPlant.body_poses``).
@@ -150,6 +155,36 @@ def AddTiltrotorToPlant(plant: MultibodyPlant, spec: VehicleSpec) -> TiltrotorMu
     propeller_info = tuple(
         PropellerInfo(bodies[p.link].index(), RigidTransform(), 1.0, p.moment_ratio) for p in spec.propellers
     )
+    return TiltrotorMultibodyModel(instance, bodies, floating, joints, propeller_info, spec)
+
+
+def AddTiltrotorSdfToPlant(plant: MultibodyPlant, path: str | pathlib.Path,
+                           params: TiltrotorParams) -> TiltrotorMultibodyModel:
+    """Parse the SDF at ``path`` into ``plant`` (not finalized) as the twin of ``params``.
+
+    Drake's parser adds the links, joints and visuals of the file with zero masses; a body welded to
+    each massive link carries the mass and inertia of ``params`` (:mod:`~tiltrotor_drake.systems.vehicle_sdf`
+    says why); the base link gets an ``RpyFloatingJoint``. The servo actuators (α_r, α_l) and the propellers (thrust along z of each rotor link at its
+    origin, moment ±(k_τ/b)·f) are added as for the twin built in code.
+    """
+    path = SdfPath(path)
+    CheckSdfGeometry(params, path)
+    spec = MakeVehicleSpec(params)
+    instance = ParseSdfStructure(plant, path, MasslessSdfText(path))
+    bodies = {name: plant.GetBodyByName(name, instance) for name in SDF_LINKS}
+    for link in spec.links:
+        if link.mass > 0.0:
+            carrier = plant.AddRigidBody(f"{link.name}_inertia", instance, MakeSpatialInertia(link))
+            plant.WeldFrames(bodies[link.name].body_frame(), carrier.body_frame(), RigidTransform())
+    floating = plant.AddJoint(RpyFloatingJoint("floating", plant.world_frame(), bodies["body"].body_frame()))
+    joints = {name: plant.GetJointByName(name, instance) for name in SDF_JOINTS}
+    for index in plant.GetJointActuatorIndices():  # the parser's, on every joint with an effort limit
+        if plant.get_joint_actuator(index).model_instance() == instance:
+            plant.RemoveJointActuator(plant.get_joint_actuator(index))
+    for name in ("alpha_r", "alpha_l"):
+        plant.AddJointActuator(f"{name}_servo", joints[name])
+    propeller_info = tuple(
+        PropellerInfo(bodies[p.link].index(), RigidTransform(), 1.0, p.moment_ratio) for p in spec.propellers)
     return TiltrotorMultibodyModel(instance, bodies, floating, joints, propeller_info, spec)
 
 
@@ -500,19 +535,28 @@ class TiltrotorMultibodyPlant(Diagram):
     ----------
     params : TiltrotorParams
         Physical parameters (Table 1); defaults to ``TiltrotorParams()``.
+    sdf : path or None
+        An SDF file of the vehicle's layout: the plant is then that file parsed by Drake
+        (:func:`AddTiltrotorSdfToPlant`), with the masses
+        and inertias of ``params``. Defaults to ``params.source_sdf``; None builds the plant in
+        code from :func:`~tiltrotor_drake.model.vehicle.MakeVehicleSpec`.
 
     A non-finite input or state raises :class:`~tiltrotor_drake.systems.plant.NonFiniteValueError`
     (or Drake's own NaN error of the plant's input ports). This Diagram is float only.
     """
 
-    def __init__(self, params: TiltrotorParams | None = None) -> None:
+    def __init__(self, params: TiltrotorParams | None = None, sdf: str | None = None) -> None:
         super().__init__()
         self.params = params if params is not None else TiltrotorParams()
         if not isinstance(self.params, TiltrotorParams):
             raise ValueError(f"params must be a TiltrotorParams, got {type(self.params).__name__}")
+        self.sdf = sdf if sdf is not None else self.params.source_sdf
         builder = DiagramBuilder()
         plant = builder.AddNamedSystem("multibody_plant", MultibodyPlant(time_step=0.0))
-        self.model = AddTiltrotorToPlant(plant, MakeVehicleSpec(self.params))
+        if self.sdf is not None:
+            self.model = AddTiltrotorSdfToPlant(plant, self.sdf, self.params)
+        else:
+            self.model = AddTiltrotorToPlant(plant, MakeVehicleSpec(self.params))
         plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -self.params.gravity])
         plant.Finalize()
         self._plant = plant

@@ -2,7 +2,7 @@
 
 A scenario is a tree of dataclasses, one module per block: :mod:`.trajectory`,
 :mod:`.initial`, :mod:`.controller` (with its governor and state box), :mod:`.arena`,
-:mod:`.disturbances`, :mod:`.uncertainty`, :mod:`.plant` (and actuators), :mod:`.sensors`
+:mod:`.disturbances`, :mod:`.vehicle`, :mod:`.uncertainty`, :mod:`.plant` (and actuators), :mod:`.sensors`
 (and estimation), :mod:`.link`, :mod:`.output` (logging, visualization); the root
 :class:`Scenario` with loading and overrides is in :mod:`.scenario`, scenarios by name in
 :mod:`.names`.
@@ -75,6 +75,7 @@ from tiltrotor_drake.experiments.scenarios.trajectory import (
     WaypointsConfig,
 )
 from tiltrotor_drake.experiments.scenarios.uncertainty import UncertaintyConfig
+from tiltrotor_drake.experiments.scenarios.vehicle import VehicleConfig
 from tiltrotor_drake.systems.closed_loop import PlantModel
 
 __all__ = [
@@ -84,6 +85,6 @@ __all__ = [
     "Gust", "HelixConfig", "HoverConfig", "ImuConfig", "InitialConfig", "LemniscateConfig", "LinkConfig",
     "LoggingConfig", "PlantConfig", "PlantModel", "PositionSensorConfig", "QpBackend", "Scenario", "SensorsConfig",
     "SonarConfig", "StateBoxConfig", "StepDisturbance", "TrajectoryConfig", "UncertaintyConfig",
-    "VisualizationConfig", "WaypointsConfig", "_parse_enum", "apply_overrides", "chapter5_scenario", "find_scenario",
+    "VehicleConfig", "VisualizationConfig", "WaypointsConfig", "_parse_enum", "apply_overrides", "chapter5_scenario", "find_scenario",
     "list_scenarios", "load_scenario", "scenario_directories", "scenario_from_dict", "table_4_steps", "yaml_error",
 ]
