@@ -1,4 +1,4 @@
-"""The tiltrotor command line: equilibrium, bench, list, terminal-cost, run, reproduce, sweep.
+"""The tiltrotor command line: equilibrium, vehicle, bench, list, terminal-cost, run, reproduce, sweep.
 
 One error path (:func:`main`): a user error anywhere — a bad scenario or sweep file, a
 ``--set``, a path, ``--out``, a worker count, an impossible design — is a
@@ -64,6 +64,17 @@ def _cmd_equilibrium(args: argparse.Namespace) -> int:
         ref = TABLE_2[key]
         ratio = f"{value / ref:9.5f}" if ref else f"{'-':>9s}"
         print(f"{key:10s} {value:14.7g} {ref:14.7g} {ratio} {units.get(key, 'rad')}")
+    return 0
+
+
+def _cmd_vehicle(args: argparse.Namespace) -> int:
+    from tiltrotor_drake.experiments.vehicle_report import load_vehicle, vehicle_report  # on use (see above)
+    from tiltrotor_drake.model.vehicle import WriteTiltrotorSdf
+
+    params = load_vehicle(args.file)
+    print(vehicle_report(params))
+    if args.sdf:
+        print(f"wrote {WriteTiltrotorSdf(args.sdf, params)}")
     return 0
 
 
@@ -145,6 +156,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scale", type=positive_float, default=1.0,
                    help="multiply masses and inertias by this factor, e.g. 1.3 for the +30%% plant (default 1)")
     p.set_defaults(func=_cmd_equilibrium)
+
+    p = sub.add_parser("vehicle", help="print a vehicle's parameters and hover equilibrium; write its SDF",
+                       description="Print the parameters and the hover equilibrium (Table 2's quantities) of the "
+                       "vehicle of a scenario or of a vehicle file (default: Table 1's), and write its SDF.")
+    p.add_argument("file", nargs="?", metavar="SCENARIO_OR_VEHICLE_YAML",
+                   help="a scenario (path or name) or a YAML file of vehicle fields (default: Table 1)")
+    p.add_argument("--sdf", metavar="OUT", help="write the vehicle's SDF to OUT")
+    p.set_defaults(func=_cmd_vehicle)
 
     names = ", ".join(BENCH_SECTIONS)
     p = sub.add_parser("bench", help="time the model, controllers and sweeps (medians)",

@@ -30,6 +30,7 @@ from tiltrotor_drake.experiments.scenarios.plant import ActuatorLimits, PlantCon
 from tiltrotor_drake.experiments.scenarios.sensors import EstimationConfig, SensorsConfig
 from tiltrotor_drake.experiments.scenarios.trajectory import CircleConfig, TrajectoryConfig
 from tiltrotor_drake.experiments.scenarios.uncertainty import UncertaintyConfig
+from tiltrotor_drake.experiments.scenarios.vehicle import VehicleConfig, resolve_vehicle
 from tiltrotor_drake.experiments.schema import (
     POSITIVE,
     Rule,
@@ -61,6 +62,7 @@ class Scenario:
     seed: int = 0
     wall_time_limit: float = DEFAULT_WALL_TIME_LIMIT
     plant: PlantConfig = field(default_factory=PlantConfig)
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
     actuators: ActuatorLimits = field(default_factory=ActuatorLimits)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
@@ -142,8 +144,8 @@ class Scenario:
         check(k.timeout < period, "link.timeout", f"must be in [0, link period = {period} s), got {k.timeout}")
 
     def nominal_params(self) -> TiltrotorParams:
-        """The controller's model parameters (Table 1)."""
-        return TiltrotorParams()
+        """The controller's model parameters: the ``vehicle`` block's (Table 1 by default)."""
+        return self.vehicle.params()
 
     def plant_params(self) -> TiltrotorParams:
         """The simulated plant's parameters (nominal with the uncertainty applied)."""
@@ -162,6 +164,7 @@ class Scenario:
         Raises :class:`~tiltrotor_drake.errors.ConfigError` (a ``ValueError``) naming the first bad field.
         """
         check_rules(self)
+        self.vehicle.validate()
         self._validate_integrator()
         c = self.controller
         M = self.control_horizon()
@@ -229,7 +232,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | None) -> dict[s
 
 def scenario_from_dict(data: dict[str, Any] | None, overrides: list[str] | None = None) -> Scenario:
     """Build and validate a :class:`Scenario` from a plain dict (strictly typed)."""
-    data = apply_overrides(data or {}, overrides)
+    data = resolve_vehicle(apply_overrides(data or {}, overrides))
     check_types(Scenario, data, "")
     return build(Scenario, data).validate()
 
@@ -274,7 +277,7 @@ def load_scenario(path: str | pathlib.Path, overrides: list[str] | None = None) 
     path = find_scenario(path)
     data = load_yaml_file(path, "scenario")
     try:
-        return scenario_from_dict(data, overrides)
+        return scenario_from_dict(resolve_vehicle(data, path.parent), overrides)
     except ConfigError as err:
         message = str(err)
         field = message.split(":", 1)[0].strip()
