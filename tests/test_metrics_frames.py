@@ -1,5 +1,5 @@
 """Metrics on small synthetic frames against values computed by hand (load swing, solver
-statistics, fallback counts, the bounds used for violations, the run's duration)."""
+statistics, fallback counts, the bounds used for violations, the run's duration, the cable's tension)."""
 
 import math
 
@@ -7,7 +7,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tiltrotor_drake.experiments.metrics import InputBounds, compute_metrics, load_swing, solver_stats, state_violations
+from tiltrotor_drake.experiments.metrics import (
+    InputBounds,
+    cable_metrics,
+    cable_slack_warning,
+    compute_metrics,
+    load_swing,
+    solver_stats,
+    state_violations,
+)
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
 
 
@@ -104,3 +112,29 @@ def test_qp_failure_codes_are_the_failed_statuses():
     failed = {QpStatus.INFEASIBLE, QpStatus.ITERATION_LIMIT, QpStatus.NUMERICAL_ERROR, QpStatus.CHECK_FAILED,
               QpStatus.NOT_SOLVED}
     assert solver_stats(f)["qp_failures"] == len(failed)
+
+
+def test_cable_metrics_report_the_smallest_tension_and_no_slack():
+    f = small_frame(4)  # t = 2.0, 2.5, 3.0, 3.5 s
+    f["cable_tension"] = [0.86, np.nan, 0.31, 1.2]  # the NaN (a sample without a derivative) is ignored
+    m = compute_metrics(f)
+    assert m["min_cable_tension_n"] == 0.31 and m["cable_slack"] is False
+    assert cable_slack_warning(f) is None
+
+
+def test_cable_slack_at_zero_or_below_and_the_warning_names_when():
+    f = small_frame(5)  # t = 2.0 … 4.0 s
+    f["cable_tension"] = [0.86, 0.0, -0.25, -0.5, 0.4]  # zero already counts: the cable carries nothing
+    m = cable_metrics(f)
+    assert m == {"min_cable_tension_n": -0.5, "cable_slack": True}
+    assert cable_slack_warning(f) == "the cable would go slack at t = 2.500 s: tension 0 N (smallest -0.5 N at t = 3.500 s)"
+    f["cable_tension"] = [0.86, 0.5, 1e-9, 0.3, 0.4]  # small but positive: still taut
+    assert cable_metrics(f)["cable_slack"] is False and cable_slack_warning(f) is None
+
+
+def test_cable_metrics_absent_without_the_column_or_a_finite_sample():
+    f = small_frame()
+    assert cable_metrics(f) == {} and cable_slack_warning(f) is None
+    assert "min_cable_tension_n" not in compute_metrics(f)
+    f["cable_tension"] = np.nan
+    assert cable_metrics(f) == {} and cable_slack_warning(f) is None

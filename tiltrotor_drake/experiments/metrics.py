@@ -4,7 +4,8 @@ Column contract (``simulate.Results.frame``): ``time``; the 20 states by name
 (``x`` … ``gamma_2_dot``); the references ``<coordinate>_ref`` for the 10 coordinates
 (and ``<coordinate>_dot_ref``); the applied inputs ``f_r, f_l, tau_r, tau_l`` (after
 saturation) and the commanded ones ``<input>_cmd``; optional controller log columns
-``solve_time_s``, ``fallback_level``, ``qp_status``, ``relaxed_rows``.
+``solve_time_s``, ``fallback_level``, ``qp_status``, ``relaxed_rows``; the rod's force along the cable
+``cable_tension`` [N] (positive: tension), added by ``run_scenario``.
 """
 
 from __future__ import annotations
@@ -119,8 +120,34 @@ def solver_stats(frame: pd.DataFrame) -> dict[str, float]:
     return out
 
 
+def cable_metrics(frame: pd.DataFrame) -> dict[str, float]:
+    """The smallest force along the load's cable over the run, ``min_cable_tension_n`` [N], and ``cable_slack``:
+    whether it reached zero or below (a real cable would go slack), if the frame has ``cable_tension``."""
+    if "cable_tension" not in frame:
+        return {}
+    tension = frame["cable_tension"].to_numpy(dtype=float)
+    tension = tension[np.isfinite(tension)]
+    if not len(tension):
+        return {}
+    smallest = float(tension.min())
+    return {"min_cable_tension_n": smallest, "cable_slack": bool(smallest <= 0.0)}
+
+
+def cable_slack_warning(frame: pd.DataFrame) -> str | None:
+    """One line saying when the cable would first go slack (``cable_tension`` ≤ 0) and how far, or None."""
+    if "cable_tension" not in frame:
+        return None
+    tension = frame["cable_tension"].to_numpy(dtype=float)
+    slack = np.flatnonzero(tension <= 0.0)  # NaN compares False
+    if not len(slack):
+        return None
+    times, first, worst = frame["time"].to_numpy(), slack[0], int(np.nanargmin(tension))
+    return (f"the cable would go slack at t = {times[first]:.3f} s: tension {tension[first]:.3g} N "
+            f"(smallest {tension[worst]:.3g} N at t = {times[worst]:.3f} s)")
+
+
 def compute_metrics(frame: pd.DataFrame, bounds: InputBounds = InputBounds()) -> dict[str, float]:
-    """All indices as one flat dict: ``mse_<coordinate>``, ``tv_<input>``, violations, swing, solver."""
+    """All indices as one flat dict: ``mse_<coordinate>``, ``tv_<input>``, violations, swing, solver, cable."""
     out: dict[str, float] = {}
     out.update({f"mse_{k}": v for k, v in mse(frame).items()})
     out.update({f"tv_{k}": v for k, v in total_variation(frame).items()})
@@ -129,6 +156,7 @@ def compute_metrics(frame: pd.DataFrame, bounds: InputBounds = InputBounds()) ->
     out.update(load_swing(frame))
     out.update(final_error(frame))
     out.update(solver_stats(frame))
+    out.update(cable_metrics(frame))
     out["duration_s"] = float(frame["time"].iloc[-1] - frame["time"].iloc[0]) if len(frame) else 0.0
     out["position_rmse_m"] = math.sqrt(sum(out[f"mse_{c}"] for c in ("x", "y", "z")))
     return out

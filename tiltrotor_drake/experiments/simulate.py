@@ -22,10 +22,11 @@ from tqdm import tqdm
 
 from tiltrotor_drake.errors import ArgumentParser, UsageError, nonnegative_float, positive_or_inf
 from tiltrotor_drake.experiments.diagram_config import closed_loop_config
-from tiltrotor_drake.experiments.metrics import InputBounds, compute_metrics
+from tiltrotor_drake.experiments.metrics import InputBounds, cable_slack_warning, compute_metrics
 from tiltrotor_drake.experiments.outputs import TIME_SERIES_PARQUET, RunOutput
 from tiltrotor_drake.experiments.scenarios import Scenario, load_scenario
-from tiltrotor_drake.model.params import INPUT_NAMES
+from tiltrotor_drake.model.cable import run_cable_tension
+from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
 from tiltrotor_drake.systems.closed_loop import ClosedLoop, MakeClosedLoopDiagram, SetInitialConditions
 from tiltrotor_drake.systems.config import ClosedLoopConfig
 
@@ -94,6 +95,10 @@ class Results:
 
 class WallTimeLimitWarning(RuntimeWarning):
     """The run is predicted to reach its wall-clock limit before its planned duration."""
+
+
+class CableSlackWarning(RuntimeWarning):
+    """The rod's force along the load's cable reached zero or below: a real cable would go slack."""
 
 
 def input_bounds(scenario: Scenario) -> InputBounds:
@@ -179,8 +184,24 @@ def run_scenario(
     wall = time.perf_counter() - t_start
     extras = _close_live_run(loop, simulator, buttons, run.recording, record, root)
     frame = loop.frame(root)
+    _add_cable_tension(frame, config)
     metrics = compute_metrics(frame, input_bounds(scenario)) if len(frame) > 1 else {}
     return Results(scenario, frame, metrics, stop["status"], stop["reason"], wall, root.get_time(), extras=extras)
+
+
+def _add_cable_tension(frame: pd.DataFrame, config: ClosedLoopConfig) -> None:
+    """The ``cable_tension`` column [N] of ``frame``: the rod's force along the cable from the logged state, applied
+    input and disturbance (the simulated plant's derivative at each sample), and a :class:`CableSlackWarning`
+    when it reaches zero or below."""
+    if not len(frame):
+        return
+    disturbance = [f"F_{c}" for c in COORDINATE_NAMES]
+    f_ext = frame[disturbance].to_numpy() if disturbance[0] in frame else None
+    frame["cable_tension"] = run_cable_tension(config.plant.params, frame[list(STATE_NAMES)].to_numpy(),
+                                               frame[list(INPUT_NAMES)].to_numpy(), f_ext)
+    message = cable_slack_warning(frame)
+    if message is not None:
+        warnings.warn(CableSlackWarning(message), stacklevel=3)  # the caller of run_scenario
 
 
 def _make_simulator(scenario: Scenario, config: ClosedLoopConfig, loop: ClosedLoop, realtime_rate: float) -> Simulator:
