@@ -128,8 +128,11 @@ def test_cable_slack_at_zero_or_below_and_the_warning_names_when():
     m = cable_metrics(f)
     assert m == {"min_cable_tension_n": -0.5, "cable_slack": True}
     assert cable_slack_warning(f) == "the cable would go slack at t = 2.500 s: tension 0 N (smallest -0.5 N at t = 3.500 s)"
-    f["cable_tension"] = [0.86, 0.5, 1e-9, 0.3, 0.4]  # small but positive: still taut
+    f["cable_tension"] = [0.86, 0.5, 1e-5, 0.3, 0.4]  # small but positive: still taut
     assert cable_metrics(f)["cable_slack"] is False and cable_slack_warning(f) is None
+    f["cable_tension"] = [0.86, 0.5, 0.3, 2e-10, 0.4]  # zero up to roundoff (a free fall): slack
+    assert cable_metrics(f)["cable_slack"] is True
+    assert cable_slack_warning(f).startswith("the cable would go slack at t = 3.500 s: tension 2e-10 N")
 
 
 def test_cable_metrics_absent_without_the_column_or_a_finite_sample():

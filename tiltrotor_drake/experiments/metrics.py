@@ -27,6 +27,10 @@ STATE_BOX: dict[str, tuple[float, float]] = {
 }
 
 
+#: A cable tension at or below this counts as zero [N]: a free fall (thrust cut to zero) carries 0 up to roundoff,
+#: ~1e-9 N either side, and a real cable is slack there.
+CABLE_SLACK_TENSION_N = 1e-6
+
 #: First QpStatus code of a failed solve (below it: OPTIMAL and INACCURATE, which Drake also reports as a success).
 _QP_FAILED = int(QpStatus.INFEASIBLE)
 
@@ -61,6 +65,30 @@ def input_violations(frame: pd.DataFrame, bounds: InputBounds = InputBounds(), t
     u = frame[list(INPUT_NAMES)].to_numpy()
     excess = np.maximum(u - bounds.upper() - tol, 0.0) + np.maximum(bounds.lower() - u - tol, 0.0)
     return {"input_violation_max": float(excess.max(initial=0.0)), "input_violation_count": int((excess > 0).sum())}
+
+
+def commanded_input_violations(frame: pd.DataFrame, bounds: InputBounds = InputBounds(),
+                               tol: float = 1e-9) -> dict[str, float]:
+    """The commanded inputs (``<input>_cmd``, before the saturation) beyond the actuator bounds.
+
+    The applied inputs never leave their bounds when the saturation clips (:func:`input_violations` is then 0);
+    these say how often and how far the controller asked for more: ``commanded_violation_count`` (samples ×
+    inputs beyond a bound), ``commanded_violation_max`` (largest excess) and, per input,
+    ``commanded_violation_count_<input>`` and ``commanded_extreme_<input>`` (the commanded value furthest
+    beyond its bound, 0 when none is). Empty for a frame without the commanded columns.
+    """
+    columns = [f"{u}_cmd" for u in INPUT_NAMES]
+    if not all(c in frame for c in columns):
+        return {}
+    u = frame[columns].to_numpy(dtype=float)
+    excess = np.maximum(u - bounds.upper() - tol, 0.0) + np.maximum(bounds.lower() - u - tol, 0.0)
+    beyond = excess > 0
+    out: dict[str, float] = {"commanded_violation_max": float(excess.max(initial=0.0)),
+                             "commanded_violation_count": int(beyond.sum())}
+    for i, name in enumerate(INPUT_NAMES):
+        out[f"commanded_violation_count_{name}"] = int(beyond[:, i].sum())
+        out[f"commanded_extreme_{name}"] = float(u[np.argmax(excess[:, i]), i]) if beyond[:, i].any() else 0.0
+    return out
 
 
 def state_violations(frame: pd.DataFrame, tol: float = 1e-9) -> dict[str, float]:
@@ -122,7 +150,8 @@ def solver_stats(frame: pd.DataFrame) -> dict[str, float]:
 
 def cable_metrics(frame: pd.DataFrame) -> dict[str, float]:
     """The smallest force along the load's cable over the run, ``min_cable_tension_n`` [N], and ``cable_slack``:
-    whether it reached zero or below (a real cable would go slack), if the frame has ``cable_tension``."""
+    whether it reached zero or below (:data:`CABLE_SLACK_TENSION_N`; a real cable would go slack), if the frame has
+    ``cable_tension``."""
     if "cable_tension" not in frame:
         return {}
     tension = frame["cable_tension"].to_numpy(dtype=float)
@@ -130,15 +159,16 @@ def cable_metrics(frame: pd.DataFrame) -> dict[str, float]:
     if not len(tension):
         return {}
     smallest = float(tension.min())
-    return {"min_cable_tension_n": smallest, "cable_slack": bool(smallest <= 0.0)}
+    return {"min_cable_tension_n": smallest, "cable_slack": bool(smallest <= CABLE_SLACK_TENSION_N)}
 
 
 def cable_slack_warning(frame: pd.DataFrame) -> str | None:
-    """One line saying when the cable would first go slack (``cable_tension`` ≤ 0) and how far, or None."""
+    """One line saying when the cable would first go slack (``cable_tension`` ≤ :data:`CABLE_SLACK_TENSION_N`) and
+    how far, or None."""
     if "cable_tension" not in frame:
         return None
     tension = frame["cable_tension"].to_numpy(dtype=float)
-    slack = np.flatnonzero(tension <= 0.0)  # NaN compares False
+    slack = np.flatnonzero(tension <= CABLE_SLACK_TENSION_N)  # NaN compares False
     if not len(slack):
         return None
     times, first, worst = frame["time"].to_numpy(), slack[0], int(np.nanargmin(tension))
@@ -152,6 +182,7 @@ def compute_metrics(frame: pd.DataFrame, bounds: InputBounds = InputBounds()) ->
     out.update({f"mse_{k}": v for k, v in mse(frame).items()})
     out.update({f"tv_{k}": v for k, v in total_variation(frame).items()})
     out.update(input_violations(frame, bounds))
+    out.update(commanded_input_violations(frame, bounds))
     out.update(state_violations(frame))
     out.update(load_swing(frame))
     out.update(final_error(frame))
