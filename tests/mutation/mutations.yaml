@@ -637,3 +637,21 @@
   replacement: '        self._osqp_status = _OSQP_STATUS_0_6'
   tests: ['tests/test_qp.py::test_iteration_limit_is_not_success[QpBackend.OSQP]']
   why: the statuses of Drake's OSQP 1.x read in OSQP 0.6's numbering (an iteration limit is a numerical error "unknown")
+- id: vehicle-triangle-inequality-never-fails
+  file: tiltrotor_drake/model/params.py
+  original: '        if moments[2] > moments[0] + moments[1] + tolerance * moments[2]:'
+  replacement: '        if moments[2] > moments[0] + moments[1] + moments[2]:'
+  tests: [tests/test_params.py::test_implausible_inertias_are_named_and_warned_in_one_line]
+  why: an inertia that no rigid body can have is accepted silently
+- id: vehicle-sdf-twin-without-carriers
+  file: tiltrotor_drake/systems/multibody.py
+  original: '        if link.mass > 0.0:'
+  replacement: '        if link.mass > 1e9:'
+  tests: ["tests/test_multibody.py::test_parsed_sdf_twin_equals_euler_lagrange"]
+  why: the twin parsed from an SDF has the parser's zero masses instead of the vehicle's
+- id: vehicle-block-ignored-by-the-controllers
+  file: tiltrotor_drake/experiments/scenarios/scenario.py
+  original: '        return self.vehicle.params()'
+  replacement: '        return TiltrotorParams()'
+  tests: [tests/test_vehicle.py::test_the_nominal_design_follows_the_vehicle]
+  why: the controllers keep Table 1's model whatever the scenario's vehicle
