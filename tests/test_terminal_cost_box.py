@@ -142,6 +142,7 @@ def test_a_new_box_is_solved_cached_and_recorded(tmp_path):
     solved = design.terminal_cost_record(kind, FAST_EIGHT_BOX)
     assert time.perf_counter() - t0 < 60.0
     assert solved["source"] == "solved" and solved["acceleration_box"] == [list(r) for r in FAST_EIGHT_BOX]
+    assert pathlib.Path(solved["file"]).parent == tc.cache_dir()
     lmi = design.mpc_design(kind, TerminalWeight.LMI, FAST_EIGHT_BOX)
     result = design.terminal_cost(kind, FAST_EIGHT_BOX)
     assert result.verification.ok and len(result.verification.spectral_radii) == 8
@@ -150,6 +151,12 @@ def test_a_new_box_is_solved_cached_and_recorded(tmp_path):
     again = NominalDesign.build().terminal_cost_record(kind, FAST_EIGHT_BOX)
     assert again["source"] == "cache" and pathlib.Path(again["file"]).parent == tc.cache_dir()
     assert again["solve_time_s"] == solved["solve_time_s"]
+    # The scenario's controller flies that design, and the loop records it.
+    from tiltrotor_drake.systems.closed_loop import MakeClosedLoopDiagram
+
+    loop = MakeClosedLoopDiagram(closed_loop_config(load_scenario(DIAGRAMS / "figure_eight.yaml", FAST_EIGHT)))
+    np.testing.assert_array_equal(loop.controller.mpc.design.terminal_weight, result.L)
+    assert loop.terminal_cost["source"] == "cache" and loop.terminal_cost["acceleration_box"] == solved["acceleration_box"]
 
 
 def test_the_closed_loop_records_its_terminal_cost():

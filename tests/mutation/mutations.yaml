@@ -637,6 +637,30 @@
   replacement: '        self._osqp_status = _OSQP_STATUS_0_6'
   tests: ['tests/test_qp.py::test_iteration_limit_is_not_success[QpBackend.OSQP]']
   why: the statuses of Drake's OSQP 1.x read in OSQP 0.6's numbering (an iteration limit is a numerical error "unknown")
+- id: terminal-cost-box-always-shipped
+  file: tiltrotor_drake/control/terminal_cost/box.py
+  original: '    if box_covers(DEFAULT_ACCELERATION_BOX, req):'
+  replacement: '    if True:'
+  tests: [tests/test_terminal_cost_box.py::test_design_box_keeps_the_shipped_box_when_it_covers]
+  why: every trajectory flies the ±0.5 m/s² design, also one that leaves it (the figure eight at 12 s)
+- id: terminal-cost-box-without-margin
+  file: tiltrotor_drake/control/terminal_cost/box.py
+  original: '        half = float(peak) + max(BOX_RELATIVE_MARGIN * float(peak), BOX_MINIMUM_MARGIN)'
+  replacement: '        half = float(peak)'
+  tests: [tests/test_terminal_cost_box.py::test_reference_box_is_symmetric_with_its_margin_and_rounded_up]
+  why: the design box ends at the sampled peak (no margin; a planar trajectory gets a zero-width z box)
+- id: terminal-cost-box-given-ignored
+  file: tiltrotor_drake/experiments/diagram_config.py
+  original: '    if c.terminal_cost_box is None:'
+  replacement: '    if True:'
+  tests: [tests/test_terminal_cost_box.py::test_a_given_box_is_used_and_warns_when_the_reference_leaves_it]
+  why: controller.terminal_cost_box is accepted and ignored
+- id: terminal-cost-box-not-flown
+  file: tiltrotor_drake/systems/closed_loop.py
+  original: 'design.mpc_design(c.kind, c.terminal_cost, c.acceleration_box),'
+  replacement: 'design.mpc_design(c.kind, c.terminal_cost),'
+  tests: [tests/test_terminal_cost_box.py::test_a_new_box_is_solved_cached_and_recorded]
+  why: the controller flies the ±0.5 m/s² design while the run records the trajectory's box
 - id: vehicle-triangle-inequality-never-fails
   file: tiltrotor_drake/model/params.py
   original: '        if moments[2] > moments[0] + moments[1] + tolerance * moments[2]:'

@@ -31,6 +31,8 @@ from tiltrotor_drake.control.terminal_cost import (
     PACKAGE_DATA_DIR,
     TerminalCostResult,
     TerminalCostSettings,
+    cache_dir,
+    cache_filename,
     solve_terminal_cost,
 )
 from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium
@@ -119,12 +121,15 @@ class NominalDesign:
                              ) -> dict[str, Any]:
         """What a run records of its terminal cost: ``acceleration_box`` (3×[lower, upper] [m/s²]), ``source``
         (``shipped``: the package's design, ``cache``: the user cache, ``solved``: solved in this process),
-        ``solve_time_s`` (of the solve that produced it) and ``file`` (the cached design, or None)."""
+        ``solve_time_s`` (of the solve that produced it) and ``file`` (where the design is stored, or None)."""
+        settings = self.terminal_settings(kind, acceleration_box)
         result = self.terminal_cost(kind, acceleration_box)
         path = result.from_cache
         source = "solved" if path is None else ("shipped" if path.parent == PACKAGE_DATA_DIR else "cache")
-        return {"acceleration_box": [list(row) for row in _box(acceleration_box)], "source": source,
-                "solve_time_s": float(result.solve_time_s), "file": None if path is None else str(path)}
+        if path is None:  # solved now: written to the user cache (unless that failed)
+            path = cache_dir() / cache_filename(settings, result.key)
+        return {"acceleration_box": [list(row) for row in settings.acceleration_box], "source": source,
+                "solve_time_s": float(result.solve_time_s), "file": str(path) if path.is_file() else None}
 
     @classmethod
     def cached(cls, params: TiltrotorParams, sample_time: float = SAMPLE_TIME) -> NominalDesign:
