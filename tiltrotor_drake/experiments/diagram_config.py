@@ -9,6 +9,7 @@ sensor models, link settings, Table 3 boxes); the builder never reads a scenario
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -18,10 +19,12 @@ from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.lqr import GainSchedule, LqrGain
 from tiltrotor_drake.control.terminal_cost import TerminalCostBoxWarning, design_box, reference_box, samples_outside
 from tiltrotor_drake.experiments.scenarios import Scenario
+from tiltrotor_drake.model.equilibrium import hover_equilibrium
 from tiltrotor_drake.model.trajectories import Trajectory, evaluate_many
 from tiltrotor_drake.sensing.link import LinkLossModel, LinkSettings, LossModel
 from tiltrotor_drake.sensing.sensors import CameraModel, EncoderModel, ImuModel, MotionCaptureModel, SonarModel
 from tiltrotor_drake.systems import config as sc
+from tiltrotor_drake.systems.closed_loop import InitialState
 from tiltrotor_drake.systems.disturbances import DisturbanceStep, WindGust
 
 #: The scenario's ``controller.terminal_cost`` → the MPC's terminal weight.
@@ -32,7 +35,7 @@ TERMINAL_COST: dict[str, mpc.TerminalWeight] = {
 def closed_loop_config(scenario: Scenario) -> sc.ClosedLoopConfig:
     """The :class:`~tiltrotor_drake.systems.config.ClosedLoopConfig` of ``scenario`` (validated first)."""
     scenario.validate()
-    a, ini, v = scenario.actuators, scenario.initial, scenario.visualization
+    a, v = scenario.actuators, scenario.visualization
     return sc.ClosedLoopConfig(
         name=scenario.name,
         duration=scenario.duration,
@@ -41,14 +44,31 @@ def closed_loop_config(scenario: Scenario) -> sc.ClosedLoopConfig:
         actuators=sc.ActuatorConfig(a.thrust_min, a.thrust_max, a.torque_max, a.enabled),
         controller=controller_settings(scenario),
         trajectory=scenario.trajectory.build(),
-        initial=sc.InitialStateConfig(
-            position=tuple(ini.position), at_equilibrium=ini.at_equilibrium, load_offset=tuple(ini.load_offset),
-            velocity=tuple(ini.velocity), state=None if ini.state is None else tuple(ini.state)),
+        initial=initial_state_config(scenario),
         disturbances=disturbance_config(scenario),
         sensor_loop=sensor_loop_config(scenario),
         log_period=scenario.logging.period,
         scene=sc.SceneConfig(camera=v.camera, show_prediction=v.show_prediction),
     )
+
+
+def initial_state_config(scenario: Scenario) -> sc.InitialStateConfig:
+    """``scenario.initial`` as the builder's initial state.
+
+    The builder's :class:`~tiltrotor_drake.systems.config.InitialStateConfig` has no heading fields:
+    a nonzero ``initial.yaw`` or ``initial.yaw_rate`` is resolved here into its whole ``state`` (the
+    builder's :func:`~tiltrotor_drake.systems.closed_loop.InitialState` of the other fields at the
+    nominal hover equilibrium, with ψ(0) and ψ̇(0) set).
+    """
+    ini = scenario.initial
+    config = sc.InitialStateConfig(
+        position=tuple(ini.position), at_equilibrium=ini.at_equilibrium, load_offset=tuple(ini.load_offset),
+        velocity=tuple(ini.velocity), state=None if ini.state is None else tuple(ini.state))
+    if ini.state is not None or (ini.yaw == 0.0 and ini.yaw_rate == 0.0):
+        return config
+    x0 = InitialState(config, hover_equilibrium(scenario.nominal_params()))
+    x0[5], x0[15] = ini.yaw, ini.yaw_rate
+    return dataclasses.replace(config, state=tuple(float(v) for v in x0))
 
 
 def controller_settings(scenario: Scenario) -> sc.ControllerSettings:

@@ -176,8 +176,10 @@ class Scenario:
                   f"appendix_a2 is designed for sample_time 0.012 s, got {c.sample_time}")
         a = self.actuators
         check(a.thrust_min < a.thrust_max, "actuators.thrust_max", f"must exceed thrust_min ({a.thrust_min}), got {a.thrust_max}")
-        self.trajectory.build()
+        trajectory = self.trajectory.build()
         self.arena_box()
+        self.arena.check_reference(trajectory, self.duration)
+        self.initial.validate()
         self.state_box()
         samples = self.duration / self.log_period()
         check(samples <= MAX_LOG_SAMPLES, "logging.period",

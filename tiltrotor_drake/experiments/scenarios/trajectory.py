@@ -1,6 +1,13 @@
-"""The ``trajectory`` block: exactly one reference kind (circle, hover, helix, figure eight, waypoints)."""
+"""The ``trajectory`` block: exactly one reference kind (circle, hover, helix, figure eight, waypoints).
+
+Heading: the circle, helix, figure eight and waypoints take ``face_velocity: true`` (ψ along the
+horizontal velocity, unwrapped) with an optional constant ``yaw_offset`` [rad]; otherwise the
+heading is the constant ``yaw`` (or the waypoints' ``yaws``). ``fly_through: true`` makes the
+waypoints one spline through the points that stops only at the first and last.
+"""
 
 import dataclasses
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -12,7 +19,8 @@ from tiltrotor_drake.model import trajectories as traj
 @rules(radius=POSITIVE, period=POSITIVE, center=vector(2))
 @dataclass
 class CircleConfig:
-    """The circle of (5.1–5.2): radius [m], period [s], center [m], z0 and z_amplitude [m], yaw [rad]."""
+    """The circle of (5.1–5.2): radius [m], period [s], center [m], z0 and z_amplitude [m], yaw [rad];
+    or ``face_velocity`` with ``yaw_offset`` [rad]."""
 
     radius: float = 3.0
     period: float = 100.0
@@ -20,9 +28,12 @@ class CircleConfig:
     z0: float = 3.0
     z_amplitude: float = 2.0
     yaw: float = 0.0
+    face_velocity: bool = False
+    yaw_offset: float = 0.0
 
     def build(self) -> traj.Circle:
-        return traj.Circle(self.radius, self.period, tuple(self.center), self.z0, self.z_amplitude, self.yaw)
+        return traj.Circle(self.radius, self.period, tuple(self.center), self.z0, self.z_amplitude, self.yaw,
+                           self.face_velocity, self.yaw_offset)
 
 
 @rules(position=vector(3))
@@ -40,7 +51,7 @@ class HoverConfig:
 @rules(radius=POSITIVE, period=POSITIVE, center=vector(2))
 @dataclass
 class HelixConfig:
-    """Helix: radius [m], period [s], center [m], z0 [m], climb_rate [m/s], face_velocity."""
+    """Helix: radius [m], period [s], center [m], z0 [m], climb_rate [m/s], face_velocity with yaw_offset [rad]."""
 
     radius: float = 1.5
     period: float = 30.0
@@ -48,15 +59,18 @@ class HelixConfig:
     z0: float = 1.0
     climb_rate: float = 0.05
     face_velocity: bool = False
+    yaw_offset: float = 0.0
 
     def build(self) -> traj.Helix:
-        return traj.Helix(self.radius, self.period, tuple(self.center), self.z0, self.climb_rate, self.face_velocity)
+        return traj.Helix(self.radius, self.period, tuple(self.center), self.z0, self.climb_rate, self.face_velocity,
+                          self.yaw_offset)
 
 
 @rules(a=POSITIVE, b=POSITIVE, period=POSITIVE, center=vector(2))
 @dataclass
 class LemniscateConfig:
-    """Figure eight: half-widths a, b [m], period [s], center [m], height z [m], yaw [rad]."""
+    """Figure eight: half-widths a, b [m], period [s], center [m], height z [m], yaw [rad]; or
+    ``face_velocity`` with ``yaw_offset`` [rad]."""
 
     a: float = 2.0
     b: float = 1.5
@@ -64,23 +78,32 @@ class LemniscateConfig:
     center: list[float] = field(default_factory=lambda: [0.0, 0.0])
     z: float = 2.0
     yaw: float = 0.0
+    face_velocity: bool = False
+    yaw_offset: float = 0.0
 
     def build(self) -> traj.Lemniscate:
-        return traj.Lemniscate(self.a, self.b, self.period, tuple(self.center), self.z, self.yaw)
+        return traj.Lemniscate(self.a, self.b, self.period, tuple(self.center), self.z, self.yaw,
+                               self.face_velocity, self.yaw_offset)
 
 
 @rules(points=vector(item=vector(3), min_length=2), durations=vector(item=POSITIVE, min_length=1))
 @dataclass
 class WaypointsConfig:
-    """Minimum-jerk segments through ``points`` [m] with ``durations`` [s] (and optional ``yaws`` [rad])."""
+    """Minimum-jerk segments through ``points`` [m] with ``durations`` [s] (and optional ``yaws`` [rad]);
+    ``fly_through``: one spline through the points, at rest at the first and last only;
+    ``face_velocity`` with ``yaw_offset`` [rad] instead of ``yaws``."""
 
     points: list[list[float]] = field(default_factory=lambda: [[0.0, 0.0, 1.0], [1.0, 0.0, 1.5]])
     durations: list[float] = field(default_factory=lambda: [5.0])
     yaws: list[float] | None = None
+    fly_through: bool = False
+    face_velocity: bool = False
+    yaw_offset: float = 0.0
 
     def build(self) -> traj.Waypoints:
         return traj.Waypoints(
-            tuple(tuple(p) for p in self.points), tuple(self.durations), None if self.yaws is None else tuple(self.yaws)
+            tuple(tuple(p) for p in self.points), tuple(self.durations), None if self.yaws is None else tuple(self.yaws),
+            self.fly_through, self.face_velocity, self.yaw_offset,
         )
 
 
@@ -105,5 +128,13 @@ class TrajectoryConfig:
         try:
             return config.build()
         except ValueError as err:
-            raise ConfigError(f"trajectory.{name}: {err}") from None
+            message = str(err)
+            named = _NAMED_FIELD.match(message)  # "Circle.yaw_offset: ..." names a field of this block
+            if named:
+                raise ConfigError(f"trajectory.{name}.{message[named.end():]}") from None
+            raise ConfigError(f"trajectory.{name}: {message}") from None
+
+
+#: A trajectory's error that names one of its fields: ``Waypoints.face_velocity: ...``.
+_NAMED_FIELD = re.compile(r"^[A-Z][A-Za-z]*\.(?=\w+(\[\d+\])?: )")
 
