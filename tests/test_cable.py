@@ -163,3 +163,24 @@ def test_a_load_above_the_rotor_plane_is_reported_slack():
         results = _short_run({"load_offset": [0.0, 2.2]}, duration=0.05)
     assert results.metrics["cable_slack"] is True
     assert results.metrics["min_cable_tension_n"] <= results.frame["cable_tension"].iloc[0] < -0.3
+
+
+def test_the_column_reads_the_logged_disturbance():
+    """A 3 N downdraft on the vehicle (a generalized force on z) unloads the cable by about m₄·3 N / m."""
+    from tiltrotor_drake.experiments.scenarios import scenario_from_dict
+    from tiltrotor_drake.experiments.simulate import run_scenario
+    from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES, STATE_NAMES
+
+    results = run_scenario(scenario_from_dict({
+        "name": "downdraft", "duration": 0.3, "controller": {"kind": "lqr"},
+        "trajectory": {"hover": {"position": [0.0, 0.0, 1.5], "yaw": 0.0}},
+        "initial": {"position": [0.0, 0.0, 1.5], "at_equilibrium": True},
+        "disturbances": {"gusts": [{"dof": "z", "value": -3.0, "start": 0.0, "duration": 0.3}]}}))
+    f = results.frame
+    gust = f[[f"F_{c}" for c in COORDINATE_NAMES]].to_numpy()
+    states, inputs = f[list(STATE_NAMES)].to_numpy(), f[list(INPUT_NAMES)].to_numpy()
+    np.testing.assert_allclose(f["cable_tension"], cable.run_cable_tension(PARAMS, states, inputs, gust), rtol=1e-12)
+    peak = int(np.argmin(gust[:, 2]))
+    assert gust[peak, 2] < -2.5
+    unloaded = cable.run_cable_tension(PARAMS, states, inputs)[peak] - f["cable_tension"].iloc[peak]
+    assert unloaded == pytest.approx(PARAMS.m4 * -gust[peak, 2] / PARAMS.total_mass, rel=0.05)
