@@ -5,6 +5,7 @@ import pandas as pd
 import pytest
 
 from tiltrotor_drake.experiments.metrics import (
+    commanded_input_violations,
     compute_metrics,
     input_violations,
     mse,
@@ -55,6 +56,27 @@ def test_violations():
     assert state_violations(f)["state_violation_count"] == 0
     f.loc[7, "theta"] = 0.6
     assert state_violations(f)["state_violation_max"] == pytest.approx(0.6 - 0.5236)
+
+
+def test_commanded_inputs_beyond_bounds_are_counted_apart_from_the_applied_ones():
+    """A command the saturation clips: the applied input stays within its bound (no input violation), the
+    commanded one is counted, with its most extreme value; a frame without commanded columns gives nothing."""
+    f = synthetic_frame()
+    assert commanded_input_violations(f) == {}
+    for u in INPUT_NAMES:
+        f[f"{u}_cmd"] = f[u]
+    assert commanded_input_violations(f)["commanded_violation_count"] == 0
+    f.loc[5:27, "tau_l_cmd"] = np.linspace(-2.1, -4.28, 23)  # 23 samples commanded below −2 N·m
+    f.loc[5:27, "tau_l"] = -2.0  # applied: clipped at the bound
+    f.loc[40, "f_l_cmd"] = 17.5
+    v = commanded_input_violations(f)
+    assert v["commanded_violation_count"] == 24 and v["commanded_violation_count_tau_l"] == 23
+    assert v["commanded_violation_count_f_l"] == 1 and v["commanded_violation_count_f_r"] == 0
+    assert v["commanded_extreme_tau_l"] == pytest.approx(-4.28) and v["commanded_extreme_f_l"] == 17.5
+    assert v["commanded_extreme_tau_r"] == 0.0 and v["commanded_violation_max"] == pytest.approx(2.28)
+    assert input_violations(f)["input_violation_count"] == 0
+    m = compute_metrics(f)
+    assert m["commanded_violation_count"] == 24 and m["input_violation_count"] == 0
 
 
 def test_compute_metrics_flat_dict():

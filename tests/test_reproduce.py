@@ -311,3 +311,31 @@ def test_the_output_folder_is_named_before_any_run_and_said_to_stay(monkeypatch,
     with pytest.raises(SystemExit):
         protocol_cli.cli_main(["--help"])
     assert "kept after the run" in " ".join(capsys.readouterr().out.split())
+
+
+def test_the_bounds_verdict_and_the_runs_table_count_commanded_inputs_beyond_bounds(tmp_path):
+    """The applied inputs stay within their bounds because the saturation clips: the verdict's numbers and the
+    report's runs table say which runs commanded beyond a bound, how often and how far."""
+    from tiltrotor_drake.experiments.protocol.claims import commanded_beyond_bounds
+    from tiltrotor_drake.experiments.protocol.report import _runs
+
+    runs = [_result(c, "nominal", tv=10.0) for c in reproduce.RUNS] + [_result("lqr_a2", "minus30", tv=10.0)]
+    text = "no applied input leaves its bounds (all runs)"
+    assert "commanded" not in _verdicts(runs)[text]["numbers"]  # no commanded metrics: nothing said
+    for r in runs:
+        r["metrics"]["commanded_violation_count"] = 0
+        r["metrics"].update({f"commanded_violation_count_{u}": 0 for u in INPUT_NAMES})
+        r["metrics"].update({f"commanded_extreme_{u}": 0.0 for u in INPUT_NAMES})
+        r["wall_time_s"] = 1.0
+    assert _verdicts(runs)[text]["numbers"].endswith("; no commanded input beyond its bounds either")
+    runs[-1]["metrics"].update({"commanded_violation_count": 23, "commanded_violation_count_tau_l": 23,
+                                "commanded_extreme_tau_l": -4.2813})
+    verdict = _verdicts(runs)[text]
+    assert verdict["verdict"] == "reproduced"
+    assert verdict["numbers"].endswith("commanded beyond bounds in 1 of 5 runs "
+                                       "(LQR (Appendix A.2) −30 % 23: τ_l 23 to −4.28 N·m)")
+    assert commanded_beyond_bounds(runs[-1]["metrics"]) == "23: τ_l 23 to −4.28 N·m"
+    assert commanded_beyond_bounds({}) == "–"
+    table = _runs(runs)
+    assert "| commanded beyond bounds |" in table[5] and table[-1].endswith("| 23: τ_l 23 to −4.28 N·m |")
+    assert table[-2].endswith("| 0 |")

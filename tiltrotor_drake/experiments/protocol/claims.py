@@ -77,6 +77,21 @@ def _run_name(r: Mapping[str, Any]) -> str:
     return f"{RUN_LABELS.get(r['controller'], r['controller'])} {CASE_LABELS[r['case']]}"
 
 
+def commanded_beyond_bounds(metrics: Mapping[str, float]) -> str:
+    """The commanded inputs beyond their bounds in one run (the saturation clipped them): ``0``, or the count
+    of samples × inputs and, per input so commanded, its count and the commanded value furthest out
+    (``23: τ_l 23 to −4.28 N·m``); ``–`` when the run has no such metric."""
+    if "commanded_violation_count" not in metrics:
+        return "–"
+    count = int(metrics["commanded_violation_count"])
+    if not count:
+        return "0"
+    parts = [f"{SYMBOL[u]} {int(metrics[f'commanded_violation_count_{u}'])} to "
+             f"{metrics[f'commanded_extreme_{u}']:.3g} {TV_UNITS[u]}".replace("-", "−")
+             for u in INPUT_NAMES if metrics.get(f"commanded_violation_count_{u}", 0)]
+    return f"{count}: " + ", ".join(parts)
+
+
 # ----------------------------------------------------------------------------- what the claims are judged on
 @dataclasses.dataclass(frozen=True)
 class Evidence:
@@ -313,8 +328,23 @@ class InputsWithinBounds:
         viol = {_run_name(r): r["metrics"].get("input_violation_max", np.nan) for r in evidence.protocol}
         bad = [k for k, v in viol.items() if not v == 0]
         return _claim(self.text, VERDICTS[0] if not bad else VERDICTS[3],
-                      f"largest excursion {max(viol.values(), default=0.0):.3g} N or N·m over {len(viol)} runs",
+                      f"largest excursion {max(viol.values(), default=0.0):.3g} N or N·m over {len(viol)} runs"
+                      + _clipped(evidence.protocol),
                       "" if not bad else "measured cause: inputs outside their bounds in " + ", ".join(bad))
+
+
+def _clipped(runs: Sequence[Mapping[str, Any]]) -> str:
+    """What the saturation clipped: the runs whose commanded inputs went beyond the bounds (the applied ones
+    stay within them because of it), or nothing when no run has the commanded metrics."""
+    counted = [r for r in runs if "commanded_violation_count" in r["metrics"]]
+    if not counted:
+        return ""
+    beyond = [r for r in counted if r["metrics"]["commanded_violation_count"]]
+    if not beyond:
+        return "; no commanded input beyond its bounds either"
+    return ("; held by the saturation: commanded beyond bounds in " + str(len(beyond)) + " of "
+            + str(len(counted)) + " runs (" + "; ".join(f"{_run_name(r)} {commanded_beyond_bounds(r['metrics'])}"
+                                                        for r in beyond) + ")")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -13,7 +13,7 @@ from typing import Any
 import pandas as pd
 
 from tiltrotor_drake.experiments.figure_groups import GROUPS
-from tiltrotor_drake.experiments.protocol.claims import TIE, summary_line
+from tiltrotor_drake.experiments.protocol.claims import TIE, commanded_beyond_bounds, summary_line
 from tiltrotor_drake.experiments.protocol.dissertation import (
     CONTROLLERS,
     LABELS,
@@ -126,14 +126,19 @@ def _verdicts(claims) -> list[str]:
 
 
 def _runs(results) -> list[str]:
-    lines = ["", "## Runs", "", "| run | status | wall [s] | real-time factor | median QP solve [ms] | fallback steps |",
-             "|---|---|---|---|---|---|"]
+    lines = ["", "## Runs", "",
+             "Commanded beyond bounds: the samples × inputs where the controller asked for more than an actuator "
+             "bound (the saturation clipped them, so the applied inputs stay within), per input with the "
+             "commanded value furthest out.", "",
+             "| run | status | wall [s] | real-time factor | median QP solve [ms] | fallback steps "
+             "| commanded beyond bounds |", "|---|---|---|---|---|---|---|"]
     for r in results:
         m = r["metrics"]
         rtf = r.get("simulated_s", 0) / r["wall_time_s"] if r.get("wall_time_s") else float("nan")
         solve = m.get("solve_time_median_s", float("nan")) * 1e3
         lines.append(f"| {run_label(r['controller'], r['case'])} | {r['status']} {r.get('reason', '')} | "
-                     f"{r['wall_time_s']:.1f} | {rtf:.1f} | {_cell(solve, '.3g')} | {m.get('fallback_steps', 0)} |")
+                     f"{r['wall_time_s']:.1f} | {rtf:.1f} | {_cell(solve, '.3g')} | {m.get('fallback_steps', 0)} | "
+                     f"{commanded_beyond_bounds(m)} |")
     return lines
 
 
