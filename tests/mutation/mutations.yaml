@@ -679,3 +679,33 @@
   replacement: '        return TiltrotorParams()'
   tests: [tests/test_vehicle.py::test_the_nominal_design_follows_the_vehicle]
   why: the controllers keep Table 1's model whatever the scenario's vehicle
+- id: arena-check-lower-side-ignored
+  file: tiltrotor_drake/experiments/scenarios/arena.py
+  original: '(lower - position[:, i], "below", lower)'
+  replacement: '(lower - position[:, i] - 1e9, "below", lower)'
+  tests: [tests/test_scenarios.py::test_the_arena_check_names_axis_time_and_bound]
+  why: a reference below an axis's lower bound loads silently
+- id: face-velocity-heading-rate-sign
+  file: tiltrotor_drake/model/trajectory_heading.py
+  original: '    n = vx * ay - vy * ax'
+  replacement: '    n = vy * ax - vx * ay'
+  tests: [tests/test_trajectory_headings.py::test_face_velocity_rates_are_those_of_the_heading]
+  why: the heading rate turns the wrong way round
+- id: face-velocity-heading-not-unwrapped
+  file: tiltrotor_drake/model/trajectory_heading.py
+  original: '    return raw + TWO_PI * np.round((guess - raw) / TWO_PI)'
+  replacement: '    return raw + 0.0 * np.round((guess - raw) / TWO_PI)'
+  tests: [tests/test_trajectory_headings.py::test_lemniscate_heading_runs_through_pi_without_a_jump]
+  why: the heading jumps by 2π where the direction of travel crosses ±π
+- id: fly-through-ends-not-at-rest
+  file: tiltrotor_drake/model/trajectories.py
+  original: '    ends = [(1, zero), (2, zero)]'
+  replacement: '    ends = [(3, zero), (4, zero)]'
+  tests: [tests/test_trajectory_headings.py::test_fly_through_starts_and_ends_at_rest_and_never_stops_between]
+  why: the fly-through path starts and ends moving
+- id: initial-yaw-ignored
+  file: tiltrotor_drake/experiments/diagram_config.py
+  original: '    x0[5], x0[15] = ini.yaw, ini.yaw_rate'
+  replacement: '    x0[15] = ini.yaw_rate'
+  tests: [tests/test_scenarios.py::test_initial_yaw_and_rate_set_the_initial_state]
+  why: initial.yaw is dropped and the run starts with a heading error
