@@ -11,6 +11,7 @@ trajectory:
     period: 100.0
     z0: 3.0
     z_amplitude: 2.0
+  reference: dissertation
 initial:
   position:
   - 3.0

@@ -18,7 +18,20 @@ EQUILIBRIUM_KEYS: tuple[str, ...] = (
     "phi", "theta", "alpha_r", "alpha_l", "gamma_1", "gamma_2", "f_r", "f_l", "tau_r", "tau_l",
 )
 
-#: Table 2 of the dissertation, thrusts converted from mN to N (SEED_NOTES.md).
+#: The references along a trajectory: ``full_state`` (the attitude, rotor tilts and load angles that
+#: balance the trajectory's acceleration, :func:`tiltrotor_drake.model.reference_grid.full_state_reference`)
+#: and ``dissertation`` ((2.60–2.61): those angles held at hover, :func:`reference_state`).
+REFERENCE_KINDS: tuple[str, ...] = ("full_state", "dissertation")
+
+
+def validate_reference_kind(kind: str) -> str:
+    """``kind`` if it is one of :data:`REFERENCE_KINDS`, else ``ValueError``."""
+    if kind not in REFERENCE_KINDS:
+        raise ValueError(f"reference must be one of {list(REFERENCE_KINDS)}, got {kind!r}")
+    return kind
+
+
+#: Table 2 of the dissertation, thrusts converted from mN to N (the reading of the dissertation in the docs).
 TABLE_2: dict[str, float] = {
     "phi": 0.0000847216,
     "theta": 0.0153948,

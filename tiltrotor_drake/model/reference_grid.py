@@ -16,6 +16,16 @@ A sampled controller reads the reference at t_k = k·t_s only (and an MPC also a
 vectorized pass (:func:`~tiltrotor_drake.model.trajectories.evaluate_many`) and u_r of (2.61)
 for the whole chunk in one numba kernel, instead of a Python evaluation per sample. The
 numbers are those of :func:`~tiltrotor_drake.model.equilibrium.reference_input` to rounding.
+
+Two references (``reference``, :data:`~tiltrotor_drake.model.equilibrium.REFERENCE_KINDS`):
+
+- ``dissertation``: (2.60–2.61), the attitude, rotor tilts and load angles held at hover
+  (Table 2), x, y, z, ψ from the trajectory and u_r by the pseudo-inverse of B.
+- ``full_state``: φ_r, θ_r, α_r, α_l, γ₁, γ₂ and u_r solve the square balance
+  B(q)·u = M(q)·q̈ + C(q, q̇)·q̇ + μ·q̇ + G(q) with x, y, z, ψ, their rates and accelerations
+  from the trajectory (:func:`full_state_reference`), so that the reference tilts with the
+  trajectory's acceleration; their rates come from the implicit function theorem along the
+  trajectory (:func:`~tiltrotor_drake.model._reference_kernel.full_state_rows`).
 """
 
 from __future__ import annotations
@@ -26,10 +36,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tiltrotor_drake.model import dynamics
-from tiltrotor_drake.model._reference_kernel import reference_inputs
-from tiltrotor_drake.model.equilibrium import Equilibrium
+from tiltrotor_drake.model._reference_kernel import full_state_rows, reference_inputs
+from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, validate_reference_kind
 from tiltrotor_drake.model.params import TiltrotorParams
-from tiltrotor_drake.model.trajectories import Trajectory, evaluate_many
+from tiltrotor_drake.model.trajectories import Trajectory, TrajectorySamples, evaluate_many
 
 #: Slice of the reference state x_sr (20) in the reference vector.
 REFERENCE_STATE: slice = slice(0, dynamics.NX)
@@ -39,6 +49,48 @@ REFERENCE_INPUT: slice = slice(dynamics.NX, dynamics.NX + dynamics.NU)
 REFERENCE_ACCELERATION: slice = slice(dynamics.NX + dynamics.NU, dynamics.NX + dynamics.NU + 3)
 #: Size of the reference vector.
 REFERENCE_SIZE: int = dynamics.NX + dynamics.NU + 3
+#: Half-width [s] of the trajectory samples around t whose balances give ∂F/∂t of the full-state rates.
+TRAJECTORY_STEP: float = 1e-4
+#: Largest balance residual [N, N·m] that :func:`full_state_reference` accepts.
+BALANCE_TOLERANCE: float = 1e-8
+
+
+def _packed(s: TrajectorySamples) -> NDArray[np.float64]:
+    """(n, 12): position, velocity, acceleration, ψ, ψ̇, ψ̈ (the samples of the full-state kernel)."""
+    return np.ascontiguousarray(np.column_stack(
+        [s.position, s.velocity, s.acceleration, s.yaw, s.yaw_rate, s.yaw_acceleration]), dtype=float)
+
+
+def full_state_reference(trajectory: Trajectory, times, params: TiltrotorParams | None = None,
+                         equilibrium: Equilibrium | None = None,
+                         out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """The full-state reference at ``times`` [s]: (n, 24) rows of x_r (20) and u_r (4).
+
+    φ_r, θ_r, α_r, α_l, γ₁, γ₂ and u_r = (f_r, f_l, τ_r, τ_l) solve the square system of the
+    hover equilibrium (2.56) with the inertial terms: B(q)·u = M(q)·q̈ + C(q, q̇)·q̇ + μ·q̇ + G(q),
+    x, y, z, ψ and their derivatives from the trajectory, the solved angles held (a balance
+    that is exact along a constant acceleration and heading rate). Their rates φ̇_r, … are
+    ż = −J⁻¹·∂F/∂t (the implicit function theorem), with ∂F/∂t from the trajectory at
+    t ± :data:`TRAJECTORY_STEP` (t − step clipped at 0). At rest it is the hover equilibrium.
+    ``out`` (n, ≥ 24) receives the rows in its first 24 columns when given.
+    Raises ``RuntimeError`` if the balance is not met (a reference the vehicle cannot hold).
+    """
+    params = params if params is not None else TiltrotorParams()
+    equilibrium = equilibrium if equilibrium is not None else hover_equilibrium(params)
+    t = np.asarray(times, dtype=float).reshape(-1)
+    t_minus = np.maximum(t - TRAJECTORY_STEP, 0.0)
+    t_plus = t + TRAJECTORY_STEP
+    now = _packed(evaluate_many(trajectory, t))
+    plus, minus = _packed(evaluate_many(trajectory, t_plus)), _packed(evaluate_many(trajectory, t_minus))
+    rows = out if out is not None else np.empty((t.shape[0], dynamics.NX + dynamics.NU))
+    z0 = np.array([equilibrium.phi, equilibrium.theta, equilibrium.alpha_r, equilibrium.alpha_l,
+                   equilibrium.gamma_1, equilibrium.gamma_2, *equilibrium.u])
+    worst = full_state_rows(rows, now, plus, minus, t_plus - t_minus, z0,
+                            np.asarray(params.as_vector(), dtype=float), np.asarray(params.friction, dtype=float))
+    if not (worst <= BALANCE_TOLERANCE):
+        raise RuntimeError(f"full-state reference: no static balance found (residual {worst:.3g} N)")
+    return rows
+
 
 class ReferenceGrid:
     """The reference vector (27) at t_k = k·t_s, k = 0, 1, …, kept ``chunk`` rows at a time.
@@ -57,10 +109,12 @@ class ReferenceGrid:
     equilibrium : the hover equilibrium that fixes the constant reference angles.
     sample_time : t_s [s] of the grid.
     chunk : rows computed at a time (default 256, ≈ 3 s at t_s = 12 ms).
+    reference : ``dissertation`` ((2.60–2.61), default) or ``full_state``
+        (:func:`full_state_reference`).
     """
 
     def __init__(self, trajectory: Trajectory, params: TiltrotorParams, equilibrium: Equilibrium,
-                 sample_time: float, chunk: int = 256) -> None:
+                 sample_time: float, chunk: int = 256, reference: str = "dissertation") -> None:
         if not hasattr(trajectory, "evaluate"):
             raise ValueError(f"trajectory must have evaluate(t), got {type(trajectory).__name__}")
         sample_time = float(sample_time)
@@ -70,6 +124,7 @@ class ReferenceGrid:
             raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
         self.trajectory, self.params, self.equilibrium = trajectory, params, equilibrium
         self.sample_time, self.chunk = sample_time, int(chunk)
+        self.reference = validate_reference_kind(reference)
         self._p = np.asarray(params.as_vector(), dtype=float)
         self._mu = np.asarray(params.friction, dtype=float)
         self._rest = equilibrium.state((0.0, 0.0, 0.0))  # the equilibrium angles, at rest
@@ -130,7 +185,12 @@ class ReferenceGrid:
         m = block.shape[0]
         if m == 0:
             return
-        s = evaluate_many(self.trajectory, np.arange(k0, k0 + m) * self.sample_time)
+        times = np.arange(k0, k0 + m) * self.sample_time
+        if self.reference == "full_state":
+            full_state_reference(self.trajectory, times, self.params, self.equilibrium, out=block)
+            block[:, REFERENCE_ACCELERATION] = evaluate_many(self.trajectory, times).acceleration
+            return
+        s = evaluate_many(self.trajectory, times)
         x_r = block[:, REFERENCE_STATE]
         x_r[:] = self._rest
         x_r[:, 0:3] = s.position

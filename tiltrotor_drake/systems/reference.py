@@ -7,6 +7,11 @@ its layout is in :mod:`tiltrotor_drake.model.reference_grid`, which defines the 
 Use :data:`REFERENCE_STATE`, :data:`REFERENCE_INPUT`, :data:`REFERENCE_ACCELERATION` (slices,
 defined in :mod:`tiltrotor_drake.model.reference_grid`) or :func:`split_reference` rather than
 literal indices.
+
+``reference`` chooses the reference (:data:`~tiltrotor_drake.model.equilibrium.REFERENCE_KINDS`):
+``dissertation`` ((2.60–2.61), the angles held at hover) or ``full_state`` (the angles and
+inputs that balance the trajectory's acceleration, with their rates,
+:func:`~tiltrotor_drake.model.reference_grid.full_state_reference`).
 """
 
 from __future__ import annotations
@@ -16,7 +21,13 @@ from numpy.typing import ArrayLike, NDArray
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from tiltrotor_drake.model import dynamics
-from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_input, reference_state
+from tiltrotor_drake.model.equilibrium import (
+    Equilibrium,
+    hover_equilibrium,
+    reference_input,
+    reference_state,
+    validate_reference_kind,
+)
 from tiltrotor_drake.model.params import TiltrotorParams
 from tiltrotor_drake.model.reference_grid import (  # the layout lives with the plain math
     REFERENCE_ACCELERATION,
@@ -24,6 +35,7 @@ from tiltrotor_drake.model.reference_grid import (  # the layout lives with the 
     REFERENCE_SIZE,
     REFERENCE_STATE,
     ReferenceGrid,
+    full_state_reference,
 )
 from tiltrotor_drake.model.trajectories import Trajectory
 
@@ -34,15 +46,27 @@ __all__ = [
 
 
 def reference_vector(
-    trajectory: Trajectory, t: float, params: TiltrotorParams, equilibrium: Equilibrium
+    trajectory: Trajectory, t: float, params: TiltrotorParams, equilibrium: Equilibrium,
+    reference: str = "dissertation",
 ) -> NDArray[np.float64]:
     """The 27-entry ``reference`` vector at time ``t`` [s] (layout in the module docstring)."""
+    if validate_reference_kind(reference) == "full_state":
+        return _full_state_vector(trajectory, t, params, equilibrium)
     sample = trajectory.evaluate(t)
     out = np.empty(REFERENCE_SIZE)
     out[REFERENCE_STATE] = reference_state(sample, equilibrium)
     out[REFERENCE_INPUT] = reference_input(sample, equilibrium, params)
     out[REFERENCE_ACCELERATION] = sample.acceleration
     return out
+
+
+def _full_state_vector(trajectory: Trajectory, t: float, params: TiltrotorParams,
+                       equilibrium: Equilibrium) -> NDArray[np.float64]:
+    """The full-state ``reference`` vector at ``t``: the row that a grid holds at that time."""
+    out = np.empty((1, REFERENCE_SIZE))
+    full_state_reference(trajectory, [t], params, equilibrium, out=out)
+    out[0, REFERENCE_ACCELERATION] = trajectory.evaluate(t).acceleration
+    return out[0]
 
 
 class _FastReference:
@@ -136,6 +160,7 @@ class ReferenceSource(LeafSystem):
         is computed per call, as without it. The grid assumes a trajectory that does not change
         during the run (not one turned live from a slider).
     chunk : grid rows computed at a time (with ``sample_time``).
+    reference : ``dissertation`` ((2.60–2.61), default) or ``full_state``.
     """
 
     def __init__(
@@ -145,10 +170,13 @@ class ReferenceSource(LeafSystem):
         equilibrium: Equilibrium | None = None,
         sample_time: float | None = None,
         chunk: int = 256,
+        reference: str = "dissertation",
     ) -> None:
         super().__init__()
         if not hasattr(trajectory, "evaluate"):
             raise ValueError(f"trajectory must have evaluate(t), got {type(trajectory).__name__}")
+        #: The reference kind, ``dissertation`` or ``full_state``.
+        self.reference = validate_reference_kind(reference)
         self.trajectory = trajectory
         self.params = params if params is not None else TiltrotorParams()
         self.equilibrium = equilibrium if equilibrium is not None else hover_equilibrium(self.params)
@@ -156,7 +184,7 @@ class ReferenceSource(LeafSystem):
         #: The grid of ``reference`` at t = k·t_s (None without ``sample_time``).
         self.grid: ReferenceGrid | None = None
         if sample_time is not None:
-            self.grid = ReferenceGrid(trajectory, self.params, self.equilibrium, sample_time, chunk)
+            self.grid = ReferenceGrid(trajectory, self.params, self.equilibrium, sample_time, chunk, self.reference)
         self._reference = self.DeclareVectorOutputPort(
             name="reference", size=REFERENCE_SIZE, calc=self._calc_reference, prerequisites_of_calc={self.time_ticket()}
         )
@@ -180,15 +208,23 @@ class ReferenceSource(LeafSystem):
             k = self.grid.index(t)
             if k is not None:
                 return self.grid.row(k)
+        if self.reference == "full_state":
+            return _full_state_vector(self.trajectory, t, self.params, self.equilibrium)
         return self._fast.vector(t)
 
     def _calc_reference(self, context, output: BasicVector) -> None:
         output.SetFromVector(self._vector(context))
 
     def _calc_state(self, context, output: BasicVector) -> None:
+        if self.reference == "full_state":
+            output.SetFromVector(self._vector(context)[REFERENCE_STATE])
+            return
         output.SetFromVector(reference_state(self.trajectory.evaluate(context.get_time()), self.equilibrium))
 
     def _calc_input(self, context, output: BasicVector) -> None:
+        if self.reference == "full_state":
+            output.SetFromVector(self._vector(context)[REFERENCE_INPUT])
+            return
         sample = self.trajectory.evaluate(context.get_time())
         output.SetFromVector(reference_input(sample, self.equilibrium, self.params))
 

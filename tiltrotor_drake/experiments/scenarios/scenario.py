@@ -302,7 +302,7 @@ def chapter5_scenario(controller: str = "lqr", uncertainty: float = 0.0, duratio
         description="Chapter 5: circular trajectory (5.1-5.2), Table 4 disturbances, actuator saturation",
         duration=duration,
         controller=ControllerConfig(kind=controller, gain=gain),
-        trajectory=TrajectoryConfig(circle=CircleConfig()),
+        trajectory=TrajectoryConfig(circle=CircleConfig(), reference="dissertation"),
         disturbances=DisturbanceConfig(steps=table_4_steps()),
         uncertainty=UncertaintyConfig(mass_scale=k, inertia_scale=k, load_mass_scale=k),
     )

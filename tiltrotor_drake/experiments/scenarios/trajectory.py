@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from tiltrotor_drake.errors import ConfigError
-from tiltrotor_drake.experiments.schema import POSITIVE, rules, vector
+from tiltrotor_drake.experiments.schema import POSITIVE, one_of, rules, vector
 from tiltrotor_drake.model import trajectories as traj
+from tiltrotor_drake.model.equilibrium import REFERENCE_KINDS
 
 
 @rules(radius=POSITIVE, period=POSITIVE, center=vector(2))
@@ -107,18 +108,26 @@ class WaypointsConfig:
         )
 
 
+@rules(reference=one_of(REFERENCE_KINDS))
 @dataclass
 class TrajectoryConfig:
-    """Exactly one of the trajectory kinds (default: the circle of Chapter 5)."""
+    """Exactly one of the trajectory kinds (default: the circle of Chapter 5), and the reference along it.
+
+    ``reference``: ``full_state`` (default; the attitude, rotor tilts, load angles and inputs that
+    balance the trajectory's acceleration, with their rates) or ``dissertation`` ((2.60–2.61):
+    those angles held at hover, as in Chapter 5).
+    """
 
     circle: CircleConfig | None = None
     hover: HoverConfig | None = None
     helix: HelixConfig | None = None
     lemniscate: LemniscateConfig | None = None
     waypoints: WaypointsConfig | None = None
+    reference: str = "full_state"
 
     def selected(self) -> tuple[str, Any]:
-        chosen = [(f.name, getattr(self, f.name)) for f in dataclasses.fields(self) if getattr(self, f.name) is not None]
+        chosen = [(f.name, getattr(self, f.name)) for f in dataclasses.fields(self)
+                  if f.name != "reference" and getattr(self, f.name) is not None]
         if len(chosen) > 1:
             raise ConfigError(f"trajectory: give exactly one kind, got {[n for n, _ in chosen]}")
         return chosen[0] if chosen else ("circle", CircleConfig())
