@@ -26,6 +26,7 @@ from tiltrotor_drake.control.terminal_cost import (
 )
 from tiltrotor_drake.control.terminal_cost.cache import _load
 from tiltrotor_drake.control.terminal_cost.cvxopt_backend import _import_cvxopt
+from tiltrotor_drake.errors import UsageError
 from tiltrotor_drake.model.params import TiltrotorParams
 
 
@@ -245,3 +246,13 @@ def test_cli_prints_the_design(capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["model"] == "nonincremental" and len(data["spectral_radii"]) == 8
     assert max(data["spectral_radii"]) < 1 and data["decrease_margin"] > 0
+
+
+def test_cli_takes_the_acceleration_box(capsys):
+    assert tc.cli_main(["--box", "0.5", "0.5", "0.5", "--json"]) == 0  # the dissertation's box: the shipped design
+    data = json.loads(capsys.readouterr().out)
+    assert data["acceleration_box"] == [[-0.5, 0.5]] * 3 and data["from_cache"].startswith(str(tc.PACKAGE_DATA_DIR))
+    assert tc.cli_main(["--model", "incremental", "--box", "0.5", "0.5", "0.5"]) == 0
+    assert "accelerations ±0.5, ±0.5, ±0.5 m/s²" in capsys.readouterr().out
+    with pytest.raises(UsageError, match="--box: acceleration box must be finite"):
+        tc.cli_main(["--box", "0.5", "nan", "0.5"])
