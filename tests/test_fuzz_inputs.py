@@ -229,8 +229,16 @@ def test_every_field_has_generated_bad_inputs():
 
 
 @pytest.mark.parametrize("case", SCENARIO_CASES, ids=_ids(SCENARIO_CASES))
+def _scenario_data(case: Case) -> dict[str, Any]:
+    """``case.data``; a legal arena that the default circle leaves (the reference is checked against the arena at
+    load) gets a reference inside it."""
+    if not case.bad and case.field.startswith("arena."):
+        return {**case.data, "trajectory": {"hover": {"position": [0.5, 0.5, 0.5]}}}
+    return case.data
+
+
 def test_generated_scenario_input(case: Case, tmp_path, capsys):
-    path = _write(tmp_path / "case.yaml", case.data)
+    path = _write(tmp_path / "case.yaml", _scenario_data(case))
     if not case.bad:  # a legal value (null where optional, .inf where documented): it loads
         load_scenario(path)
         return
@@ -463,7 +471,7 @@ def test_fuzz_counts(capsys):
     for case in SCENARIO_CASES + [Case(label, named, data) for label, data, named in ISSUE_CASES]:
         tried += 1
         try:
-            scenario_from_dict(case.data)
+            scenario_from_dict(_scenario_data(case))
             clean += 1
             assert not case.bad, f"accepted: {case.label}"
         except ConfigError as err:
