@@ -205,10 +205,10 @@ def test_the_table3_boxes_reach_the_mpc():
     """The scenario's arena and state box are the MPC's, as the control layer's objects."""
     from tiltrotor_drake.control.constraints import Arena, StateBox
 
-    scenario = scenario_from_dict({"arena": {"z": [0.5, 4.0]},
+    scenario = scenario_from_dict({"arena": {"z": [0.5, 5.25]},  # the circle of (5.1) reaches 5 m
                                    "controller": {"kind": "ni_ssmpc", "qp_solver": "daqp", "integral_limit": "anti_windup",
                                                   "state_box": {"integral": 0.25, "velocity": 2.5}}})
     settings = MakeClosedLoopDiagram(closed_loop_config(scenario)).controller.mpc.settings
-    assert settings.arena == Arena(z=(0.5, 4.0))
+    assert settings.arena == Arena(z=(0.5, 5.25))
     assert settings.state_box == StateBox(integral=0.25, velocity=2.5)
     assert settings.integral_limit.value == "anti_windup"

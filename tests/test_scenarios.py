@@ -210,7 +210,8 @@ def test_the_arena_check_names_axis_time_and_bound(data, message):
 
 
 def test_an_open_or_widened_arena_takes_the_reference():
-    assert scenario_from_dict({"trajectory": {"helix": {}}, "arena": {"z": [0.0, ".inf"]}}, ["arena.z=[0, .inf]"])
+    assert scenario_from_dict({"trajectory": {"helix": {}}, "arena": {"z": [0.0, math.inf]}})
+    assert scenario_from_dict({"trajectory": {"helix": {}}}, ["arena.z=[0, .inf]"])
     assert scenario_from_dict({"duration": 60.0, "trajectory": {"helix": {}}})  # 4 m at the end: inside
 
 
