@@ -83,6 +83,9 @@ class Results:
         summary = {"status": self.status, "reason": self.reason, "wall_time_s": self.wall_time,
                    "simulated_time_s": self.simulated_time, "real_time_factor": self.real_time_factor,
                    "metrics": self.metrics}
+        loop = self.closed_loop
+        if loop is not None and loop.terminal_cost is not None:  # the MPC's terminal cost: its box, where it came from
+            summary["terminal_cost"] = loop.terminal_cost
         paths["metrics"].write_text(json.dumps(summary, indent=2, default=float))
         paths["scenario"].write_text(self.scenario.to_yaml())
         if figures and len(self.frame) > 1:
@@ -518,6 +521,12 @@ def _print_summary(scenario: Scenario, results: Results) -> None:
           f"{results.simulated_time:.1f} s simulated in {results.wall_time:.1f} s (RTF {results.real_time_factor:.1f})")
     keys = [f"mse_{c}" for c in ("x", "y", "z", "gamma_1", "gamma_2")] + [f"tv_{u}" for u in INPUT_NAMES]
     print("  " + "  ".join(f"{k}={results.metrics[k]:.4g}" for k in keys if k in results.metrics))
+    loop = results.closed_loop
+    if loop is not None and loop.terminal_cost is not None:
+        tc = loop.terminal_cost
+        box = ", ".join(f"[{lo:g}, {hi:g}]" for lo, hi in tc["acceleration_box"])
+        print(f"  terminal cost over reference accelerations [{box}] m/s² ({tc['source']}; "
+              f"solved in {tc['solve_time_s']:.1f} s)")
 
 
 def _write_run(results: Results, out: RunOutput, scenario: Scenario, out_dir: str) -> None:
