@@ -40,7 +40,11 @@ class PlantModel(enum.Enum):
 
 @dataclass(frozen=True)
 class PlantConfig:
-    """The simulated plant: its model and its parameters (the nominal ones with any uncertainty applied)."""
+    """The simulated plant: its model and its parameters (the vehicle's, with any uncertainty applied).
+
+    With ``params.source_sdf`` set (a vehicle read from an SDF), the multibody twin is that file parsed by
+    Drake (:class:`~tiltrotor_drake.systems.multibody.TiltrotorMultibodyPlant`).
+    """
 
     model: PlantModel = PlantModel.EULER_LAGRANGE
     params: TiltrotorParams = field(default_factory=TiltrotorParams)
@@ -221,7 +225,7 @@ class ClosedLoopConfig:
     name : the Diagram's name.
     duration : the run's length [s] (the stretch of the reference path drawn in Meshcat).
     plant, actuators, controller, disturbances, initial, sensor_loop, scene : the parts.
-    nominal_params : the controller's model parameters (Table 1).
+    nominal_params : the controller's model parameters (the scenario's vehicle; Table 1 by default).
     trajectory : the reference trajectory.
     log_period : the loggers' period [s]; None: the controller's sample time.
     """
