@@ -204,3 +204,47 @@ def test_a_kept_figure_is_not_reused_under_other_rcparams(tmp_path, monkeypatch)
         (new,) = plotting.save_run_figures(runs, tmp_path / "c", groups=("positions",), path3d=False)
     assert _png_difference(kept, new) is None, _png_difference(kept, new)
     assert _png_difference(kept, tmp_path / "a" / "positions.png") is not None
+
+
+def test_runs_drawn_over_each_other_stay_visible_and_the_disturbance_changes_are_in_the_legend():
+    """Each run is drawn narrower than the ones before it (a −30 % trace drawn last no longer hides the
+    nominal and +30 % ones), and the lines marking the disturbance changes have a legend entry."""
+    runs = {"nominal": _frame(), "+30 %": _frame(), "−30 %": _frame()}
+    fig = plotting.plot_signals(runs, INPUT_NAMES, kind="input")
+    widths = [line.get_linewidth() for line in fig.axes[0].get_lines() if line.get_label() in runs]
+    assert len(widths) == 3 and widths[0] > widths[1] > widths[2]
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert plotting._STEPS in legend and not plotting._STEPS.startswith("_")
+
+
+def test_positions_get_a_zoom_inset_where_the_runs_depart_most_from_the_reference():
+    """Centimetres on metres: each position panel has an inset with the reference and every run, around the
+    time of the largest departure; a run on its reference gets none."""
+    t = np.linspace(0.0, 10.0, 200)
+    bumped = _frame().assign(x=lambda f: f["x_ref"] + 0.03 * np.exp(-((f["time"] - 6.0) / 0.2) ** 2))
+    runs = {"LQR (Riccati)": bumped, "I-SSMPC": _frame(0.0)}
+    words, signals, kind = plotting.GROUPS["positions"]
+    fig = plotting.plot_signals(runs, signals, kind=kind)
+    (inset,) = fig.axes[0].child_axes
+    assert len(inset.get_lines()) == 1 + len(runs)  # the reference and each run
+    lo, hi = inset.get_xlim()
+    assert lo < t[np.argmin(np.abs(t - 6.0))] < hi and hi - lo < 1.0
+    assert not fig.axes[1].child_axes  # y: every run on its reference
+    assert not plotting.plot_signals(runs, signals, kind="value").axes[0].child_axes
+
+
+def test_the_3d_path_magnifies_the_departures_and_says_by_how_much():
+    """A run 3 cm off a 6 m circle is drawn as reference + k × (run − reference), k named in the legend."""
+    t = np.linspace(0.0, 100.0, 1001)
+    ref = {"x_ref": 3 * np.cos(2 * np.pi * t / 100), "y_ref": 3 * np.sin(2 * np.pi * t / 100), "z_ref": 1 + 0 * t}
+    off = pd.DataFrame({"time": t, **ref, "x": ref["x_ref"] + 0.03, "y": ref["y_ref"], "z": ref["z_ref"]})
+    on = off.assign(x=off["x_ref"])
+    k = plotting.path_magnification({"a": off, "b": on})
+    assert k == 5  # 5 × 3 cm within 4 % of 6 m, 10 × 3 cm not
+    ax = plotting.plot_path_3d({"a": off, "b": on}).axes[0]
+    (drawn,) = [line for line in ax.get_lines() if line.get_label() == "a"]
+    np.testing.assert_allclose(drawn.get_data_3d()[0], ref["x_ref"] + k * 0.03)
+    assert any(f"×{k}" in t.get_text() for t in ax.get_legend().get_texts())
+    assert plotting.path_magnification({"b": on}) == 1
+    flown = plotting.plot_path_3d({"a": off}, magnify=1).axes[0]
+    np.testing.assert_allclose(next(iter(flown.get_lines()[1:])).get_data_3d()[0], off["x"])

@@ -8,9 +8,11 @@ from __future__ import annotations
 
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
 
-#: Figure name → (title in words, the signals it shows, what is drawn: values, errors or inputs).
+#: Figure name → (title in words, the signals it shows, what is drawn: values, values with a zoom inset where
+#: the runs depart most from their reference (``tracked``: centimetres on metres), errors or inputs).
 GROUPS: dict[str, tuple[str, tuple[str, ...], str]] = {
-    "positions": ("position and its reference", ("x", "y", "z"), "value"),
+    "positions": ("position and its reference (inset: where the runs depart most from it)", ("x", "y", "z"),
+                  "tracked"),
     "tracking_errors": ("tracking errors (run minus reference)", ("x", "y", "z", "psi"), "error"),
     "attitude": ("attitude (the reference is the hover equilibrium; ψ is tracked)", ("phi", "theta", "psi"), "value"),
     "rotors_load": ("rotor tilts and load angles", ("alpha_r", "alpha_l", "gamma_1", "gamma_2"), "value"),

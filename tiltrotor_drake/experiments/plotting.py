@@ -3,7 +3,11 @@
 One figure per group of signals (positions with their reference, tracking errors,
 attitude, rotor tilts and load angles, inputs with their bounds) with one line per run,
 so that several controllers (or one controller under several plant cases) can be read
-against each other; and the 3-D path with equally scaled axes (Figure 9 style).
+against each other; and the 3-D path with equally scaled axes (Figure 9 style). The runs are
+drawn from the widest line to the narrowest, so that a run drawn over another leaves it visible
+on both sides; the positions get a zoom inset where the runs depart most from their reference,
+and the 3-D path magnifies the runs' departures from the reference (by a factor it names), since
+both are centimetres on a 6 m circle.
 
 Figures are made with pyplot, so that a notebook shows them inline, but this module
 never chooses a backend (only command-line entry points may); :func:`save_run_figures`
@@ -64,8 +68,14 @@ def disturbance_times(frame: pd.DataFrame) -> list[float]:
     return [float(t) for t in frame["time"].to_numpy()[1:][changed]]
 
 
-#: The label of the line that marks the disturbance steps (an underscore: not in the legend).
-_STEPS = "_disturbance steps"
+#: The label of the line that marks the times at which the disturbance changes (in the legend).
+_STEPS = "disturbance changes (steps, gust edges)"
+
+
+def _widths(n: int) -> np.ndarray:
+    """Line widths of ``n`` runs in drawing order: from wide to narrow, so that each run drawn over the
+    previous ones leaves them visible on both sides."""
+    return np.linspace(2.8, 0.8, n) if n > 1 else np.array([0.9])
 
 
 def _grid(n: int) -> tuple[int, int]:
@@ -99,6 +109,8 @@ def _empty(fig: Figure, n: int) -> None:
     :func:`save_run_figures` always sets a title (``suptitle`` replaces the text of the last one)."""
     rows, cols = _grid(n)
     for ax in fig.axes:
+        for inset in list(ax.child_axes):  # the zoom insets of the positions
+            inset.remove()
         for artist in (*ax.lines, *ax.texts, *ax.patches, *ax.collections):
             artist.remove()
         ax.set_prop_cycle(None)  # the colours of runs beyond the fixed ones
@@ -119,8 +131,9 @@ def plot_signals(runs: Mapping[str, pd.DataFrame], signals: Sequence[str], title
     """One panel per signal, one line per run.
 
     ``kind``: ``value`` (the signal, its reference dashed from the first run when
-    ``reference``), ``error`` (signal − reference) or ``input`` (the applied input and
-    the actuator ``bounds`` drawn). ``settled``: optional frame (``time`` and signal
+    ``reference``), ``tracked`` (a value, with a zoom inset around the time where a run
+    departs most from its reference), ``error`` (signal − reference) or ``input`` (the
+    applied input and the actuator ``bounds`` drawn). ``settled``: optional frame (``time`` and signal
     columns) drawn dotted, e.g. the static equilibrium under the applied disturbance.
     Thin vertical lines mark the times at which the disturbance changes. ``window``:
     (start, end) [s] to zoom into, the y axes scaled to the data inside it.
@@ -130,8 +143,8 @@ def plot_signals(runs: Mapping[str, pd.DataFrame], signals: Sequence[str], title
 
 def _plot_signals(runs, signals, title, reference, kind, settled, bounds, window, reuse: bool) -> Figure:
     """:func:`plot_signals`, drawn into a kept blank figure of its layout when ``reuse`` (:func:`_blank_panels`)."""
-    if kind not in ("value", "error", "input"):
-        raise ValueError(f"kind must be 'value', 'error' or 'input', got {kind!r}")
+    if kind not in ("value", "tracked", "error", "input"):
+        raise ValueError(f"kind must be 'value', 'tracked', 'error' or 'input', got {kind!r}")
     if not runs:
         raise ValueError("runs must hold at least one run")
     rows, cols = _grid(len(signals))
@@ -143,22 +156,31 @@ def _plot_signals(runs, signals, title, reference, kind, settled, bounds, window
     for ax, name in zip(axes, signals):
         if steps:
             _draw_steps(ax, steps)
-        if kind == "value" and reference and f"{name}_ref" in first:
-            ax.plot(first["time"], first[f"{name}_ref"], color="black", ls="--", lw=0.9, label="reference")
+        if kind in ("value", "tracked") and reference and f"{name}_ref" in first:
+            ax.plot(first["time"], first[f"{name}_ref"], color="black", ls="--", lw=0.9, label="reference",
+                    zorder=3)
         if settled is not None and name in settled:
             ax.plot(settled["time"], settled[name], color="tab:purple", ls=(0, (1, 1.2)), lw=2.0, zorder=5,
                     label="static equilibrium under the disturbance")
         _draw_runs(ax, name, runs, colors, kind, limits)
     if window is not None:
         _zoom(axes[: len(signals)], window)
-    for ax in axes[len(signals):]:
-        ax.set_visible(False)
-    for ax in axes[len(signals) - cols: len(signals)]:
-        ax.set_xlabel("time [s]")
-        ax.xaxis.set_tick_params(labelbottom=True)
+    if kind == "tracked":
+        for ax, name in zip(axes, signals):
+            _inset(ax, name, runs, colors)
+    _hide_spare_and_label_bottom(axes, len(signals), cols)
     legend_rows = _legend_and_title(fig, axes[: len(signals)], title)
     _fixed_layout(fig, axes, rows, cols, top=0.62 + 0.16 * legend_rows)
     return fig
+
+
+def _hide_spare_and_label_bottom(axes, n: int, cols: int) -> None:
+    """Hide the panels beyond the ``n`` used ones; give the bottom panel of each column its time axis."""
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    for ax in axes[n - cols: n]:
+        ax.set_xlabel("time [s]")
+        ax.xaxis.set_tick_params(labelbottom=True)
 
 
 def _draw_steps(ax, steps: list[float]) -> None:
@@ -174,9 +196,9 @@ def _draw_steps(ax, steps: list[float]) -> None:
 def _draw_runs(ax, name: str, runs, colors: dict[str, str], kind: str, limits) -> None:
     """One line per run of signal ``name`` (or of its error), the actuator bounds (``limits``: lower, upper) of
     an input, and the panel's y label and grid."""
-    for label, frame in runs.items():
+    for (label, frame), width in zip(runs.items(), _widths(len(runs))):
         y = frame[name] - frame[f"{name}_ref"] if kind == "error" else frame[name]
-        ax.plot(frame["time"], y, lw=0.9, color=colors[label], label=label)
+        ax.plot(frame["time"], y, lw=width, color=colors[label], label=label)
     if kind == "input":
         i = list(INPUT_NAMES).index(name)
         for j, v in enumerate((limits[0][i], limits[1][i])):
@@ -187,6 +209,50 @@ def _draw_runs(ax, name: str, runs, colors: dict[str, str], kind: str, limits) -
     else:
         ax.set_ylabel(_LABELS.get(name, name))
     ax.grid(True, alpha=0.3)
+
+
+#: Size of a zoom inset (fractions of its panel's width and height) and its margin from the panel's edges.
+_INSET_W, _INSET_H, _INSET_MARGIN = 0.24, 0.44, 0.03
+
+
+def _inset(ax, name: str, runs, colors: dict[str, str]) -> None:
+    """A zoom inset on ``ax``: ``name`` and its reference over a few seconds around the sample where a run
+    departs most from the reference, in the corner of the panel that the runs' lines cross least (none when
+    no run departs from it)."""
+    if f"{name}_ref" not in next(iter(runs.values())):
+        return
+    peaks = [(float(np.nanmax(np.abs(d))), float(f["time"].to_numpy()[np.nanargmax(np.abs(d))]))
+             for f in runs.values() if len(d := f[name].to_numpy() - f[f"{name}_ref"].to_numpy())
+             and np.isfinite(d).any()]
+    if not peaks or max(peaks)[0] <= 0.0:
+        return
+    t_peak = max(peaks)[1]
+    times = np.concatenate([f["time"].to_numpy() for f in runs.values()])
+    half = 0.02 * float(times.max() - times.min()) or 1.0
+    inset = ax.inset_axes(_inset_corner(ax), zorder=6)
+    first = next(iter(runs.values()))
+    inset.plot(first["time"], first[f"{name}_ref"], color="black", ls="--", lw=0.9, zorder=3)
+    for (label, frame), width in zip(runs.items(), _widths(len(runs))):
+        inset.plot(frame["time"], frame[name], lw=width, color=colors[label])
+    _zoom([inset], (t_peak - half, t_peak + half))
+    inset.tick_params(labelsize=6, length=2, pad=1)
+    inset.grid(True, alpha=0.3)
+    inset.set_title(f"t = {t_peak - half:.3g}–{t_peak + half:.3g} s", fontsize=6, pad=2)
+
+
+def _inset_corner(ax) -> list[float]:
+    """[x, y, width, height] (fractions of ``ax``) of the corner box the lines drawn on ``ax`` cross least."""
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()  # autoscales now, as drawing would
+    points = [np.column_stack([line.get_xdata(), line.get_ydata()]) for line in ax.get_lines()
+              if line.get_label() != _STEPS and len(line.get_xdata()) > 2]
+    xy = np.concatenate(points) if points else np.zeros((0, 2))
+    u, v = (xy[:, 0] - x0) / ((x1 - x0) or 1.0), (xy[:, 1] - y0) / ((y1 - y0) or 1.0)
+    w, h, m = _INSET_W, _INSET_H, _INSET_MARGIN
+    corners = [[1 - m - w, 1 - m - h], [1 - m - w, m], [m, m], [m, 1 - m - h]]  # upper and lower right, then left
+    crossed = [int(np.count_nonzero((u >= a - m) & (u <= a + w + m) & (v >= b - m) & (v <= b + h + m)))
+               for a, b in corners]
+    a, b = corners[int(np.argmin(crossed))]
+    return [a, b, w, h]
 
 
 def _zoom(axes, window: tuple[float, float]) -> None:
@@ -267,17 +333,50 @@ def _fixed_layout(fig: Figure, axes, rows: int, cols: int, top: float) -> None:
     fig.subplots_adjust(left=left, right=right, wspace=wgap / axes_w)
 
 
-def plot_path_3d(runs: Mapping[str, pd.DataFrame], title: str = "") -> Figure:
-    """The flown paths and the reference in 3-D (Figure 9 style), axes equally scaled [m]."""
+#: The factors :func:`plot_path_3d` may magnify the runs' departures from the reference by.
+_MAGNIFICATIONS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
+
+
+def path_magnification(runs: Mapping[str, pd.DataFrame], share: float = 0.04, quantile: float = 0.9) -> int:
+    """The largest factor of :data:`_MAGNIFICATIONS` that keeps a run's usual departure from its reference
+    position (the ``quantile`` of its distance over the run: the disturbance steps' peaks are a few samples),
+    magnified, within ``share`` of the reference path's largest extent (1 when a run has no reference or none
+    departs from it)."""
+    cols, refs = ["x", "y", "z"], ["x_ref", "y_ref", "z_ref"]
+    if not all(c in f for f in runs.values() for c in refs):
+        return 1
+    first = next(iter(runs.values()))
+    extent = float(np.ptp(first[refs].to_numpy(), axis=0).max()) if len(first) else 0.0
+    distances = [np.linalg.norm(f[cols].to_numpy() - f[refs].to_numpy(), axis=1) for f in runs.values()]
+    worst = max((float(np.nanquantile(d, quantile)) for d in distances if np.isfinite(d).any()), default=0.0)
+    if not worst > 0.0 or not extent > 0.0:
+        return 1
+    return max(k for k in _MAGNIFICATIONS if k == 1 or k * worst <= share * extent)
+
+
+def plot_path_3d(runs: Mapping[str, pd.DataFrame], title: str = "", magnify: int | None = None) -> Figure:
+    """The flown paths and the reference in 3-D (Figure 9 style), axes equally scaled [m].
+
+    ``magnify``: each run is drawn as reference + ``magnify`` × (run − reference), so that departures of
+    centimetres from a path of metres show; None chooses it (:func:`path_magnification`), 1 draws the runs
+    as flown. A factor above 1 is said in the legend."""
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
     first = next(iter(runs.values()))
     ax.plot(first["x_ref"], first["y_ref"], first["z_ref"], color="black", ls="--", lw=0.9, label="reference")
     colors = _colors(list(runs))
-    for label, frame in runs.items():
-        ax.plot(frame["x"], frame["y"], frame["z"], lw=0.9, color=colors[label], label=label)
-    pts = np.concatenate([f[["x", "y", "z"]].to_numpy() for f in runs.values()]
-                         + [first[["x_ref", "y_ref", "z_ref"]].to_numpy()])
+    k = path_magnification(runs) if magnify is None else int(magnify)
+    drawn = {}
+    for (label, frame), width in zip(runs.items(), _widths(len(runs))):
+        xyz = frame[["x", "y", "z"]].to_numpy()
+        if k != 1:
+            ref = frame[["x_ref", "y_ref", "z_ref"]].to_numpy()
+            xyz = ref + k * (xyz - ref)
+        drawn[label] = xyz
+        ax.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], lw=width, color=colors[label], label=label)
+    if k != 1:
+        ax.plot([], [], [], color="none", label=f"(runs: departures from the reference ×{k})")
+    pts = np.concatenate([*drawn.values(), first[["x_ref", "y_ref", "z_ref"]].to_numpy()])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     mid, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 1e-3) * 1.05
     span = np.maximum(hi - lo, 1e-3) * 1.05
