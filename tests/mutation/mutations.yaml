@@ -449,6 +449,18 @@
   replacement: '        if not have:'
   tests: ["tests/test_reference_grid.py::test_grid_rows_equal_the_reference_vector[helix-facing-velocity]"]
   why: B(q_r)⁺ of the first row reused while ψ_r turns
+- id: fullstate-inertia-dropped
+  file: tiltrotor_drake/model/_reference_kernel.py
+  original: 'return B @ z[6:10] - (M @ qdd + Cqd + mu * qd + G), B'
+  replacement: 'return B @ z[6:10] - (Cqd + mu * qd + G), B'
+  tests: [tests/test_reference_full_state.py::test_constant_acceleration_reference_is_a_static_balance_of_the_model]
+  why: the full-state balance without M·q̈_r is the hover equilibrium again (no tilt into the acceleration)
+- id: fullstate-rate-sign
+  file: tiltrotor_drake/model/_reference_kernel.py
+  original: 'rate = -np.linalg.solve(J, (f_plus - f_minus) / span[i])'
+  replacement: 'rate = np.linalg.solve(J, (f_plus - f_minus) / span[i])'
+  tests: [tests/test_reference_full_state.py::test_full_state_rates_are_the_derivatives_of_the_angles_along_the_trajectory]
+  why: the implicit function theorem's ż = −J⁻¹·∂F/∂t with the wrong sign (the rates oppose the angles' motion)
 - id: heading-offset-evaluate-many-is-the-base
   file: tiltrotor_drake/systems/meshcat_scene/controls.py
   original: 'return dataclasses.replace(base, yaw=base.yaw + offsets[:, 0], yaw_rate=base.yaw_rate + offsets[:, 1])'
