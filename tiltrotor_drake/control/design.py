@@ -89,12 +89,9 @@ class NominalDesign:
         key = (kind, terminal, box if terminal is TerminalWeight.LMI else DEFAULT_ACCELERATION_BOX)
         design = self._mpc_designs.get(key)
         if design is None:
-            settings = None
-            if terminal is TerminalWeight.LMI:
-                settings = self.terminal_settings(kind, box)
-                self.terminal_cost(kind, box)  # solved (or loaded) and recorded once; build_design then loads it
+            result = self.terminal_cost(kind, box) if terminal is TerminalWeight.LMI else None  # solved once
             design = build_design(kind, self.params, weights=self.weights, terminal=terminal, model=self.error_model,
-                                  terminal_settings=settings)
+                                  terminal_cost=result)
             freeze_arrays(design)
             self._mpc_designs[key] = design
         return design

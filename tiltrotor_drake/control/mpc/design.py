@@ -13,7 +13,7 @@ from tiltrotor_drake.control.formulation import N_ERROR, N_INPUT
 from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.linearization import DiscreteErrorModel, ModelKind, Weights, default_weights
 from tiltrotor_drake.control.lqr import discrete_lqr
-from tiltrotor_drake.control.terminal_cost import TerminalCostSettings, solve_terminal_cost
+from tiltrotor_drake.control.terminal_cost import TerminalCostResult, TerminalCostSettings, solve_terminal_cost
 from tiltrotor_drake.model.params import TiltrotorParams
 
 __all__ = ["MpcDesign", "TerminalWeight", "affine_basis", "build_design"]
@@ -162,6 +162,7 @@ def build_design(
     terminal: TerminalWeight = TerminalWeight.LMI,
     model: DiscreteErrorModel | None = None,
     terminal_settings: TerminalCostSettings | None = None,
+    terminal_cost: TerminalCostResult | None = None,
 ) -> MpcDesign:
     """The dissertation's design of one MPC from the plant parameters.
 
@@ -176,6 +177,9 @@ def build_design(
         Euler at t_s = 12 ms).
     terminal_settings : terminal_cost.TerminalCostSettings (``LMI`` only; its kind is set
         to match ``kind``).
+    terminal_cost : terminal_cost.TerminalCostResult (``LMI`` only): a design already solved or loaded
+        (e.g. :meth:`~tiltrotor_drake.control.design.NominalDesign.terminal_cost`), used instead of
+        solving for ``terminal_settings``; it must be the design of the matching model kind.
 
     The LQR fallback gain is the discrete LQR of the 24-state hover model with the same
     Σ_ρ, Σ_λ (the LQR baseline of Section 4.3). The terminal policy K_t is the LMI's K
@@ -200,8 +204,10 @@ def build_design(
     elif terminal is TerminalWeight.RICCATI:
         L = S_model
     else:
-        ts = terminal_settings if terminal_settings is not None else TerminalCostSettings()
-        ts = dataclasses.replace(ts, kind=mk, sample_time=model.sample_time, discretization=model.method)
-        result = solve_terminal_cost(params, weights, ts)
+        result = terminal_cost
+        if result is None:
+            ts = terminal_settings if terminal_settings is not None else TerminalCostSettings()
+            ts = dataclasses.replace(ts, kind=mk, sample_time=model.sample_time, discretization=model.method)
+            result = solve_terminal_cost(params, weights, ts)
         L, K_t = result.L, result.K  # u = K·x (terminal_cost's convention)
     return MpcDesign(kind, basis, B, Q, R, L, K_lqr, K_t)
