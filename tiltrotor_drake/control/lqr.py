@@ -82,7 +82,7 @@ def _appendix_a2_printed() -> NDArray[np.float64]:
 
 
 def appendix_a2_gain() -> NDArray[np.float64]:
-    """K_A2 (4×24) [N or N·m per state unit]: Appendix A.2's gain in SI, applied as ũ = **+**K_A2·x̃_a.
+    """K_A2 (4×24) [N or N·m per state unit]: Appendix A.2's gain in SI, applied as ũ = +K_A2·x̃_a (plus sign).
 
     K_A2 = (Keᵀ)ᵀ / 1000 with Keᵀ the 24×4 matrix printed in (A.3) in mN (mN·m) per state
     unit; the columns are the 24 error states of (2.64). See the module docstring for the

@@ -1,6 +1,6 @@
 """Dense convex QPs of the MPCs and the solvers behind one small interface.
 
-Every QP here has the form
+Every QP here has the form::
 
     minimize    ½·zᵀ·H·z + gᵀ·z
     subject to  z_lower ≤ z ≤ z_upper          (optional simple bounds)

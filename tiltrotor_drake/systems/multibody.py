@@ -541,6 +541,8 @@ class TiltrotorMultibodyPlant(Diagram):
         and inertias of ``params``. Defaults to ``params.source_sdf``; None builds the plant in
         code from :func:`~tiltrotor_drake.model.vehicle.MakeVehicleSpec`.
 
+    Notes
+    -----
     A non-finite input or state raises :class:`~tiltrotor_drake.systems.plant.NonFiniteValueError`
     (or Drake's own NaN error of the plant's input ports). This Diagram is float only.
     """

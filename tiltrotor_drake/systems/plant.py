@@ -141,6 +141,8 @@ def TiltrotorPlant_(T):
         params : TiltrotorParams
             Physical parameters (Table 1); defaults to ``TiltrotorParams()``.
 
+        Notes
+        -----
         A non-finite input, state or derivative raises :class:`NonFiniteValueError`
         naming what and when (Drake's error-controlled integrators otherwise spin
         forever on NaN).
