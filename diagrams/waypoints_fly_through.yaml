@@ -10,4 +10,4 @@ trajectory:
     durations: [5.0, 5.0, 6.0, 5.0]
     fly_through: true
     face_velocity: true
-initial: {position: [0.0, 0.0, 1.0], at_equilibrium: true}
+initial: {position: [0.0, 0.0, 1.0], at_equilibrium: true, yaw: -0.2323}   # on the reference's held start heading
