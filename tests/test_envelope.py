@@ -1,4 +1,4 @@
-"""Large initial errors, ±30 % plants and the envelope grid (issue 11, deliverables 2–4).
+"""Large initial errors, ±30 % plants and the envelope grid.
 
 The governor is checked against its closed form; the closed loops against the charter's
 rule that an MPC is never worse than its own fallback LQR, and against convergence bounds.

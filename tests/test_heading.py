@@ -1,4 +1,4 @@
-"""Heading: every controller flies any heading reference (issue 11, deliverable 1).
+"""Heading: every controller flies any heading reference.
 
 The design premise is checked against the equations of motion themselves (invariance to a
 rotation about the world z axis); the closed loops against that premise (a run at ψ_r is

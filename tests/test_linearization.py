@@ -160,7 +160,7 @@ _ROWS = ("xdd", "ydd", "zdd", "phidd", "thetadd", "psidd", "alpha_rdd", "alpha_l
 _ANGLES = ("phi", "theta", "psi", "alpha_r", "alpha_l", "gamma_1", "gamma_2")
 _INPUTS = ("f_r", "f_l", "tau_r", "tau_l")
 
-#: Entries SEED_NOTES.md lists as inconsistent in the appendix itself.
+#: Entries where the appendix disagrees with its own Chapter 2 and Table 2 (docs/dissertation.md lists them).
 A_EXCLUDED = {("zdd", "theta"), ("phidd", "alpha_r"), ("phidd", "alpha_l"), ("gamma_1dd", "alpha_l")}
 B_EXCLUDED = {("psidd", u) for u in _INPUTS} | {("alpha_rdd", "tau_r")}
 
@@ -182,7 +182,7 @@ def test_hover_jacobian_agrees_with_appendix_a1(affine, capsys):
                     continue
                 ratio = ours[i, j] / ref[i, j]
                 skip = (row, col) in excluded
-                note = "excluded (SEED_NOTES)" if skip else ""
+                note = "excluded (appendix inconsistent)" if skip else ""
                 lines.append(f"d{row}/d{col:<14}{ours[i, j]:12.5g}{ref[i, j]:12.5g}{ratio:9.4f}  {note}")
                 if not skip:
                     compared += 1
@@ -195,7 +195,7 @@ def test_hover_jacobian_agrees_with_appendix_a1(affine, capsys):
 
 
 def test_hover_excluded_entries_are_really_inconsistent_in_the_appendix(affine):
-    # The exclusions are not a way to hide errors: each differs from the appendix as SEED_NOTES says.
+    # The exclusions are not a way to hide errors: each differs from the appendix as docs/dissertation.md says.
     A, B = affine.A0[10:20, 3:10], affine.B[10:20] / 1000.0
     assert abs(A[2, 1]) < 0.02 < APPENDIX_A_HOVER[2, 1]  # ∂z̈/∂θ ≈ 0, appendix 0.151
     for i, j in ((3, 3), (3, 4), (8, 4)):  # sign flips, magnitudes within 40 %

@@ -1,4 +1,4 @@
-"""The fast paths of issue 14 against independent computations.
+"""The fast paths (numba kernels, fused steps, cached designs) against independent computations.
 
 - the numba QP build (control/fast_qp.py and qp_kernels.py) against the numpy reference path ``qp_data``;
 - the MPC step (shortcut, warm-started DAQP) against cold DAQP and Clarabel on the same QPs;
@@ -417,7 +417,7 @@ def test_shortcut_refuses_a_minimizer_outside_a_bound_or_row_by_a_hair(designs):
     assert not fast.solve_unconstrained(1e-6, 1e-6)[0]
 
 
-# ----------------------------------------------------------------------------- second pass (speed2)
+# ----------------------------------------------------------------------------- the fused heading frame
 class _NumpyHeadingController(MpcController):
     """The controller update as it was before control/fast_heading.py: control.heading's numpy functions."""
 

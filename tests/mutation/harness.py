@@ -1,4 +1,4 @@
-"""A small mutation check of the layers between the math (issue 15).
+"""A small mutation check of the layers between the math (the wiring from a scenario to the numbers).
 
 Each curated mutation in ``mutations.yaml`` names a file of the repository, an exact
 snippet of it, its replacement and the pytest node ids that must kill it. For each one

@@ -1,4 +1,4 @@
-# Curated mutations of the layers between the math (issue 15); run by tests/mutation/harness.py.
+# Curated mutations of the layers between the math (the wiring from a scenario to the numbers); run by tests/mutation/harness.py.
 # Each: id, file (from the repository root), original (an exact snippet, found once), replacement,
 # tests (pytest node ids that must fail: keep them few and fast), why (the bug it stands for).
 # After a refactor, re-target an entry by editing file/original; a stale snippet fails the check.
@@ -504,7 +504,7 @@
   tests: [tests/test_speed_paths.py::test_fused_lqr_update_equals_the_numpy_heading_path]
   why: the LQR's one-call sample never integrates the position and heading errors
 
-# ------------------------------------------------------------------ issue 14, fifth pass
+# ------------------------------------------------------------------ the plant kernel, the figures, the workers
 - id: plant-non-pd-mass-matrix-ignored
   file: tiltrotor_drake/systems/plant.py
   original: '        if code == 3:'

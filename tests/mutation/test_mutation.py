@@ -1,4 +1,4 @@
-"""The mutation check in CI (issue 15): every curated mutation of the wiring layers is killed by its tests.
+"""The mutation check in CI: every curated mutation of the wiring layers is killed by its tests.
 
 The full run (`test_every_mutation_is_killed`) takes a few minutes; `python -m tests.mutation.harness`
 runs it by hand and prints the table.
@@ -14,7 +14,7 @@ import pytest
 from tests.mutation import harness
 
 MUTATIONS = harness.load_mutations()
-#: The layers issue 15 asks the mutations to cover, by the package folder or module they live in.
+#: The layers the mutations must cover, by the package folder or module they live in.
 LAYERS = ("experiments/metrics.py", "experiments/scenarios/", "systems/closed_loop.py", "experiments/simulate.py",
           "experiments/sweep.py", "sensing/", "systems/mpc_controller.py")
 

@@ -1,7 +1,7 @@
 """The controller wrappers' per-sample heading-frame arithmetic, fused into numba kernels.
 
 :func:`prepare` does in one call what :mod:`tiltrotor_drake.control.heading` does in a
-dozen small numpy calls per sample (issue 14, second pass): the world-frame error and its
+dozen small numpy calls per sample: the world-frame error and its
 wrap, one :meth:`~tiltrotor_drake.control.heading.ReferenceGovernor.step`, the error and
 integral states in the governed reference's heading frame, the governed horizon reference
 in that frame and the rotated reference accelerations. :func:`finish` maps the integral

@@ -8,7 +8,7 @@ Everything here is plain math (numpy + Drake's AutoDiffXd); no Drake system is b
   Where the two differ, Appendix A.1 is the one that is off: its load-damping entries
   (∂γ̈₁/∂γ̇₁ = −0.00031661, ∂θ̈/∂γ̇₂ = 0.00051) are 1000× smaller than μ_γ = 0.005 N·m·s
   gives here (−0.3166): the dissertation's simulation probably entered 0.005 in mN·m·s.
-  μ_α agrees. Measured outside the project (issue 12): it does not change the Chapter 5
+  μ_α agrees. Measured with A.1's damping in the plant: it does not change the Chapter 5
   γ MSEs (they sit on the static floor); it makes the MPCs' x MSE worse.
 * Along a reference with constant φ*, θ*, ψ, α*, γ* (2.60) the Jacobian is affine in
   a = [ẍ_r, ÿ_r, z̈_r, 1]: the dynamics do not depend on the translational velocity

@@ -11,7 +11,7 @@ acceleration of each step (memoized on a grid of ``schedule_resolution``).
 
 ``LqrGain.APPENDIX_A2`` replaces the Riccati design by the gain the dissertation printed
 in Appendix A.2, (A.3) ("the gain matrix used in the LQR controller"), shipped as package
-data ``data/appendix_a2_gain.csv``. How it is read (checked against the text, SEED_NOTES.md):
+data ``data/appendix_a2_gain.csv``. How it is read (checked against the text; see ``docs/dissertation.md``):
 
 * it is printed *transposed*, Keᵀ: 24 rows (the error states of (2.64) in the order
   q, q̇, ∫x, ∫y, ∫z, ∫ψ) by 4 columns (f_r, f_l, τ_r, τ_l);

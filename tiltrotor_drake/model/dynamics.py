@@ -7,7 +7,7 @@ SymPy symbols. :mod:`tiltrotor_drake.model.codegen` feeds SymPy symbols through 
 functions, forms the Lagrangian terms and writes the flat, fast
 ``_generated_model.py``; :func:`model_terms` evaluates that code for any scalar type.
 
-Conventions (``SEED_NOTES.md``):
+Conventions (the reading of the dissertation in the docs, ``docs/dissertation.md``):
 
 * q = (x, y, z, φ, θ, ψ, α_r, α_l, γ₁, γ₂), x_s = (q, q̇) as in (2.53).
 * R_B^I = Rz(ψ)·Ry(θ)·Rx(φ) (2.11); ω_B^B = W_η·η̇ (2.30).
