@@ -13,7 +13,8 @@ to rounding: numpy's cos/sin/pow may differ from ``math``'s by an ulp (≤ 1e-15
 Heading modes: the circle, helix, figure eight and waypoints take ``face_velocity`` (ψ
 follows the direction of the horizontal velocity, unwrapped, plus a constant
 ``yaw_offset``; see :mod:`.trajectory_heading`); otherwise their yaw is constant (``yaw``)
-or, for waypoints, blended between ``yaws``.
+or, for waypoints, blended between ``yaws``. Waypoints also give ``knot_times``, the times
+at which they pass their points (the scenario's arena check samples those besides its grid).
 """
 
 from __future__ import annotations
