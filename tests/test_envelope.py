@@ -1,6 +1,6 @@
 """Large initial errors, ±30 % plants and the envelope grid.
 
-The governor is checked against its closed form; the closed loops against the charter's
+The governor is checked against its closed form; the closed loops against the
 rule that an MPC is never worse than its own fallback LQR, and against convergence bounds.
 """
 
