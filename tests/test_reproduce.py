@@ -339,3 +339,43 @@ def test_the_bounds_verdict_and_the_runs_table_count_commanded_inputs_beyond_bou
     table = _runs(runs)
     assert "| commanded beyond bounds |" in table[5] and table[-1].endswith("| 23: τ_l 23 to −4.28 N·m |")
     assert table[-2].endswith("| 0 |")
+
+
+def test_the_mpc_kernels_are_compiled_once_in_the_main_process_before_the_progress_bar(monkeypatch, capsys, tmp_path):
+    """A DAQP protocol on a fresh install: one line says the MPC kernels compile (and how long that takes), a
+    short run of the first DAQP MPC job compiles them here, then the bar starts and the workers load them
+    from the cache; nothing when they are cached or no job runs a DAQP MPC."""
+    from tiltrotor_drake.experiments.protocol import runs
+
+    warmed, order = [], []
+    monkeypatch.setattr(runs, "run_scenario", lambda scenario: warmed.append(scenario))
+    monkeypatch.setattr(runs, "_mpc_kernels_cached", lambda: False)
+    daqp = runs.protocol_jobs(tmp_path, 100.0, ["controller.qp_solver=daqp"])
+    assert runs.compile_mpc_kernels_once(daqp) is True
+    (scenario,) = warmed
+    assert scenario.controller.qp_solver == "daqp" and scenario.duration == runs.WARM_UP_DURATION
+    assert scenario.controller.kind != "lqr"
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == runs.COMPILE_LINE and "minutes" in err[0] and err[1].startswith("tiltrotor reproduce: MPC kernels compiled in")
+    assert runs.compile_mpc_kernels_once(runs.protocol_jobs(tmp_path, 100.0)) is False  # clarabel: nothing to compile
+    monkeypatch.setattr(runs, "_mpc_kernels_cached", lambda: True)
+    assert runs.compile_mpc_kernels_once(daqp) is False and len(warmed) == 1
+
+    class Bar:
+        def __init__(self, total, show):
+            order.append("bar")
+
+        def running(self, jobs):
+            pass
+
+        def finished(self, r):
+            pass
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(runs, "compile_mpc_kernels_once", lambda todo: order.append("compile"))
+    monkeypatch.setattr(runs, "_Progress", Bar)
+    monkeypatch.setattr(runs, "_run_one", lambda job: order.append("run") or {**job, "status": "ok", "metrics": {}})
+    runs.run_protocol(tmp_path, jobs=1, controllers=("i_ssmpc",), cases=("nominal",), progress=False)
+    assert order == ["compile", "bar", "run"]

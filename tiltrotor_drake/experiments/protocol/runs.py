@@ -63,10 +63,7 @@ def _run_one(job: dict[str, Any]) -> dict[str, Any]:
     """Worker: run one scenario from plain values, save its time series, return metrics (never raises)."""
     t0 = time.perf_counter()
     try:
-        kind, gain = RUN_SETUP[job["controller"]]
-        scenario = chapter5_scenario(kind, job["uncertainty"], job["duration"], gain=gain)
-        scenario = with_overrides(scenario, job.get("overrides", []))
-        results = run_scenario(scenario)
+        results = run_scenario(_job_scenario(job))
         path = pathlib.Path(job["out"]) / "runs" / f"{job['controller']}_{job['case']}.parquet"
         path.parent.mkdir(parents=True, exist_ok=True)
         results.frame.to_parquet(path, **TIME_SERIES_PARQUET)
@@ -146,6 +143,45 @@ def _run_on_pool(pool: concurrent.futures.Executor, todo: list[dict[str, Any]], 
         finished(future.result())
 
 
+#: Simulated seconds of the run that compiles the MPC kernels in the main process (a few samples).
+WARM_UP_DURATION = 0.05
+#: What :func:`compile_mpc_kernels_once` says before it compiles (measured: 100 s for the first NI-SSMPC run
+#: with DAQP on a busy 2-core machine, the I-SSMPC's then 0.2 s; both share the sample kernels).
+COMPILE_LINE = ("tiltrotor reproduce: compiling the DAQP MPC kernels once, before the runs start (1 to 2 minutes; "
+                "the workers then load them from numba's cache)")
+
+
+def _mpc_kernels_cached() -> bool:
+    """Whether numba has cached the MPC's one-call sample kernels (what every DAQP MPC run compiles first)."""
+    from tiltrotor_drake.control import fast_mpc  # numba: only when the protocol runs
+    from tiltrotor_drake.model.kernel import has_cache_index
+
+    return has_cache_index(fast_mpc.sample) and has_cache_index(fast_mpc.sample_on_grid)
+
+
+def _job_scenario(job: dict[str, Any]):
+    kind, gain = RUN_SETUP[job["controller"]]
+    return with_overrides(chapter5_scenario(kind, job["uncertainty"], job["duration"], gain=gain),
+                          job.get("overrides", []))
+
+
+def compile_mpc_kernels_once(todo: Sequence[dict[str, Any]]) -> bool:
+    """Compile the MPC kernels in this process, before any worker needs them, when a job runs a DAQP MPC and
+    numba has not cached them: one line on stderr, a run of :data:`WARM_UP_DURATION` s of that job, the time it
+    took. Without it every worker compiles them at the same time on its first MPC sample (the message printed
+    once per worker, the progress bar still for minutes). Returns whether it compiled."""
+    job = next((j for j in todo if not j["controller"].startswith("lqr")
+                and _job_scenario(j).controller.qp_solver == "daqp"), None)
+    if job is None or _mpc_kernels_cached():
+        return False
+    print(COMPILE_LINE, file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    run_scenario(_job_scenario({**job, "duration": WARM_UP_DURATION}))
+    print(f"tiltrotor reproduce: MPC kernels compiled in {time.perf_counter() - t0:.0f} s", file=sys.stderr,
+          flush=True)
+    return True
+
+
 def run_protocol(out_dir: pathlib.Path, jobs: int = 1, duration: float = 100.0, overrides: list[str] | None = None,
                  progress: bool = True, controllers: Sequence[str] = RUNS, cases: Sequence[str] = tuple(CASES),
                  diagnostics: bool = False, pool: concurrent.futures.Executor | None = None,
@@ -160,6 +196,7 @@ def run_protocol(out_dir: pathlib.Path, jobs: int = 1, duration: float = 100.0, 
     """
     todo = protocol_jobs(out_dir, duration, overrides, controllers, cases, diagnostics)
     float_kernel()  # compile (or load) the model kernel once here, not in every worker at the same time
+    compile_mpc_kernels_once(todo)  # likewise the MPC's, before the progress bar
     results = []
     bar = _Progress(len(todo), progress)
 
