@@ -55,7 +55,9 @@ html_theme_options = {
     "footer_start": ["copyright"],
     "footer_end": [],
 }
-html_sidebars = {"**": ["sidebar-nav-bs"]}
+# A left sidebar only where a page has pages below it (the design and its two pages).
+html_sidebars = {"**": [], "design": ["sidebar-nav-bs"], "mpc_formulation": ["sidebar-nav-bs"],
+                 "envelope_gap/README": ["sidebar-nav-bs"]}
 
 # Docstrings are written for a terminal as much as for this site (docstring_text.py).
 napoleon_use_ivar = True

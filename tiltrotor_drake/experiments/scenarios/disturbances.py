@@ -9,7 +9,7 @@ from tiltrotor_drake.model.params import COORDINATE_NAMES
 @rules(dof=one_of(COORDINATE_NAMES))
 @dataclass
 class StepDisturbance:
-    """A generalized force ``value`` on coordinate ``dof`` switched on at ``time`` [s] (and kept)."""
+    """A generalized force ``value`` [N or N·m] on coordinate ``dof`` switched on at ``time`` [s] (and kept)."""
 
     dof: str = "x"
     value: float = 0.0
@@ -19,7 +19,7 @@ class StepDisturbance:
 @rules(dof=one_of(COORDINATE_NAMES), duration=POSITIVE)
 @dataclass
 class Gust:
-    """A (1 − cos) gust on ``dof``: peak ``value`` from ``start`` [s] for ``duration`` [s]."""
+    """A (1 − cos) gust on ``dof``: peak ``value`` [N or N·m] from ``start`` [s] for ``duration`` [s]."""
 
     dof: str = "x"
     value: float = 0.0

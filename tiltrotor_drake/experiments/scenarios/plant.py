@@ -30,8 +30,9 @@ class PlantConfig:
 @rules(thrust_min=NONNEGATIVE, thrust_max=POSITIVE, torque_max=POSITIVE)
 @dataclass
 class ActuatorLimits:
-    """Actuator limits (Section 4.3.4): thrust [N], servo torque [N·m]. They are the MPC's input
-    bounds u_min, u_max and, with ``enabled``, the saturation between the controller and the plant."""
+    """Actuator limits (Section 4.3.4): thrust_min, thrust_max [N] of each rotor, torque_max [N·m] of each
+    servo. They are the MPC's input bounds u_min, u_max and, with ``enabled``, the saturation between the
+    controller and the plant."""
 
     thrust_min: float = 0.0
     thrust_max: float = 17.0
