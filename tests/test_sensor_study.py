@@ -1,4 +1,4 @@
-"""The sensor study (README table of MSE vs packet loss and camera rate): cell scenarios, medians, table."""
+"""The sensor study (docs/sensors.md: MSE vs packet loss and camera rate): cell scenarios, medians, table."""
 
 import numpy as np
 import pandas as pd

@@ -17,7 +17,7 @@ class PlantConfig:
     the controller's sample time; ``null``: error-controlled at ``accuracy``, steps ≤
     ``max_step`` [s]. The default RK3 at 1e-3 stays within 6.5e-7 m of RK3 at 1e-6 on the
     100 s Chapter 5 runs with 28 % fewer derivatives than at 1e-4; a fixed step needs
-    t_s/2 (RK3) or RK5 at t_s for 1e-6 m, i.e. more derivatives (README, Benchmarks).
+    t_s/2 (RK3) or RK5 at t_s for 1e-6 m, i.e. more derivatives (docs/benchmarks.md).
     """
 
     model: str = "euler_lagrange"
