@@ -14,6 +14,10 @@ import pytest
 NOTEBOOKS = sorted((pathlib.Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
 #: A committed figure stays small (bytes of PNG), so that the notebooks read on a code host.
 MAX_PNG_BYTES = 150_000
+#: The notebooks whose committed progress bars are collapsed to their last state (a few stream outputs a
+#: cell, no carriage-return redraws): executing leaves one output per redraw, which is collapsed before
+#: committing.
+COLLAPSED = ("02", "04")
 
 
 def _images(cell) -> list[bytes]:
@@ -43,6 +47,11 @@ def test_committed_notebook_has_its_outputs(path):
     code = [c for c in nb.cells if c.cell_type == "code"]
     assert all(c.get("execution_count") for c in code), f"{path.name}: not executed before committing"
     _check_outputs(nb, path.name)
+    if path.name[:2] in COLLAPSED:
+        for c in code:
+            streams = [o for o in c.get("outputs", []) if o.get("output_type") == "stream"]
+            assert len(streams) <= 4, f"{path.name}: {len(streams)} stream outputs in a cell"
+            assert not any("\r" in o["text"] for o in streams), f"{path.name}: a progress bar's redraws are stored"
 
 
 @pytest.mark.slow

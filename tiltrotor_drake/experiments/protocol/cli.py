@@ -24,6 +24,7 @@ from tiltrotor_drake.experiments.protocol.floor import protocol_floor
 from tiltrotor_drake.experiments.protocol.report import protocol_context, write_report
 from tiltrotor_drake.experiments.protocol.runs import run_protocol, tables, worker_pool
 from tiltrotor_drake.experiments.scenarios import _parse_enum
+from tiltrotor_drake.model.kernel import float_kernel
 
 
 def _parser() -> ArgumentParser:
@@ -75,6 +76,7 @@ def _protocol(args: argparse.Namespace, out_dir: pathlib.Path, overrides: list[s
     pool = worker_pool(args.jobs)  # the runs' workers also draw the figures
     try:
         figures = FigureQueue(out_dir, pool, enabled=not args.no_figures)
+        float_kernel()  # compiled (or loaded) here first: the floor's worker then loads it, not compiles it too
         floor_task = pool.submit(protocol_floor, args.duration) if pool is not None else None
         results = run_protocol(out_dir, jobs=args.jobs, duration=args.duration, overrides=overrides,
                                progress=not args.no_progress, diagnostics=args.diagnostics, pool=pool,
