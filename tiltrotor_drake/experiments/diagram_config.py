@@ -44,6 +44,7 @@ def closed_loop_config(scenario: Scenario) -> sc.ClosedLoopConfig:
         actuators=sc.ActuatorConfig(a.thrust_min, a.thrust_max, a.torque_max, a.enabled),
         controller=controller_settings(scenario),
         trajectory=scenario.trajectory.build(),
+        reference=scenario.trajectory.reference,
         initial=initial_state_config(scenario),
         disturbances=disturbance_config(scenario),
         sensor_loop=sensor_loop_config(scenario),

@@ -378,7 +378,7 @@ def _add_reference(builder: DiagramBuilder, config: ClosedLoopConfig, trajectory
     heading_offset = scene_module is not None and isinstance(trajectory, scene_module.HeadingOffset)
     grid_time = None if heading_offset else config.controller.sample_time
     return builder.AddNamedSystem("reference", ReferenceSource(trajectory, design.params, design.equilibrium,
-                                                               sample_time=grid_time))
+                                                               sample_time=grid_time, reference=config.reference))
 
 
 def _add_controller(builder: DiagramBuilder, config: ClosedLoopConfig, controller: LeafSystem | None,

@@ -227,6 +227,8 @@ class ClosedLoopConfig:
     plant, actuators, controller, disturbances, initial, sensor_loop, scene : the parts.
     nominal_params : the controller's model parameters (the scenario's vehicle; Table 1 by default).
     trajectory : the reference trajectory.
+    reference : ``dissertation`` ((2.60): attitude, tilts and load angles held at hover) or ``full_state``
+        (consistent with the trajectory's acceleration and heading; :mod:`tiltrotor_drake.model.reference_grid`).
     log_period : the loggers' period [s]; None: the controller's sample time.
     """
 
@@ -237,6 +239,7 @@ class ClosedLoopConfig:
     actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
     controller: ControllerSettings = field(default_factory=ControllerSettings)
     trajectory: Trajectory = field(default_factory=Circle)
+    reference: str = "dissertation"
     initial: InitialStateConfig = field(default_factory=InitialStateConfig)
     disturbances: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     sensor_loop: SensorLoopConfig = field(default_factory=SensorLoopConfig)
