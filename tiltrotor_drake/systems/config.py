@@ -239,7 +239,7 @@ class ClosedLoopConfig:
     actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
     controller: ControllerSettings = field(default_factory=ControllerSettings)
     trajectory: Trajectory = field(default_factory=Circle)
-    reference: str = "dissertation"
+    reference: str = "full_state"
     initial: InitialStateConfig = field(default_factory=InitialStateConfig)
     disturbances: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     sensor_loop: SensorLoopConfig = field(default_factory=SensorLoopConfig)
