@@ -55,9 +55,11 @@ html_theme_options = {
     "footer_start": ["copyright"],
     "footer_end": [],
 }
-# A left sidebar only where a page has pages below it (the design and its two pages).
-html_sidebars = {"**": [], "design": ["sidebar-nav-bs"], "mpc_formulation": ["sidebar-nav-bs"],
-                 "envelope_gap/README": ["sidebar-nav-bs"]}
+# A left sidebar only where a page has pages below it (the API, the design, and their pages).
+_NAV = ["sidebar-nav-bs"]
+_WITH_NAV = ["api", "api/running", "api/model", "api/systems", "api/control", "api/config", "design",
+             "mpc_formulation", "envelope_gap/README"]
+html_sidebars = {"**": [], **dict.fromkeys(_WITH_NAV, _NAV)}
 
 # Docstrings are written for a terminal as much as for this site (docstring_text.py).
 napoleon_use_ivar = True

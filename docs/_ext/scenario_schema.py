@@ -112,7 +112,7 @@ def _describe(rule: Any, hint: Any) -> str:
     if rule.choices is not None:
         parts.append("one of " + ", ".join(f"``{c}``" for c in _choices(rule)))
     if rule.low is not None or rule.high is not None:
-        parts.append(rule.describe())
+        parts.append(_range(rule))
     if rule.length is not None:
         parts.append(f"{rule.length} entries")
     elif rule.min_length:
@@ -131,6 +131,20 @@ def _describe(rule: Any, hint: Any) -> str:
         parts.append(f"({rule.note})")
     text = "; ".join(parts) or "finite"
     return f"{text}; null allowed" if optional and "null" not in text else text
+
+
+def _number(value: float) -> str:
+    if float(value).is_integer() and abs(value) >= 2**53 and (int(value) + 1).bit_count() == 1:
+        return f"2^{(int(value) + 1).bit_length() - 1} − 1"
+    return f"{value:g}"
+
+
+def _range(rule: Any) -> str:
+    """The range of a rule in words (as :meth:`Rule.describe`, with large integers written exactly)."""
+    low, high = rule.low, rule.high
+    if low is not None and high is not None:
+        return f"in {'(' if rule.low_open else '['}{_number(low)}, {_number(high)}{')' if rule.high_open else ']'}"
+    return rule.describe()
 
 
 def _leaves(hint: Any) -> set[Any]:
