@@ -24,7 +24,7 @@ from tiltrotor_drake.control.terminal_cost import (
     solve_terminal_cost,
     verify_terminal_cost,
 )
-from tiltrotor_drake.control.terminal_cost.cache import _load
+from tiltrotor_drake.control.terminal_cost.cache import load_design
 from tiltrotor_drake.control.terminal_cost.cvxopt_backend import _import_cvxopt
 from tiltrotor_drake.errors import UsageError
 from tiltrotor_drake.model.params import TiltrotorParams
@@ -199,7 +199,7 @@ def test_resolve_reproduces_the_committed_design_and_caches_it(tmp_path):
     assert x0 @ fresh.L @ x0 <= fresh.kappa * (1 + 1e-6)
     cached = list((tmp_path / "cache" / "terminal_cost").glob("*.npz"))
     assert len(cached) == 1
-    hit = _load(cached[0], tc.build_problem(settings=settings), fresh.key)
+    hit = load_design(cached[0], tc.build_problem(settings=settings), fresh.key)
     assert hit is not None and np.array_equal(hit.L, fresh.L)
 
 

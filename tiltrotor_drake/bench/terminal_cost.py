@@ -11,10 +11,10 @@ from tiltrotor_drake.control.terminal_cost import (
     CACHE_ENV,
     SdpBackend,
     TerminalCostSettings,
-    _save,
     cache_dir,
     cache_filename,
     design_key,
+    save_design,
     solve_terminal_cost,
 )
 from tiltrotor_drake.model.params import TiltrotorParams
@@ -44,7 +44,7 @@ def bench_terminal_cost(quick: bool = False, full: bool = False) -> dict[str, fl
             os.environ[CACHE_ENV] = tmp
             try:
                 r.key = design_key(TiltrotorParams(), default_weights(), settings)
-                _save(cache_dir() / cache_filename(settings, r.key), r)
+                save_design(cache_dir() / cache_filename(settings, r.key), r)
                 t0 = time.perf_counter()
                 hit = solve_terminal_cost(settings=settings)
                 out[f"{kind.value}_cache_hit_s"] = time.perf_counter() - t0

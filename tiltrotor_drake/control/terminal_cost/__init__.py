@@ -68,7 +68,9 @@ from tiltrotor_drake.control.terminal_cost.cache import (
     design_key,
     solve_terminal_cost,
 )
-from tiltrotor_drake.control.terminal_cost.cache import _save as _save  # the benchmark fills a scratch cache
+from tiltrotor_drake.control.terminal_cost.cache import (
+    save_design as save_design,  # the benchmark fills a scratch cache
+)
 from tiltrotor_drake.control.terminal_cost.cli import cli_main
 from tiltrotor_drake.control.terminal_cost.cvxopt_backend import (
     CVXOPT_TOLERANCES,

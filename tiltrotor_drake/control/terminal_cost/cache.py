@@ -67,7 +67,7 @@ def cache_filename(settings: TerminalCostSettings, key: str) -> str:
     return f"{settings.kind.value}-{key[:20]}.npz"
 
 
-def _save(path: Path, result: TerminalCostResult) -> None:
+def save_design(path: Path, result: TerminalCostResult) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")
     np.savez(
@@ -82,7 +82,7 @@ def _save(path: Path, result: TerminalCostResult) -> None:
                 "solver": result.solver,
                 "status": result.status,
                 "solve_time_s": result.solve_time_s,
-                "residuals": _jsonable(result.residuals),
+                "residuals": jsonable(result.residuals),
                 "key": result.key,
             }
         ),
@@ -90,17 +90,17 @@ def _save(path: Path, result: TerminalCostResult) -> None:
     os.replace(tmp, path)
 
 
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
     if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
+        return {k: jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if isinstance(obj, (np.floating, np.integer)):
         return obj.item()
     return obj
 
 
-def _load(path: Path, problem: TerminalCostProblem, key: str) -> TerminalCostResult | None:
+def load_design(path: Path, problem: TerminalCostProblem, key: str) -> TerminalCostResult | None:
     t0 = time.perf_counter()
     try:
         with np.load(path, allow_pickle=False) as data:
@@ -155,13 +155,13 @@ def solve_terminal_cost(
         for directory in (PACKAGE_DATA_DIR, cache_dir()):
             path = directory / name
             if path.is_file():
-                hit = _load(path, problem, key)
+                hit = load_design(path, problem, key)
                 if hit is not None:
                     return hit
     tcp = formulate_terminal_cost_program(problem)
     result = solve_program(tcp, settings.backend, verbose=verbose)
     result.key = key
     if write_cache:
-        _save(cache_dir() / name, result)
+        save_design(cache_dir() / name, result)
     return result
 

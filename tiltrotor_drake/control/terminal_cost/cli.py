@@ -8,7 +8,7 @@ import time
 from collections.abc import Sequence
 
 from tiltrotor_drake.control.linearization import DEFAULT_ACCELERATION_BOX, ModelKind
-from tiltrotor_drake.control.terminal_cost.cache import _jsonable, solve_terminal_cost
+from tiltrotor_drake.control.terminal_cost.cache import jsonable, solve_terminal_cost
 from tiltrotor_drake.control.terminal_cost.problem import SdpBackend, TerminalCostError, TerminalCostSettings
 from tiltrotor_drake.errors import ArgumentParser
 
@@ -48,7 +48,7 @@ def cli_main(argv: Sequence[str] | None = None) -> int:
     summary = {"model": args.model, "acceleration_box": [list(row) for row in settings.acceleration_box],
                "wall_time_s": total, **result.summary()}
     if args.json:
-        print(json.dumps(_jsonable(summary), indent=2))
+        print(json.dumps(jsonable(summary), indent=2))
         return 0
     v = result.verification
     src = f"cache {result.from_cache} (loaded in {result.load_time_s * 1e3:.1f} ms)" if result.from_cache else "solved now"

@@ -20,11 +20,11 @@ import scipy.sparse
 from numpy.typing import NDArray
 
 from tiltrotor_drake.control.terminal_cost.formulation import (
+    MatrixVariable,
+    StructuredLmi,
     TerminalCostProgram,
-    _lmi_min_eigenvalues,
-    _MatrixVariable,
-    _program_lmis,
-    _StructuredLmi,
+    lmi_min_eigenvalues,
+    program_lmis,
 )
 
 #: cvxopt stopping tolerances. The normal equations of this SDP lose accuracy once the relative
@@ -61,7 +61,7 @@ class _StructuredKkt:
     2·kron(R'ᵀSR, LᵀSL') + 2·kron(L'ᵀSR, LᵀSR')·T (T: vec X' → vec X'ᵀ).
     """
 
-    def __init__(self, structured: list[_StructuredLmi], variables: dict[str, _MatrixVariable], num_vars: int, G, dims):
+    def __init__(self, structured: list[StructuredLmi], variables: dict[str, MatrixVariable], num_vars: int, G, dims):
         self._blocks = [lmi.merged() for lmi in structured]
         self._G = G
         self._dims = dims
@@ -217,14 +217,14 @@ def single_threaded_blas():
             setter(count)
 
 
-def _solve_cvxopt(tcp: TerminalCostProgram, structured: bool, verbose: bool) -> tuple[NDArray, str, dict]:
+def solve_cvxopt(tcp: TerminalCostProgram, structured: bool, verbose: bool) -> tuple[NDArray, str, dict]:
     with single_threaded_blas():
         return _solve_cvxopt_impl(tcp, structured, verbose)
 
 
 def _solve_cvxopt_impl(tcp: TerminalCostProgram, structured: bool, verbose: bool) -> tuple[NDArray, str, dict]:
     cvxopt, solvers = _import_cvxopt()
-    F0s, Fs, c = _program_lmis(tcp.prog)
+    F0s, Fs, c = program_lmis(tcp.prog)
     m = c.size
     # cvxopt: h − G x ⪰ 0 with G_p = −F_p, h = F₀ (full symmetric columns, column-major)
     rows, cols, vals = [], [], []
@@ -251,11 +251,11 @@ def _solve_cvxopt_impl(tcp: TerminalCostProgram, structured: bool, verbose: bool
         "iterations": sol.get("iterations"),
     }
     if np.all(np.isfinite(x)):
-        residuals["lmi_min_eigenvalues"] = _lmi_min_eigenvalues(F0s, Fs, x)
+        residuals["lmi_min_eigenvalues"] = lmi_min_eigenvalues(F0s, Fs, x)
     return x, str(sol["status"]), residuals
 
 
-def _near_optimal(residuals: dict) -> bool:
+def near_optimal(residuals: dict) -> bool:
     for key, tol in NEAR_OPTIMAL_TOLERANCES.items():
         value = residuals.get(key)
         if value is None or not (abs(value) <= tol):

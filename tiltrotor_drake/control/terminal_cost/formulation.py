@@ -3,7 +3,7 @@
 Every LMI block is h − G(x) ⪰ 0 with G(x) = Σ sym(L·X·Rᵀ) over the matrix variables X
 (M, Y, κ or the trace bound X); :func:`formulate_terminal_cost_program` adds each block as a
 ``LinearMatrixInequalityConstraint`` and keeps the structure for the cvxopt KKT solver.
-:func:`_program_lmis` reads the bindings of a program back as dense matrices for the backends.
+:func:`program_lmis` reads the bindings of a program back as dense matrices for the backends.
 """
 
 from __future__ import annotations
@@ -16,16 +16,16 @@ from numpy.typing import NDArray
 from pydrake.solvers import MathematicalProgram
 
 from tiltrotor_drake.control.terminal_cost.problem import (
+    Scaling,
     TerminalCostProblem,
     TerminalObjective,
-    _apply_scaling,
-    _balancing_scaling,
-    _Scaling,
+    apply_scaling,
+    balancing_scaling,
 )
 
 
 @dataclass
-class _MatrixVariable:
+class MatrixVariable:
     """A matrix of decision variables; ``index[i, j]`` is the decision-variable index of X[i, j]."""
 
     name: str
@@ -42,7 +42,7 @@ class _Term:
 
 
 @dataclass
-class _StructuredLmi:
+class StructuredLmi:
     """h − G(x) ⪰ 0 with G(x) = Σ_t sym(L_t X_t R_tᵀ): a cvxopt-style LMI with its structure."""
 
     h: NDArray[np.float64]
@@ -61,7 +61,7 @@ class _StructuredLmi:
         return out
 
 
-def _vertex_lmi(A: NDArray, B: NDArray, Cz: NDArray, Dz: NDArray, margin: float) -> _StructuredLmi:
+def _vertex_lmi(A: NDArray, B: NDArray, Cz: NDArray, Dz: NDArray, margin: float) -> StructuredLmi:
     n, p = B.shape
     nz = Cz.shape[0]
     N = 2 * n + nz
@@ -76,10 +76,10 @@ def _vertex_lmi(A: NDArray, B: NDArray, Cz: NDArray, Dz: NDArray, margin: float)
     P = E2 @ Cz + E3 @ A
     Qy = E2 @ Dz + E3 @ B
     terms = [_Term("M", -0.5 * E1, E1), _Term("M", -0.5 * E3, E3), _Term("M", P, E1), _Term("Y", Qy, E1)]
-    return _StructuredLmi(h, terms)
+    return StructuredLmi(h, terms)
 
 
-def _objective_lmi(x0: NDArray) -> _StructuredLmi:
+def _objective_lmi(x0: NDArray) -> StructuredLmi:
     n = x0.size
     e0 = np.zeros((n + 1, 1))
     e0[0] = 1.0
@@ -88,20 +88,20 @@ def _objective_lmi(x0: NDArray) -> _StructuredLmi:
     h = np.zeros((n + 1, n + 1))
     h[0, 1:] = x0
     h[1:, 0] = x0
-    return _StructuredLmi(h, [_Term("kappa", -0.5 * e0, e0), _Term("M", -0.5 * E, E)])
+    return StructuredLmi(h, [_Term("kappa", -0.5 * e0, e0), _Term("M", -0.5 * E, E)])
 
 
-def _trace_lmi(n: int) -> _StructuredLmi:
+def _trace_lmi(n: int) -> StructuredLmi:
     """[X I; I M] ⪰ 0, i.e. X ⪰ M⁻¹ = L."""
     E1 = np.zeros((2 * n, n))
     E1[:n] = np.eye(n)
     E2 = np.zeros((2 * n, n))
     E2[n:] = np.eye(n)
     h = E1 @ E2.T + E2 @ E1.T
-    return _StructuredLmi(h, [_Term("X", -0.5 * E1, E1), _Term("M", -0.5 * E2, E2)])
+    return StructuredLmi(h, [_Term("X", -0.5 * E1, E1), _Term("M", -0.5 * E2, E2)])
 
 
-def _drake_matrices(lmi: _StructuredLmi, variables: dict[str, _MatrixVariable], num_vars: int) -> list[NDArray]:
+def _drake_matrices(lmi: StructuredLmi, variables: dict[str, MatrixVariable], num_vars: int) -> list[NDArray]:
     """F₀ = h and F_p = −∂G/∂x_p for Drake's LMI F₀ + Σ x_p F_p ⪰ 0 (over all ``num_vars`` variables)."""
     N = lmi.h.shape[0]
     F = np.zeros((num_vars, N, N))
@@ -134,9 +134,9 @@ class TerminalCostProgram:
     Y: NDArray[Any]
     kappa: Any
     problem: TerminalCostProblem
-    structured: list[_StructuredLmi] = field(repr=False, default_factory=list)
-    variables: dict[str, _MatrixVariable] = field(repr=False, default_factory=dict)
-    scaling: _Scaling | None = field(repr=False, default=None)
+    structured: list[StructuredLmi] = field(repr=False, default_factory=list)
+    variables: dict[str, MatrixVariable] = field(repr=False, default_factory=dict)
+    scaling: Scaling | None = field(repr=False, default=None)
     scaled_problem: TerminalCostProblem | None = field(repr=False, default=None)
 
 
@@ -149,10 +149,10 @@ def formulate_terminal_cost_program(problem: TerminalCostProblem, balance: bool 
     The margin ε then applies to M̂.
     """
     original = problem
-    scaling = _balancing_scaling(problem) if balance else _Scaling(
+    scaling = balancing_scaling(problem) if balance else Scaling(
         np.eye(problem.num_states), np.eye(problem.num_inputs), 1.0
     )
-    problem = _apply_scaling(problem, scaling)
+    problem = apply_scaling(problem, scaling)
     n, p = problem.num_states, problem.num_inputs
     prog = MathematicalProgram()
     M = prog.NewSymmetricContinuousVariables(n, "M")
@@ -168,12 +168,12 @@ def formulate_terminal_cost_program(problem: TerminalCostProblem, balance: bool 
         flat = prog.FindDecisionVariableIndices(mat.reshape(-1))
         return np.asarray(flat, dtype=np.int64).reshape(mat.shape)
 
-    variables = {"M": _MatrixVariable("M", indices(M)), "Y": _MatrixVariable("Y", indices(Y))}
+    variables = {"M": MatrixVariable("M", indices(M)), "Y": MatrixVariable("Y", indices(Y))}
     if trace:
-        variables["X"] = _MatrixVariable("X", indices(X))
+        variables["X"] = MatrixVariable("X", indices(X))
         objective_lmi = _trace_lmi(n)
     else:
-        variables["kappa"] = _MatrixVariable("kappa", indices(kappa.reshape(1, 1)))
+        variables["kappa"] = MatrixVariable("kappa", indices(kappa.reshape(1, 1)))
         objective_lmi = _objective_lmi(problem.x0)
     Cz, Dz = problem.output_matrices()
     structured = [objective_lmi] + [_vertex_lmi(A, problem.B, Cz, Dz, problem.margin) for A in problem.A_vertices]
@@ -189,7 +189,7 @@ def formulate_terminal_cost_program(problem: TerminalCostProblem, balance: bool 
     return TerminalCostProgram(prog, M, Y, objective, original, structured, variables, scaling, problem)
 
 
-def _program_lmis(prog: MathematicalProgram) -> tuple[list[NDArray], list[NDArray], NDArray[np.float64]]:
+def program_lmis(prog: MathematicalProgram) -> tuple[list[NDArray], list[NDArray], NDArray[np.float64]]:
     """(F₀ list, stacked F_p per binding as (m, N, N) over all decision variables, cost vector c)."""
     m = prog.num_vars()
     F0s, Fs = [], []
@@ -204,16 +204,16 @@ def _program_lmis(prog: MathematicalProgram) -> tuple[list[NDArray], list[NDArra
         Fs.append(stack)
     if prog.positive_semidefinite_constraints() or prog.linear_equality_constraints() or prog.linear_constraints():
         raise ValueError("the cvxopt backend supports programs with LMI constraints and linear costs only")
-    return F0s, Fs, _cost_vector(prog)
+    return F0s, Fs, cost_vector(prog)
 
 
-def _cost_vector(prog: MathematicalProgram) -> NDArray[np.float64]:
+def cost_vector(prog: MathematicalProgram) -> NDArray[np.float64]:
     c = np.zeros(prog.num_vars())
     for b in prog.linear_costs():
         c[prog.FindDecisionVariableIndices(b.variables())] += b.evaluator().a()
     return c
 
 
-def _lmi_min_eigenvalues(F0s: list[NDArray], Fs: list[NDArray], x: NDArray) -> list[float]:
+def lmi_min_eigenvalues(F0s: list[NDArray], Fs: list[NDArray], x: NDArray) -> list[float]:
     return [float(np.linalg.eigvalsh(F0 + np.tensordot(x, F, axes=1)).min()) for F0, F in zip(F0s, Fs)]
 

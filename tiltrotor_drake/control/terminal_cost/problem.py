@@ -2,7 +2,7 @@
 
 :class:`TerminalCostSettings` names a design (model kind, acceleration box, t_s, margin, x₀,
 objective, backend); :func:`build_problem` linearizes the plant at the vertices of the box and
-returns the numeric :class:`TerminalCostProblem`. :func:`_balancing_scaling` is the change of
+returns the numeric :class:`TerminalCostProblem`. :func:`balancing_scaling` is the change of
 coordinates the program is written in (see :mod:`.formulation`).
 """
 
@@ -185,7 +185,7 @@ class TerminalCostProblem:
 
 
 @dataclass(frozen=True, eq=False)
-class _Scaling:
+class Scaling:
     """x = D x̂, u = E û, x₀ = s·x̂₀ (a preconditioner: the design is mapped back and verified)."""
 
     D: NDArray[np.float64]
@@ -193,7 +193,7 @@ class _Scaling:
     s: float
 
 
-def _balancing_scaling(problem: TerminalCostProblem) -> _Scaling:
+def balancing_scaling(problem: TerminalCostProblem) -> Scaling:
     """D = diag(P)^(−1/2) from the Riccati solution at the first vertex, E = R^(−1/2), s = √(x₀ᵀ P x₀).
 
     Without it the interior-point iterates of the 24/28-state LMI lose accuracy (eig(L) spans ~6 decades).
@@ -205,15 +205,15 @@ def _balancing_scaling(problem: TerminalCostProblem) -> _Scaling:
             raise ValueError
     except (ValueError, np.linalg.LinAlgError):
         n = problem.num_states
-        return _Scaling(np.eye(n), np.eye(problem.num_inputs), 1.0)
+        return Scaling(np.eye(n), np.eye(problem.num_inputs), 1.0)
     D = np.diag(1.0 / np.sqrt(d))
     wr, Vr = np.linalg.eigh(problem.R)
     E = (Vr / np.sqrt(wr)) @ Vr.T
     s = float(np.sqrt(problem.x0 @ P @ problem.x0))
-    return _Scaling(D, E, s if s > 0 else 1.0)
+    return Scaling(D, E, s if s > 0 else 1.0)
 
 
-def _apply_scaling(problem: TerminalCostProblem, sc: _Scaling) -> TerminalCostProblem:
+def apply_scaling(problem: TerminalCostProblem, sc: Scaling) -> TerminalCostProblem:
     Di = np.diag(1.0 / np.diag(sc.D))
     return TerminalCostProblem(
         tuple(Di @ A @ sc.D for A in problem.A_vertices),

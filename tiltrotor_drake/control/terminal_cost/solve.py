@@ -11,12 +11,12 @@ import numpy as np
 from numpy.typing import NDArray
 from pydrake.solvers import ClarabelSolver, CsdpSolver, ScsSolver
 
-from tiltrotor_drake.control.terminal_cost.cvxopt_backend import _near_optimal, _solve_cvxopt
+from tiltrotor_drake.control.terminal_cost.cvxopt_backend import near_optimal, solve_cvxopt
 from tiltrotor_drake.control.terminal_cost.formulation import (
     TerminalCostProgram,
-    _cost_vector,
-    _lmi_min_eigenvalues,
-    _program_lmis,
+    cost_vector,
+    lmi_min_eigenvalues,
+    program_lmis,
 )
 from tiltrotor_drake.control.terminal_cost.problem import SdpBackend, TerminalCostError
 from tiltrotor_drake.control.terminal_cost.verification import Verification, verify_terminal_cost
@@ -83,8 +83,8 @@ def _solve_drake(tcp: TerminalCostProgram, backend: SdpBackend) -> tuple[NDArray
         if hasattr(details, attr):
             status += f" ({attr}={getattr(details, attr)})"
     x = result.GetSolution(tcp.prog.decision_variables())
-    F0s, Fs, _ = _program_lmis(tcp.prog)
-    residuals: dict[str, Any] = {"lmi_min_eigenvalues": _lmi_min_eigenvalues(F0s, Fs, x)}
+    F0s, Fs, _ = program_lmis(tcp.prog)
+    residuals: dict[str, Any] = {"lmi_min_eigenvalues": lmi_min_eigenvalues(F0s, Fs, x)}
     if not result.is_success():
         status = "failed: " + status
     return np.asarray(x, dtype=float), status, residuals
@@ -100,9 +100,9 @@ def solve_program(tcp: TerminalCostProgram, backend: SdpBackend = SdpBackend.CVX
         raise ValueError(f"backend must be an SdpBackend, got {backend!r}")
     t0 = time.perf_counter()
     if backend in (SdpBackend.CVXOPT, SdpBackend.CVXOPT_DENSE):
-        x, status, residuals = _solve_cvxopt(tcp, backend is SdpBackend.CVXOPT, verbose)
+        x, status, residuals = solve_cvxopt(tcp, backend is SdpBackend.CVXOPT, verbose)
         ok = status == "optimal"
-        if status == "unknown" and _near_optimal(residuals):
+        if status == "unknown" and near_optimal(residuals):
             # cvxopt reached the accuracy limit of its normal equations before its (tight)
             # stopping test; the residuals are small and the design is verified below.
             status = "unknown (accuracy limit reached; residuals within near-optimal tolerances)"
@@ -118,7 +118,7 @@ def solve_program(tcp: TerminalCostProgram, backend: SdpBackend = SdpBackend.CVX
         )
     M = x[tcp.variables["M"].index]
     Y = x[tcp.variables["Y"].index]
-    kappa = float(_cost_vector(tcp.prog) @ x)
+    kappa = float(cost_vector(tcp.prog) @ x)
     if tcp.scaling is not None:
         sc = tcp.scaling
         M = sc.D @ M @ sc.D
