@@ -376,7 +376,7 @@ def test_parsed_sdf_twin_equals_euler_lagrange(params: TiltrotorParams, scale: f
         xdot = dut.CalcDissertationStateDerivative(context)
         expected = dynamics.state_derivative(x, u, params.scaled(scale), d)
         worst = max(worst, np.max(np.abs(xdot[10:] - expected[10:])) / np.max(np.abs(expected[10:])))
-    assert worst < 1e-6, worst  # measured ≤ 1e-12: the file's numbers are printed with repr
+    assert worst < 1e-12, worst  # measured ≤ 4.9e-15 (the file's numbers are written with repr)
 
 
 def test_parsed_sdf_twin_poses_and_visuals_equal_the_code_twin(tmp_path) -> None:
