@@ -333,11 +333,14 @@ def test_the_bounds_verdict_and_the_runs_table_count_commanded_inputs_beyond_bou
     verdict = _verdicts(runs)[text]
     assert verdict["verdict"] == "reproduced"
     assert verdict["numbers"].endswith("commanded beyond bounds in 1 of 5 runs "
-                                       "(LQR (Appendix A.2) −30 % 23: τ_l 23 to −4.28 N·m)")
-    assert commanded_beyond_bounds(runs[-1]["metrics"]) == "23: τ_l 23 to −4.28 N·m"
+                                       "(LQR (Appendix A.2) −30 %, τ_l: 23 samples, to −4.28 N·m)")
+    assert commanded_beyond_bounds(runs[-1]["metrics"]) == "τ_l: 23 samples, to −4.28 N·m"
+    two = {**runs[-1]["metrics"], "commanded_violation_count": 24, "commanded_violation_count_f_l": 1,
+           "commanded_extreme_f_l": 17.5}
+    assert commanded_beyond_bounds(two) == "f_l: 1 sample, to 17.5 N; τ_l: 23 samples, to −4.28 N·m"
     assert commanded_beyond_bounds({}) == "–"
     table = _runs(runs)
-    assert "| commanded beyond bounds |" in table[5] and table[-1].endswith("| 23: τ_l 23 to −4.28 N·m |")
+    assert "| commanded beyond bounds |" in table[5] and table[-1].endswith("| τ_l: 23 samples, to −4.28 N·m |")
     assert table[-2].endswith("| 0 |")
 
 

@@ -78,18 +78,20 @@ def _run_name(r: Mapping[str, Any]) -> str:
 
 
 def commanded_beyond_bounds(metrics: Mapping[str, float]) -> str:
-    """The commanded inputs beyond their bounds in one run (the saturation clipped them): ``0``, or the count
-    of samples × inputs and, per input so commanded, its count and the commanded value furthest out
-    (``23: τ_l 23 to −4.28 N·m``); ``–`` when the run has no such metric."""
+    """The commanded inputs beyond their bounds in one run (the saturation clipped them): ``0``, or per input so
+    commanded its samples and the commanded value furthest out (``τ_l: 23 samples, to −4.28 N·m``); ``–``
+    when the run has no such metric."""
     if "commanded_violation_count" not in metrics:
         return "–"
-    count = int(metrics["commanded_violation_count"])
-    if not count:
+    if not metrics["commanded_violation_count"]:
         return "0"
-    parts = [f"{SYMBOL[u]} {int(metrics[f'commanded_violation_count_{u}'])} to "
-             f"{metrics[f'commanded_extreme_{u}']:.3g} {TV_UNITS[u]}".replace("-", "−")
-             for u in INPUT_NAMES if metrics.get(f"commanded_violation_count_{u}", 0)]
-    return f"{count}: " + ", ".join(parts)
+    parts = []
+    for u in INPUT_NAMES:
+        n = int(metrics.get(f"commanded_violation_count_{u}", 0))
+        if n:
+            value = f"{metrics[f'commanded_extreme_{u}']:.3g}".replace("-", "−")
+            parts.append(f"{SYMBOL[u]}: {n} sample{'s' if n > 1 else ''}, to {value} {TV_UNITS[u]}")
+    return "; ".join(parts)
 
 
 # ----------------------------------------------------------------------------- what the claims are judged on
@@ -343,7 +345,7 @@ def _clipped(runs: Sequence[Mapping[str, Any]]) -> str:
     if not beyond:
         return "; no commanded input beyond its bounds either"
     return ("; held by the saturation: commanded beyond bounds in " + str(len(beyond)) + " of "
-            + str(len(counted)) + " runs (" + "; ".join(f"{_run_name(r)} {commanded_beyond_bounds(r['metrics'])}"
+            + str(len(counted)) + " runs (" + "; ".join(f"{_run_name(r)}, {commanded_beyond_bounds(r['metrics'])}"
                                                         for r in beyond) + ")")
 
 
