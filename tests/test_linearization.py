@@ -353,21 +353,3 @@ def test_bad_input_raises_value_error():
         discretize(np.eye(2), np.zeros((2, 1)), sample_time=0.0)
     with pytest.raises(ValueError, match="x must have shape"):
         linearize(np.zeros(19), np.zeros(4), TiltrotorParams())
-
-
-def test_input_weights_follow_the_actuator_limits():
-    """(4.43): Σ_λ = diag(1/(f_max − f*)², …, 1/τ_max², …) — with the default 17 N, 2 N·m the dissertation's; a
-    vehicle with 25.5 N rotors and 3 N·m servos gets weights scaled by its own limits; limits below the hover
-    thrust have no such weight and are refused naming the limit."""
-    from tiltrotor_drake.control.design import NominalDesign
-    from tiltrotor_drake.model.equilibrium import hover_equilibrium
-
-    eq = hover_equilibrium(TiltrotorParams())
-    default, strong = Weights.dissertation(eq), Weights.dissertation(eq, thrust_max=25.5, torque_max=3.0)
-    np.testing.assert_allclose(np.diag(default.sigma_lambda), [1 / (17 - eq.f_r) ** 2, 1 / (17 - eq.f_l) ** 2, 0.25, 0.25])
-    np.testing.assert_allclose(np.diag(strong.sigma_lambda),
-                               [1 / (25.5 - eq.f_r) ** 2, 1 / (25.5 - eq.f_l) ** 2, 1 / 9, 1 / 9])
-    with pytest.raises(ValueError, match="thrust_max"):
-        Weights.dissertation(eq, thrust_max=10.0)
-    design = NominalDesign.build(thrust_max=25.5, torque_max=3.0)
-    np.testing.assert_allclose(design.weights.sigma_lambda, strong.sigma_lambda)

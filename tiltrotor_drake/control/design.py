@@ -25,14 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from tiltrotor_drake.control.linearization import (
-    DEFAULT_ACCELERATION_BOX,
-    MAX_SERVO_TORQUE,
-    MAX_THRUST,
-    SAMPLE_TIME,
-    DiscreteErrorModel,
-    Weights,
-)
+from tiltrotor_drake.control.linearization import DEFAULT_ACCELERATION_BOX, SAMPLE_TIME, DiscreteErrorModel, Weights
 from tiltrotor_drake.control.mpc import ControllerKind, MpcDesign, TerminalWeight, build_design
 from tiltrotor_drake.control.terminal_cost import (
     PACKAGE_DATA_DIR,
@@ -69,15 +62,13 @@ class NominalDesign:
     )
 
     @classmethod
-    def build(cls, params: TiltrotorParams | None = None, sample_time: float = SAMPLE_TIME,
-              thrust_max: float = MAX_THRUST, torque_max: float = MAX_SERVO_TORQUE) -> NominalDesign:
-        """Solve the equilibrium and linearize the plant of ``params`` at t_s = ``sample_time`` [s]; the input
-        weights (4.43) are scaled by the actuator limits ``thrust_max`` [N] and ``torque_max`` [N·m]."""
+    def build(cls, params: TiltrotorParams | None = None, sample_time: float = SAMPLE_TIME) -> NominalDesign:
+        """Solve the equilibrium and linearize the plant of ``params`` at t_s = ``sample_time`` [s]."""
         params = params if params is not None else TiltrotorParams()
         if not isinstance(params, TiltrotorParams):
             raise ValueError(f"params must be a TiltrotorParams, got {type(params).__name__}")
         equilibrium = hover_equilibrium(params)
-        weights = Weights.dissertation(equilibrium, thrust_max, torque_max)
+        weights = Weights.dissertation(equilibrium)
         error_model = DiscreteErrorModel.build(params, sample_time)
         return cls(params, equilibrium, weights, error_model)
 
@@ -138,18 +129,17 @@ class NominalDesign:
                 "solve_time_s": float(result.solve_time_s), "file": str(path) if path.is_file() else None}
 
     @classmethod
-    def cached(cls, params: TiltrotorParams, sample_time: float = SAMPLE_TIME, thrust_max: float = MAX_THRUST,
-               torque_max: float = MAX_SERVO_TORQUE) -> NominalDesign:
-        """:meth:`build`, memoized per process on (``params``, ``sample_time``, the actuator limits).
+    def cached(cls, params: TiltrotorParams, sample_time: float = SAMPLE_TIME) -> NominalDesign:
+        """:meth:`build`, memoized per process on (``params``, ``sample_time``).
 
         A sweep's cases share the nominal model (the uncertainty acts on the plant only),
         so a worker builds it, and each MPC design, once. Shared designs are immutable:
         every array they hold is made read-only (:func:`freeze_arrays`); a write raises.
         """
-        key = (params, float(sample_time), float(thrust_max), float(torque_max))
+        key = (params, float(sample_time))
         design = _CACHE.get(key)
         if design is None:
-            design = freeze_arrays(cls.build(params, sample_time, thrust_max, torque_max))
+            design = freeze_arrays(cls.build(params, sample_time))
             if len(_CACHE) >= _CACHE_SIZE:
                 _CACHE.clear()
             _CACHE[key] = design
@@ -164,7 +154,7 @@ def _box(acceleration_box: AccelerationBox | None) -> AccelerationBox:
 
 
 #: NominalDesign.cached: (params, t_s) → design; a few entries (sweeps vary the plant, not the nominal).
-_CACHE: dict[tuple[TiltrotorParams, float, float, float], NominalDesign] = {}
+_CACHE: dict[tuple[TiltrotorParams, float], NominalDesign] = {}
 _CACHE_SIZE = 8
 
 

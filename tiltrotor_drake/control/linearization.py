@@ -392,23 +392,16 @@ class Weights:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def dissertation(cls, equilibrium: Equilibrium | None = None, thrust_max: float = MAX_THRUST,
-                     torque_max: float = MAX_SERVO_TORQUE) -> "Weights":
-        """(4.43–4.45) in SI: Σ_λ = diag(1/(f_max − f_r*)², 1/(f_max − f_l*)², 1/τ_max², 1/τ_max²),
+    def dissertation(cls, equilibrium: Equilibrium | None = None) -> "Weights":
+        """(4.43–4.45) in SI: Σ_λ = diag(1/(17 − f_r*)², 1/(17 − f_l*)², 1/2², 1/2²),
         Σ_ρ = (4.44) followed by [6, 6, 6, 150/π²]. ``equilibrium`` defaults to the hover
-        equilibrium of the default parameters (f_r* ≈ 10.28 N); ``thrust_max`` [N] and ``torque_max``
-        [N·m] are the actuator limits the input weights are scaled by (Section 4.3.4: 17 N, 2 N·m)."""
+        equilibrium of the default parameters (f_r* ≈ 10.28 N)."""
         eq = equilibrium if equilibrium is not None else hover_equilibrium(TiltrotorParams())
-        if not (math.isfinite(torque_max) and torque_max > 0):
-            raise ValueError(f"torque_max must be a positive finite torque [N·m], got {torque_max!r}")
-        if not (math.isfinite(thrust_max) and thrust_max > max(eq.f_r, eq.f_l)):
-            raise ValueError(f"thrust_max ({thrust_max:g} N) must exceed the hover thrusts f_r* = {eq.f_r:.4g} N, "
-                             f"f_l* = {eq.f_l:.4g} N of the vehicle")
         lam = (
-            1 / (thrust_max - eq.f_r) ** 2,
-            1 / (thrust_max - eq.f_l) ** 2,
-            1 / torque_max**2,
-            1 / torque_max**2,
+            1 / (MAX_THRUST - eq.f_r) ** 2,
+            1 / (MAX_THRUST - eq.f_l) ** 2,
+            1 / MAX_SERVO_TORQUE**2,
+            1 / MAX_SERVO_TORQUE**2,
         )
         return cls(np.array(SIGMA_RHO_STATES + SIGMA_RHO_INTEGRALS), np.array(lam))
 

@@ -180,11 +180,9 @@ def MakePlant(config: PlantConfig):
 
 
 def MakeNominalDesign(config: ClosedLoopConfig) -> NominalDesign:
-    """The nominal design of ``config`` (its nominal parameters at its controller's t_s, the input weights
-    scaled by its actuator limits), built once per process for equal parameters (:meth:`NominalDesign.cached`,
-    read-only arrays)."""
-    a = config.actuators
-    return NominalDesign.cached(config.nominal_params, config.controller.sample_time, a.thrust_max, a.torque_max)
+    """The nominal design of ``config`` (its nominal parameters at its controller's t_s), built
+    once per process for equal parameters (:meth:`NominalDesign.cached`, read-only arrays)."""
+    return NominalDesign.cached(config.nominal_params, config.controller.sample_time)
 
 
 def MakeController(config: ClosedLoopConfig, trajectory: Trajectory, design: NominalDesign,
