@@ -80,32 +80,45 @@ def _escape(text: str) -> str:
     return " ".join(text.replace("\\", "\\\\").replace("*", "\\*").replace("`", "\\`").replace("|", "\\|").split())
 
 
+def _argument_row(parser: argparse.ArgumentParser, action: argparse.Action) -> list[str]:
+    names = ", ".join(action.option_strings) or str(action.metavar or action.dest)
+    metavar = _metavar(parser, action)
+    shown = f"``{names} {metavar}``" if metavar and action.option_strings else f"``{names}``"
+    choices = f" (one of: {', '.join(map(str, action.choices))})" if action.choices else ""
+    help_text = (action.help or "").replace("%%", "%") if action.help != argparse.SUPPRESS else ""
+    if action.required and action.option_strings:
+        help_text += " (required)"
+    return [f"   * - {shown}", f"     - {_default(action)}", f"     - {_escape(help_text + choices) or '—'}"]
+
+
+def _arguments_rst(parser: argparse.ArgumentParser) -> list[str]:
+    actions = [a for a in parser._actions if not isinstance(a, (argparse._HelpAction, argparse._SubParsersAction))]
+    if not actions:
+        return []
+    out = [".. list-table::", "   :header-rows: 1", "   :widths: 30 12 58", "",
+           "   * - argument", "     - default", "     - what it does"]
+    for action in actions:
+        out += _argument_row(parser, action)
+    return out + [""]
+
+
+def _commands_rst(parser: argparse.ArgumentParser) -> list[str]:
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    items = [f"* :ref:`tiltrotor {c.dest} <cli-{c.dest}>` — {_escape(c.help or '')}" for c in sub._choices_actions]
+    return ["Commands:", "", *items, ""]
+
+
 def parser_rst(command: str, helptext: str, parser: argparse.ArgumentParser) -> list[str]:
+    """One command's section: title, description, usage, the table of its arguments, its epilog."""
     title = "``tiltrotor``" if command == "tiltrotor" else f"``tiltrotor {command}``"
     out = [f".. _cli-{command}:", "", title, "-" * (len(title) + 4), ""]
     if parser.description or helptext:
         out += [_escape(parser.description or helptext), ""]
     usage = parser.format_usage().strip()
     out += [".. code-block:: text", "", *textwrap.indent(usage, "   ").splitlines(), ""]
-    actions = [a for a in parser._actions if not isinstance(a, (argparse._HelpAction, argparse._SubParsersAction))]
-    if actions:
-        out += [".. list-table::", "   :header-rows: 1", "   :widths: 30 12 58", "",
-                "   * - argument", "     - default", "     - what it does"]
-        for action in actions:
-            names = ", ".join(action.option_strings) or str(action.metavar or action.dest)
-            metavar = _metavar(parser, action)
-            shown = f"``{names} {metavar}``" if metavar and action.option_strings else f"``{names}``"
-            choices = f" (one of: {', '.join(map(str, action.choices))})" if action.choices else ""
-            help_text = (action.help or "").replace("%%", "%") if action.help != argparse.SUPPRESS else ""
-            if action.required and action.option_strings:
-                help_text += " (required)"
-            out += [f"   * - {shown}", f"     - {_default(action)}", f"     - {_escape(help_text + choices) or '—'}"]
-        out.append("")
+    out += _arguments_rst(parser)
     if command == "tiltrotor":
-        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-        out += ["Commands:", ""]
-        out += [f"* :ref:`tiltrotor {c.dest} <cli-{c.dest}>` — {_escape(c.help or '')}" for c in sub._choices_actions]
-        out.append("")
+        out += _commands_rst(parser)
     if parser.epilog:
         out += [_escape(parser.epilog), ""]
     return out

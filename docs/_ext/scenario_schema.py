@@ -99,20 +99,17 @@ def _choices(rule: Any) -> list[str]:
     return [str(c) for c in rule.choices]
 
 
-def _describe(rule: Any, hint: Any) -> str:
-    """A rule in words: choices, range, length, list items, ``.inf`` and its note."""
-    inner, optional = _strip_optional(hint)
-    if rule is None:
-        if inner is float:
-            return "finite"
-        if typing.get_origin(inner) is list and float in _leaves(inner):
-            return "entries finite"
-        return "—"
+def _describe_default(inner: Any) -> str:
+    """What the schema checks on a field without a declared rule."""
+    if inner is float:
+        return "finite"
+    if typing.get_origin(inner) is list and float in _leaves(inner):
+        return "entries finite"
+    return "—"
+
+
+def _length_parts(rule: Any) -> list[str]:
     parts = []
-    if rule.choices is not None:
-        parts.append("one of " + ", ".join(f"``{c}``" for c in _choices(rule)))
-    if rule.low is not None or rule.high is not None:
-        parts.append(_range(rule))
     if rule.length is not None:
         parts.append(f"{rule.length} entries")
     elif rule.min_length:
@@ -123,10 +120,22 @@ def _describe(rule: Any, hint: Any) -> str:
         item = _describe(rule.item, float)
         if item not in ("finite", "—") or rule.item.allow_inf or rule.item.item is not None:
             parts.append(f"each entry: {item}")
+    return parts
+
+
+def _describe(rule: Any, hint: Any) -> str:
+    """A rule in words: choices, range, length, list items, ``.inf`` and its note."""
+    inner, optional = _strip_optional(hint)
+    if rule is None:
+        return _describe_default(inner)
+    parts = []
+    if rule.choices is not None:
+        parts.append("one of " + ", ".join(f"``{c}``" for c in _choices(rule)))
+    if rule.low is not None or rule.high is not None:
+        parts.append(_range(rule))
+    parts += _length_parts(rule)
     if rule.allow_inf:
         parts.append("``.inf`` allowed")
-    elif (inner is float or typing.get_origin(inner) is list) and not parts:
-        parts.append("finite")
     if rule.note:
         parts.append(f"({rule.note})")
     text = "; ".join(parts) or "finite"
@@ -181,6 +190,33 @@ def _attribute_units(doc: str, names: list[str]) -> dict[str, str]:
     return units
 
 
+def _inline_units(doc: str, names: list[str]) -> dict[str, str]:
+    """Units from running text: the first ``[unit]`` after a field's name, before the next name or sentence."""
+    found: list[tuple[int, int, str]] = []
+    for name in names:
+        match = re.search(rf"(?<![\w.])``{re.escape(name)}``|(?<![\w.`]){re.escape(name)}(?![\w`])", doc)
+        if match:
+            found.append((match.start(), match.end(), name))
+    found.sort()
+    units: dict[str, str] = {}
+    for i in range(len(found) - 1, -1, -1):
+        _, end, name = found[i]
+        stop = found[i + 1][0] if i + 1 < len(found) else len(doc)
+        segment = re.split(r"(?<=[a-z)\]])\.\s|;\s", doc[end:stop], maxsplit=1)[0]
+        unit = _first_unit(segment)
+        if unit:
+            units[name] = unit
+        elif i + 1 < len(found) and _JOINER.match(segment) and found[i + 1][2] in units:
+            units[name] = units[found[i + 1][2]]
+    return units
+
+
+def _block_unit(first_line: str) -> str:
+    """The one unit a block's first docstring line gives (``world frame [m]``), or ``""``."""
+    found = {m.group(1) for m in _UNIT.finditer(first_line) if _UNIT_TEXT.match(m.group(1)) and "lower" not in m.group(1)}
+    return next(iter(found)) if len(found) == 1 else ""
+
+
 def _units(cls: type, names: list[str]) -> dict[str, str]:
     """Field → unit, read from the ``[unit]`` that follows the field's name in the class docstring.
 
@@ -191,35 +227,14 @@ def _units(cls: type, names: list[str]) -> dict[str, str]:
     """
     import inspect
 
-    raw = inspect.cleandoc(cls.__doc__ or "")
-    units = _attribute_units(raw, names)
-    if units:
-        return units
-    doc = " ".join(raw.split())
-    found: list[tuple[int, int, str]] = []
-    for name in names:
-        match = re.search(rf"(?<![\w.])``{re.escape(name)}``|(?<![\w.`]){re.escape(name)}(?![\w`])", doc)
-        if match:
-            found.append((match.start(), match.end(), name))
-    found.sort()
-    for i in range(len(found) - 1, -1, -1):
-        _, end, name = found[i]
-        stop = found[i + 1][0] if i + 1 < len(found) else len(doc)
-        segment = re.split(r"(?<=[a-z)\]])\.\s|;\s", doc[end:stop], maxsplit=1)[0]
-        unit = _first_unit(segment)
-        if unit:
-            units[name] = unit
-        elif i + 1 < len(found) and _JOINER.match(segment) and found[i + 1][2] in units:
-            units[name] = units[found[i + 1][2]]
-    first = raw.splitlines()[0] if raw else ""
-    block_units = {m.group(1) for m in _UNIT.finditer(first) if _UNIT_TEXT.match(m.group(1)) and "lower" not in m.group(1)}
-    if len(block_units) == 1:
-        from tiltrotor_drake.experiments.schema import _hints
+    from tiltrotor_drake.experiments.schema import _hints
 
+    raw = inspect.cleandoc(cls.__doc__ or "")
+    units = _attribute_units(raw, names) or _inline_units(" ".join(raw.split()), names)
+    block = _block_unit(raw.splitlines()[0] if raw else "")
+    if block:
         hints = _hints(cls)
-        for name in names:
-            if name not in units and float in _leaves(hints[name]):
-                units[name] = next(iter(block_units))
+        units.update({n: block for n in names if n not in units and float in _leaves(hints[n])})
     return units
 
 
@@ -227,40 +242,48 @@ def _cell(text: str) -> str:
     return " ".join(text.split()) or "—"
 
 
+_TABLE_HEAD = [".. list-table::", "   :header-rows: 1", "   :widths: 18 16 9 17 40", "",
+               "   * - field", "     - type", "     - unit", "     - default", "     - rule"]
+
+
+def _block_row(f: dataclasses.Field, hint: Any, block: type, is_list: bool, child: str) -> list[str]:
+    """The row of a field that holds a block (or a list of blocks): a link to the block's table."""
+    kind = f"list of :ref:`{block.__name__} <schema-{block.__name__}>`" if is_list else \
+        f"block, see :ref:`{child} <schema-{block.__name__}>`"
+    default = _default(f)
+    shown = "[]" if is_list and default == [] else ("null" if default is None else "")
+    shown_cell = f"     - ``{shown}``" if shown else "     - its fields' defaults"
+    rule = "null allowed" if _strip_optional(hint)[1] else "every field checked"
+    return [f"   * - ``{f.name}``", f"     - {kind}", "     - —", shown_cell, f"     - {rule}"]
+
+
+def _value_row(f: dataclasses.Field, hint: Any, unit: str, rule: Any) -> list[str]:
+    default = _default(f)
+    shown = "(required)" if default is dataclasses.MISSING else _yaml(default)
+    return [f"   * - ``{f.name}``", f"     - ``{_type_name(hint)}``", f"     - {_cell(unit)}",
+            f"     - ``{shown}``", f"     - {_cell(_describe(rule, hint))}"]
+
+
 def _block_lines(cls: type, path: str, seen: set[type], out: list[str]) -> list[tuple[type, str, bool]]:
+    """Append the section of block ``cls`` (at ``path``) to ``out``; return the blocks it holds, not yet seen."""
     from tiltrotor_drake.experiments.schema import _hints, field_rules, replaced_fields
 
-    hints = _hints(cls)
-    fields = dataclasses.fields(cls)
-    rules = field_rules(cls)
+    hints, fields, rules = _hints(cls), dataclasses.fields(cls), field_rules(cls)
     units = _units(cls, [f.name for f in fields])
     title = f"``{path}``" if path else "The scenario root"
-    out += [title, "~" * (len(title) + 4), ""]
-    out += [f"*{cls.__name__}* (:class:`{cls.__module__}.{cls.__name__}`)", ""]
-    out += docstring_rst(cls) + [""]
-    out += [".. list-table::", "   :header-rows: 1", "   :widths: 18 16 9 17 40", "",
-            "   * - field", "     - type", "     - unit", "     - default", "     - rule"]
+    out += [title, "~" * (len(title) + 4), "", f"*{cls.__name__}* (:class:`{cls.__module__}.{cls.__name__}`)", ""]
+    out += docstring_rst(cls) + [""] + _TABLE_HEAD
     children: list[tuple[type, str, bool]] = []
     for f in fields:
-        hint = hints[f.name]
-        block, is_list = _block_of(hint)
+        block, is_list = _block_of(hints[f.name])
         child = f"{path}.{f.name}" if path else f.name
-        if block is not None:
-            kind = f"list of :ref:`{block.__name__} <schema-{block.__name__}>`" if is_list else \
-                f"block, see :ref:`{child} <schema-{block.__name__}>`"
-            default = _default(f)
-            shown = "[]" if is_list and default == [] else ("null" if default is None else "")
-            shown_cell = f"     - ``{shown}``" if shown else "     - its fields' defaults"
-            rule = "null allowed" if _strip_optional(hint)[1] else "every field checked"
-            out += [f"   * - ``{f.name}``", f"     - {kind}", "     - —", shown_cell, f"     - {rule}"]
-            if block not in seen:
-                seen.add(block)
-                children.append((block, child + ("[i]" if is_list else ""), is_list))
+        if block is None:
+            out += _value_row(f, hints[f.name], units.get(f.name, ""), rules.get(f.name))
             continue
-        default = _default(f)
-        shown = "(required)" if default is dataclasses.MISSING else _yaml(default)
-        out += [f"   * - ``{f.name}``", f"     - ``{_type_name(hint)}``", f"     - {_cell(units.get(f.name, ''))}",
-                f"     - ``{shown}``", f"     - {_cell(_describe(rules.get(f.name), hint))}"]
+        out += _block_row(f, hints[f.name], block, is_list, child)
+        if block not in seen:
+            seen.add(block)
+            children.append((block, child + ("[i]" if is_list else ""), is_list))
     out.append("")
     moved = replaced_fields(cls)
     if moved:
