@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import pathlib
 
 import numpy as np
@@ -186,7 +187,9 @@ def test_scheduled_lqr_tracks_the_circle():
 
 
 # ----------------------------------------------------------------------------- Appendix A.2's gain
-_SEED_TEXT = pathlib.Path("/work/shared/seed/000_593de3a3e1318e29.txt")
+#: The dissertation's text (converted from its PDF), where a copy is at hand: set TILTROTOR_DISSERTATION_TEXT
+#: to its path to check the shipped gain against the printed (A.3); the repository does not carry it.
+_SEED_TEXT = pathlib.Path(os.environ.get("TILTROTOR_DISSERTATION_TEXT") or "/nonexistent/dissertation.txt")
 
 
 def _printed_a2_from_text(text: str) -> np.ndarray:
