@@ -148,7 +148,8 @@ def sample_on_grid(ci, cf, wk, k, x, ref, memory, gov, rows, res, out) -> bool:
 
 
 #: Said once on stderr when the MPC kernels have no on-disk cache yet (no silent wait on a fresh install).
-COMPILE_MESSAGE = "tiltrotor_drake: compiling the MPC kernels once (the first sample waits for it, ~20 s); cached afterwards"
+COMPILE_MESSAGE = ("tiltrotor_drake: compiling the MPC kernels once (the first sample waits for it, 1–2 minutes); "
+                   "cached afterwards")
 _announced = False
 
 
