@@ -4,6 +4,10 @@ from dataclasses import dataclass, field
 
 from tiltrotor_drake.experiments.scenarios.common import MIN_PERIOD
 from tiltrotor_drake.experiments.schema import NONNEGATIVE, POSITIVE, Rule, between, rules
+from tiltrotor_drake.systems.config import EstimatorConfig
+
+#: The estimator's defaults are the diagram builder's (one definition).
+_ESTIMATOR = EstimatorConfig()
 
 _RATE = Rule(low=0.0, low_open=True, high=1.0 / MIN_PERIOD, allow_inf=True, note=".inf: continuous")
 
@@ -99,14 +103,14 @@ class EstimationConfig:
     the gyro bias by the attitude filter.
     """
 
-    rate_hz: float = 250.0
-    in_loop: bool = True
-    acceleration_psd: float = 0.05
-    angular_acceleration_psd: float = 0.05
-    servo_acceleration_psd: float = 0.5
-    load_acceleration_psd: float = 0.005
-    disturbance_walk: float = 0.5
-    angular_disturbance_walk: float = 0.05
-    load_disturbance_walk: float = 0.005
-    gyro_bias_walk: float = 1e-4
+    rate_hz: float = 1.0 / _ESTIMATOR.period
+    in_loop: bool = _ESTIMATOR.in_loop
+    acceleration_psd: float = _ESTIMATOR.acceleration_psd
+    angular_acceleration_psd: float = _ESTIMATOR.angular_acceleration_psd
+    servo_acceleration_psd: float = _ESTIMATOR.servo_acceleration_psd
+    load_acceleration_psd: float = _ESTIMATOR.load_acceleration_psd
+    disturbance_walk: float = _ESTIMATOR.disturbance_walk
+    angular_disturbance_walk: float = _ESTIMATOR.angular_disturbance_walk
+    load_disturbance_walk: float = _ESTIMATOR.load_disturbance_walk
+    gyro_bias_walk: float = _ESTIMATOR.gyro_bias_walk
 
