@@ -242,6 +242,7 @@ def test_cli_prints_the_design(capsys):
     assert tc.cli_main(["--model", "incremental"]) == 0
     out = capsys.readouterr().out
     assert "28 states" in out and "spectral radius" in out and "worst decrease margin" in out
+    assert "when it was designed (loaded now, not solved)" in out  # the shipped design: no solve in this call
     assert tc.cli_main(["--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["model"] == "nonincremental" and len(data["spectral_radii"]) == 8

@@ -271,3 +271,19 @@ def test_camera_target_frames_the_reference_or_follows_the_vehicle(meshcat: Mesh
         lo, hi = points.min(0), points.max(0)
         lo[2] -= cable  # the load hangs a cable length below the vehicle
         np.testing.assert_allclose(target, 0.5 * (lo + hi), atol=1e-9)
+
+
+def test_a_meshcat_started_only_to_record_says_nothing_about_listening():
+    """``tiltrotor run --record`` without ``--meshcat`` starts Meshcat to record the run: Drake's "Meshcat listening
+    for connections" line would send the user to a viewer that nobody asked for."""
+    from tests.conftest import run_python
+
+    code = ("from tiltrotor_drake.systems.meshcat_scene import StartMeshcatIfAvailable\n"
+            "import logging; logging.basicConfig(level=logging.INFO)\n"
+            "m = StartMeshcatIfAvailable(quiet=QUIET)\nprint('started', m is not None)\n")
+    quiet = run_python(code.replace("QUIET", "True"))
+    loud = run_python(code.replace("QUIET", "False"))
+    if "started False" in quiet.stdout:
+        pytest.skip("Meshcat is not available here")
+    assert "listening" not in (quiet.stdout + quiet.stderr).lower()
+    assert "listening" in (loud.stdout + loud.stderr).lower()

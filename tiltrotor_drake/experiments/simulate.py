@@ -506,7 +506,7 @@ def _start_meshcat(args):
         return None
     from tiltrotor_drake.systems.meshcat_scene import StartMeshcatIfAvailable
 
-    meshcat = StartMeshcatIfAvailable()
+    meshcat = StartMeshcatIfAvailable(quiet=not args.meshcat)  # --record alone: no viewer to point at
     if meshcat is None:
         print("tiltrotor run: Meshcat is not available here (DRAKE_ALLOW_NETWORK?); running without it",
               file=sys.stderr)

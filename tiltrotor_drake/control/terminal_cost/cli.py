@@ -54,7 +54,9 @@ def cli_main(argv: Sequence[str] | None = None) -> int:
     src = f"cache {result.from_cache} (loaded in {result.load_time_s * 1e3:.1f} ms)" if result.from_cache else "solved now"
     bounds = ", ".join(f"±{hi:g}" for _, hi in settings.acceleration_box)
     print(f"terminal cost, {args.model} model ({result.L.shape[0]} states), accelerations {bounds} m/s², {src}")
-    print(f"  solver {result.solver}: {result.status}, solve time {result.solve_time_s:.2f} s, wall {total:.2f} s")
+    solved = (f"solve time {result.solve_time_s:.2f} s when it was designed (loaded now, not solved)" if result.from_cache
+              else f"solve time {result.solve_time_s:.2f} s")
+    print(f"  solver {result.solver}: {result.status}, {solved}, wall {total:.2f} s")
     print(f"  eig(L) in [{v.L_eigenvalue_range[0]:.4g}, {v.L_eigenvalue_range[1]:.4g}]")
     for i, (rho, d) in enumerate(zip(v.spectral_radii, v.decrease_max_eigenvalues)):
         print(f"  vertex {i}: spectral radius of A_i + B K = {rho:.6f}, max eig of decrease = {d:.3g}")

@@ -36,17 +36,25 @@ from tiltrotor_drake.systems.plant import TiltrotorPlant
 _logger = logging.getLogger(__package__)  # the package's name: tiltrotor_drake.systems.meshcat_scene
 
 
-def StartMeshcatIfAvailable() -> Meshcat | None:
+def StartMeshcatIfAvailable(quiet: bool = False) -> Meshcat | None:
     """``StartMeshcat()``, or ``None`` (with a log message) when Meshcat cannot run here.
 
     Drake refuses to start Meshcat when ``DRAKE_ALLOW_NETWORK`` excludes it, and the
     server can fail to bind a port; in both cases the caller simulates without a viewer.
+    ``quiet``: Drake's "Meshcat listening for connections at …" line is not logged (a Meshcat
+    started only to record a run has no viewer to connect).
     """
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    if quiet:
+        drake_log.setLevel(max(level, logging.WARNING))
     try:
         return StartMeshcat()
     except RuntimeError as err:
         _logger.info("Meshcat is not available, continuing without a viewer: %s", err)
         return None
+    finally:
+        drake_log.setLevel(level)
 
 
 # ----------------------------------------------------------------------------- scene
