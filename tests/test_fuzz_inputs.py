@@ -228,7 +228,6 @@ def test_every_field_has_generated_bad_inputs():
     assert len(SCENARIO_CASES) + len(SWEEP_CASES) >= 100
 
 
-@pytest.mark.parametrize("case", SCENARIO_CASES, ids=_ids(SCENARIO_CASES))
 def _scenario_data(case: Case) -> dict[str, Any]:
     """``case.data``; a legal arena that the default circle leaves (the reference is checked against the arena at
     load) gets a reference inside it."""
@@ -237,6 +236,7 @@ def _scenario_data(case: Case) -> dict[str, Any]:
     return case.data
 
 
+@pytest.mark.parametrize("case", SCENARIO_CASES, ids=_ids(SCENARIO_CASES))
 def test_generated_scenario_input(case: Case, tmp_path, capsys):
     path = _write(tmp_path / "case.yaml", _scenario_data(case))
     if not case.bad:  # a legal value (null where optional, .inf where documented): it loads
