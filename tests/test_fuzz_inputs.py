@@ -449,12 +449,12 @@ def test_internal_error_is_a_traceback_and_a_report_line(capsys, monkeypatch):
 
 def test_design_failure_is_one_line_naming_the_setting(capsys, monkeypatch):
     """A design that does not exist at legal settings (the LMI infeasible) is a user error naming the setting."""
-    from tiltrotor_drake.control import design, mpc, terminal_cost
+    from tiltrotor_drake.control import design, terminal_cost
 
     def infeasible(*args, **kwargs):
         raise terminal_cost.TerminalCostError("terminal-cost SDP not solved: status 'primal infeasible'")
 
-    monkeypatch.setattr(mpc, "solve_terminal_cost", infeasible)
+    monkeypatch.setattr(design, "solve_terminal_cost", infeasible)  # where the nominal design solves (or loads) it
     monkeypatch.setattr(design, "_CACHE", {})  # a design built earlier in this process would hide the failure
     code, err, seconds = _cli(["run", str(HOVER), "--set", "controller.kind=ni_ssmpc", "--no-progress"], capsys)
     assert_one_line_error(code, err, seconds, "controller.terminal_cost")

@@ -403,3 +403,18 @@ def test_parsed_sdf_twin_refuses_another_geometry(tmp_path) -> None:
     read = ReadVehicleSdf(TILTROTOR_SDF_PATH)
     with pytest.raises(ValueError, match="cable_length"):
         TiltrotorMultibodyPlant(read.replace(cable_length=0.6))
+
+
+def test_the_sdf_twin_parses_with_the_network_disabled():
+    """DRAKE_ALLOW_NETWORK=none (Meshcat off, no downloads) must not stop a user's vehicle SDF from loading: Drake's
+    Parser refuses to be constructed then, unless its package map may register its remote package."""
+    from tests.conftest import run_python
+
+    code = ("from tiltrotor_drake.model.params import TiltrotorParams\n"
+            "from tiltrotor_drake.model.vehicle import TILTROTOR_SDF_PATH\n"
+            "from tiltrotor_drake.systems.vehicle_sdf import ReadVehicleSdf\n"
+            "import os\nread = ReadVehicleSdf(TILTROTOR_SDF_PATH, TiltrotorParams())\n"
+            "print('ok', read.m1 > 0, os.environ['DRAKE_ALLOW_NETWORK'])\n")
+    done = run_python(code, env={"DRAKE_ALLOW_NETWORK": "none"})
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "ok True none" in done.stdout

@@ -35,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import os
 import pathlib
 import xml.etree.ElementTree as ET
 
@@ -118,8 +119,29 @@ def _file_inertia(path: pathlib.Path, link: ET.Element) -> NDArray[np.float64]:
     return inertia
 
 
+def _make_parser(plant: MultibodyPlant) -> Parser:
+    """Drake's Parser on ``plant``. With ``DRAKE_ALLOW_NETWORK=none`` Drake refuses to construct one at all (its
+    default package map registers the remote ``drake_models`` package), so it is then constructed with only the
+    package map allowed and the variable restored at once: a vehicle SDF of this layout names no ``package://``
+    URI, so nothing is fetched."""
+    try:
+        return Parser(plant)
+    except RuntimeError as err:
+        if "DRAKE_ALLOW_NETWORK" not in str(err):
+            raise
+    old = os.environ.get("DRAKE_ALLOW_NETWORK")
+    os.environ["DRAKE_ALLOW_NETWORK"] = "package_map"
+    try:
+        return Parser(plant)
+    finally:
+        if old is None:
+            os.environ.pop("DRAKE_ALLOW_NETWORK", None)
+        else:
+            os.environ["DRAKE_ALLOW_NETWORK"] = old
+
+
 def ParseSdfStructure(plant: MultibodyPlant, path: pathlib.Path, text: str | None = None) -> ModelInstanceIndex:
-    parser = Parser(plant)
+    parser = _make_parser(plant)
     with _quiet_drake():
         instances = parser.AddModelsFromString(text, "sdf") if text is not None else parser.AddModels(str(path))
     if len(instances) != 1:

@@ -90,7 +90,7 @@ def protocol_context(overrides: Sequence[str] = (), duration: float = 100.0) -> 
         ("control horizon M", f"I-SSMPC {i.control_horizon()}, NI-SSMPC {ni.control_horizon()}"),
         ("terminal cost", terminal.get(c.terminal_cost, c.terminal_cost)),
         ("integral-bound reading", _integral_bound(c) + " (the other reading is run as a diagnostic, see Diagnostics)"),
-        ("weights", "Σ_ρ, Σ_λ of (4.43–4.45), converted from mN to SI (README: How the controllers are built)"),
+        ("weights", "Σ_ρ, Σ_λ of (4.43–4.45), converted from mN to SI (docs/design.md: how the controllers are built)"),
         ("LQR baselines", "Appendix A.2's printed gain (K = Keᵀ/1000, ũ = +K·x̃) and the Riccati gain of the weights"),
         ("package version", _package_version()),
         ("git commit", _git_commit()),
