@@ -23,7 +23,7 @@ from tiltrotor_drake.experiments.protocol.figures import FigureQueue
 from tiltrotor_drake.experiments.protocol.floor import protocol_floor
 from tiltrotor_drake.experiments.protocol.report import protocol_context, write_report
 from tiltrotor_drake.experiments.protocol.runs import run_protocol, tables, worker_pool
-from tiltrotor_drake.experiments.scenarios import _parse_enum
+from tiltrotor_drake.experiments.scenarios import parse_enum
 from tiltrotor_drake.model.kernel import float_kernel
 
 
@@ -52,7 +52,7 @@ def _overrides(args: argparse.Namespace) -> list[str]:
     """The scenario overrides the options ask for (the QP solver, checked)."""
     if not args.qp_solver:
         return []
-    _parse_enum(QpBackend, args.qp_solver, "--qp-solver")
+    parse_enum(QpBackend, args.qp_solver, "--qp-solver")
     return [f"controller.qp_solver={args.qp_solver}"]
 
 

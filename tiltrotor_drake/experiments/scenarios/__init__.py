@@ -28,7 +28,7 @@ Overrides use dotted paths: ``--set controller.horizon=8``; values are parsed as
 from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.experiments.scenarios.arena import ArenaConfig
-from tiltrotor_drake.experiments.scenarios.common import MIN_PERIOD, _parse_enum
+from tiltrotor_drake.experiments.scenarios.common import MIN_PERIOD, parse_enum
 from tiltrotor_drake.experiments.scenarios.controller import (
     MAX_HORIZON,
     SAMPLE_TIME_RANGE,
@@ -85,6 +85,6 @@ __all__ = [
     "Gust", "HelixConfig", "HoverConfig", "ImuConfig", "InitialConfig", "LemniscateConfig", "LinkConfig",
     "LoggingConfig", "PlantConfig", "PlantModel", "PositionSensorConfig", "QpBackend", "Scenario", "SensorsConfig",
     "SonarConfig", "StateBoxConfig", "StepDisturbance", "TrajectoryConfig", "UncertaintyConfig",
-    "VehicleConfig", "VisualizationConfig", "WaypointsConfig", "_parse_enum", "apply_overrides", "chapter5_scenario", "find_scenario",
+    "VehicleConfig", "VisualizationConfig", "WaypointsConfig", "parse_enum", "apply_overrides", "chapter5_scenario", "find_scenario",
     "list_scenarios", "load_scenario", "scenario_directories", "scenario_from_dict", "table_4_steps", "yaml_error",
 ]

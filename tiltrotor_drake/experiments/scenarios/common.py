@@ -13,7 +13,7 @@ MIN_PERIOD = 1e-4
 PERIOD_RULE = Rule(low=MIN_PERIOD, note=f"the shortest period is MIN_PERIOD = {MIN_PERIOD:g} s")
 
 
-def _parse_enum(enum_type: type[enum.Enum], value: str, where: str) -> enum.Enum:
+def parse_enum(enum_type: type[enum.Enum], value: str, where: str) -> enum.Enum:
     """The member of ``enum_type`` whose value ``value`` names (case and ``-``/``_`` free); else a ConfigError."""
     key = str(value).strip().lower().replace("-", "_")
     for member in enum_type:

@@ -19,7 +19,7 @@ from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.errors import ConfigError
 from tiltrotor_drake.experiments.scenarios.arena import ArenaConfig
-from tiltrotor_drake.experiments.scenarios.common import _parse_enum, check
+from tiltrotor_drake.experiments.scenarios.common import check, parse_enum
 from tiltrotor_drake.experiments.scenarios.controller import ControllerConfig
 from tiltrotor_drake.experiments.scenarios.disturbances import DisturbanceConfig, table_4_steps
 from tiltrotor_drake.experiments.scenarios.initial import InitialConfig
@@ -78,13 +78,13 @@ class Scenario:
 
     # ------------------------------------------------------------------ derived, validated
     def plant_model(self) -> PlantModel:
-        return _parse_enum(PlantModel, self.plant.model, "plant.model")  # type: ignore[return-value]
+        return parse_enum(PlantModel, self.plant.model, "plant.model")  # type: ignore[return-value]
 
     def controller_kind(self) -> ControllerKind:
-        return _parse_enum(ControllerKind, self.controller.kind, "controller.kind")  # type: ignore[return-value]
+        return parse_enum(ControllerKind, self.controller.kind, "controller.kind")  # type: ignore[return-value]
 
     def qp_solver(self) -> QpBackend:
-        return _parse_enum(QpBackend, self.controller.qp_solver, "controller.qp_solver")  # type: ignore[return-value]
+        return parse_enum(QpBackend, self.controller.qp_solver, "controller.qp_solver")  # type: ignore[return-value]
 
     def control_horizon(self) -> int:
         if self.controller.control_horizon is not None:
@@ -100,10 +100,10 @@ class Scenario:
         return _control_layer(self.controller.state_box.box, "controller.")
 
     def link_direction(self) -> LinkDirection:
-        return _parse_enum(LinkDirection, self.link.directions, "link.directions")  # type: ignore[return-value]
+        return parse_enum(LinkDirection, self.link.directions, "link.directions")  # type: ignore[return-value]
 
     def link_loss_model(self) -> LinkLossModel:
-        return _parse_enum(LinkLossModel, self.link.loss_model, "link.loss_model")  # type: ignore[return-value]
+        return parse_enum(LinkLossModel, self.link.loss_model, "link.loss_model")  # type: ignore[return-value]
 
     def link_period(self) -> float:
         """Packet period [s] of the link (default: the controller's sample time)."""
