@@ -185,3 +185,16 @@ def test_every_chapter5_yaml_sets_the_dissertation_reference():
     assert len(files) >= 13
     for path in files:
         assert load_scenario(path).trajectory.reference == "dissertation", path
+
+
+def test_an_uncached_full_state_kernel_is_announced_once(monkeypatch, capsys):
+    """A fresh install compiles the full-state reference kernel (about half a minute): one line says so, once."""
+    from tiltrotor_drake.model import kernel, reference_grid
+
+    monkeypatch.setattr(reference_grid, "_announced", False)
+    monkeypatch.setattr(kernel, "has_cache_index", lambda dispatcher: False)
+    assert reference_grid._announce_full_state_compile() and not reference_grid._announce_full_state_compile()
+    assert capsys.readouterr().err.count(reference_grid.FULL_STATE_COMPILE_MESSAGE) == 1
+    monkeypatch.setattr(reference_grid, "_announced", False)
+    monkeypatch.setattr(kernel, "has_cache_index", lambda dispatcher: True)
+    assert not reference_grid._announce_full_state_compile()

@@ -31,6 +31,7 @@ Two references (``reference``, :data:`~tiltrotor_drake.model.equilibrium.REFEREN
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 from numpy.typing import NDArray
@@ -61,6 +62,25 @@ def _packed(s: TrajectorySamples) -> NDArray[np.float64]:
         [s.position, s.velocity, s.acceleration, s.yaw, s.yaw_rate, s.yaw_acceleration]), dtype=float)
 
 
+#: Said once on stderr when the full-state reference kernel has no on-disk cache yet (no silent wait).
+FULL_STATE_COMPILE_MESSAGE = ("tiltrotor_drake: compiling the full-state reference kernel once (about half a minute); "
+                              "cached afterwards")
+_announced = False
+
+
+def _announce_full_state_compile() -> bool:
+    """Print :data:`FULL_STATE_COMPILE_MESSAGE` once per process when :func:`full_state_rows` is not cached; True
+    if printed."""
+    global _announced
+    from tiltrotor_drake.model.kernel import has_cache_index
+
+    if _announced or has_cache_index(full_state_rows):
+        return False
+    _announced = True
+    print(FULL_STATE_COMPILE_MESSAGE, file=sys.stderr, flush=True)
+    return True
+
+
 def full_state_reference(trajectory: Trajectory, times, params: TiltrotorParams | None = None,
                          equilibrium: Equilibrium | None = None,
                          out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
@@ -85,6 +105,7 @@ def full_state_reference(trajectory: Trajectory, times, params: TiltrotorParams 
     rows = out if out is not None else np.empty((t.shape[0], dynamics.NX + dynamics.NU))
     z0 = np.array([equilibrium.phi, equilibrium.theta, equilibrium.alpha_r, equilibrium.alpha_l,
                    equilibrium.gamma_1, equilibrium.gamma_2, *equilibrium.u])
+    _announce_full_state_compile()
     worst = full_state_rows(rows, now, plus, minus, t_plus - t_minus, z0,
                             np.asarray(params.as_vector(), dtype=float), np.asarray(params.friction, dtype=float))
     if not (worst <= BALANCE_TOLERANCE):
