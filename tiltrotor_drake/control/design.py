@@ -6,8 +6,12 @@ model (the controller does not know the simulated plant's ±30 % uncertainty).
 
 * ``params`` — the nominal :class:`~tiltrotor_drake.model.params.TiltrotorParams`;
 * ``equilibrium`` — its hover equilibrium (Table 2), solved once;
-* ``weights`` — Σ_ρ, Σ_λ of (4.43–4.45) at that equilibrium;
-* ``error_model`` — the sampled, integral-augmented LTV error model at t_s;
+* ``weights`` — Σ_ρ, Σ_λ of (4.43–4.45) at that equilibrium (or a caller's, e.g. a tuned set);
+* ``reference`` — the reference the error model is linearized along (``dissertation`` (2.60) or
+  ``full_state``, the one the scenario flies);
+* ``error_model`` — the sampled, integral-augmented LTV error model at t_s (for ``full_state``,
+  fitted over the dissertation's box; :meth:`NominalDesign.prediction_model` fits it over an MPC's
+  own design box, the one its terminal cost is designed over);
 * the MPC designs (prediction basis, terminal cost from the LMI or Riccati, LQR
   fallback), built on first use and memoized per (kind, terminal weight, acceleration box);
 * the terminal-cost designs of the LMI (3.47) they use, with where each came from
@@ -25,7 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from tiltrotor_drake.control.linearization import DEFAULT_ACCELERATION_BOX, SAMPLE_TIME, DiscreteErrorModel, Weights
+from tiltrotor_drake.control.linearization import (
+    DEFAULT_ACCELERATION_BOX,
+    SAMPLE_TIME,
+    DiscreteErrorModel,
+    Weights,
+    default_weights,
+)
 from tiltrotor_drake.control.mpc import ControllerKind, MpcDesign, TerminalWeight, build_design
 from tiltrotor_drake.control.terminal_cost import (
     PACKAGE_DATA_DIR,
@@ -35,7 +45,7 @@ from tiltrotor_drake.control.terminal_cost import (
     cache_filename,
     solve_terminal_cost,
 )
-from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium
+from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, validate_reference_kind
 from tiltrotor_drake.model.params import TiltrotorParams
 
 #: (lower, upper) of ẍ_r, ÿ_r, z̈_r [m/s²].
@@ -54,6 +64,8 @@ class NominalDesign:
     equilibrium: Equilibrium
     weights: Weights
     error_model: DiscreteErrorModel
+    reference: str = "dissertation"
+    _models: dict[AccelerationBox, DiscreteErrorModel] = field(default_factory=dict, repr=False, compare=False)
     _mpc_designs: dict[tuple[ControllerKind, TerminalWeight, AccelerationBox], MpcDesign] = field(
         default_factory=dict, repr=False, compare=False
     )
@@ -62,15 +74,35 @@ class NominalDesign:
     )
 
     @classmethod
-    def build(cls, params: TiltrotorParams | None = None, sample_time: float = SAMPLE_TIME) -> NominalDesign:
-        """Solve the equilibrium and linearize the plant of ``params`` at t_s = ``sample_time`` [s]."""
+    def build(cls, params: TiltrotorParams | None = None, sample_time: float = SAMPLE_TIME,
+              weights: Weights | None = None, reference: str = "dissertation") -> NominalDesign:
+        """Solve the equilibrium and linearize the plant of ``params`` along ``reference`` at t_s =
+        ``sample_time`` [s]. ``weights`` default to (4.43–4.45) with the vehicle's actuator capability
+        (:func:`~tiltrotor_drake.control.linearization.default_weights`)."""
         params = params if params is not None else TiltrotorParams()
         if not isinstance(params, TiltrotorParams):
             raise ValueError(f"params must be a TiltrotorParams, got {type(params).__name__}")
+        if weights is not None and not isinstance(weights, Weights):
+            raise ValueError(f"weights must be a Weights, got {type(weights).__name__}")
+        reference = validate_reference_kind(reference)
         equilibrium = hover_equilibrium(params)
-        weights = Weights.dissertation(equilibrium)
-        error_model = DiscreteErrorModel.build(params, sample_time)
-        return cls(params, equilibrium, weights, error_model)
+        weights = weights if weights is not None else default_weights(params)
+        error_model = DiscreteErrorModel.build(params, sample_time, reference=reference)
+        return cls(params, equilibrium, weights, error_model, reference)
+
+    def prediction_model(self, acceleration_box: AccelerationBox | None = None) -> DiscreteErrorModel:
+        """The error model an MPC designed over ``acceleration_box`` predicts with (None: ±0.5 m/s²):
+        :attr:`error_model` for ``dissertation`` (exact for any box), for ``full_state`` the basis
+        fitted over that box (memoized)."""
+        box = _box(acceleration_box)
+        if self.reference == "dissertation" or box == DEFAULT_ACCELERATION_BOX:
+            return self.error_model
+        model = self._models.get(box)
+        if model is None:
+            model = freeze_arrays(DiscreteErrorModel.build(self.params, self.sample_time, self.error_model.method,
+                                                           reference=self.reference, box=box))
+            self._models[box] = model
+        return model
 
     @property
     def sample_time(self) -> float:
@@ -90,8 +122,8 @@ class NominalDesign:
         design = self._mpc_designs.get(key)
         if design is None:
             result = self.terminal_cost(kind, box) if terminal is TerminalWeight.LMI else None  # solved once
-            design = build_design(kind, self.params, weights=self.weights, terminal=terminal, model=self.error_model,
-                                  terminal_cost=result)
+            design = build_design(kind, self.params, weights=self.weights, terminal=terminal,
+                                  model=self.prediction_model(key[2]), terminal_cost=result)
             freeze_arrays(design)
             self._mpc_designs[key] = design
         return design
@@ -99,9 +131,11 @@ class NominalDesign:
     def terminal_settings(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None
                           ) -> TerminalCostSettings:
         """The settings of the terminal-cost design of ``kind`` over ``acceleration_box`` (None: ±0.5 m/s²):
-        the model kind, t_s and discretization of the error model (those :func:`build_design` uses)."""
+        the model kind, t_s, discretization and reference of the error model (those :func:`build_design`
+        uses)."""
         return TerminalCostSettings(kind=kind.model_kind, acceleration_box=_box(acceleration_box),
-                                    sample_time=self.error_model.sample_time, discretization=self.error_model.method)
+                                    sample_time=self.error_model.sample_time, discretization=self.error_model.method,
+                                    reference=self.reference)
 
     def terminal_cost(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None
                       ) -> TerminalCostResult:
@@ -129,17 +163,19 @@ class NominalDesign:
                 "solve_time_s": float(result.solve_time_s), "file": str(path) if path.is_file() else None}
 
     @classmethod
-    def cached(cls, params: TiltrotorParams, sample_time: float = SAMPLE_TIME) -> NominalDesign:
-        """:meth:`build`, memoized per process on (``params``, ``sample_time``).
+    def cached(cls, params: TiltrotorParams, sample_time: float = SAMPLE_TIME, weights: Weights | None = None,
+               reference: str = "dissertation") -> NominalDesign:
+        """:meth:`build`, memoized per process on (``params``, ``sample_time``, ``weights``, ``reference``).
 
         A sweep's cases share the nominal model (the uncertainty acts on the plant only),
         so a worker builds it, and each MPC design, once. Shared designs are immutable:
         every array they hold is made read-only (:func:`freeze_arrays`); a write raises.
         """
-        key = (params, float(sample_time))
+        weights_key = None if weights is None else weights.as_vector().tobytes()
+        key = (params, float(sample_time), weights_key, reference)
         design = _CACHE.get(key)
         if design is None:
-            design = freeze_arrays(cls.build(params, sample_time))
+            design = freeze_arrays(cls.build(params, sample_time, weights, reference))
             if len(_CACHE) >= _CACHE_SIZE:
                 _CACHE.clear()
             _CACHE[key] = design
@@ -153,8 +189,9 @@ def _box(acceleration_box: AccelerationBox | None) -> AccelerationBox:
     return tuple((float(lo), float(hi)) for lo, hi in acceleration_box)
 
 
-#: NominalDesign.cached: (params, t_s) → design; a few entries (sweeps vary the plant, not the nominal).
-_CACHE: dict[tuple[TiltrotorParams, float], NominalDesign] = {}
+#: NominalDesign.cached: (params, t_s, weights, reference) → design; a few entries (sweeps vary the plant, not the
+#: nominal).
+_CACHE: dict[tuple[TiltrotorParams, float, bytes | None, str], NominalDesign] = {}
 _CACHE_SIZE = 8
 
 

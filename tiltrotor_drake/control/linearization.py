@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,7 +39,13 @@ from numpy.typing import ArrayLike, NDArray
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
 from tiltrotor_drake.model import dynamics
-from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_input, reference_state
+from tiltrotor_drake.model.equilibrium import (
+    Equilibrium,
+    hover_equilibrium,
+    reference_input,
+    reference_state,
+    validate_reference_kind,
+)
 from tiltrotor_drake.model.params import TiltrotorParams
 from tiltrotor_drake.model.trajectories import TrajectorySample
 
@@ -152,33 +159,101 @@ def _sample_with_acceleration(acceleration: ArrayLike, yaw: float) -> Trajectory
     return TrajectorySample(np.zeros(3), np.zeros(3), acc.copy(), float(yaw))
 
 
+class _ConstantAcceleration:
+    """A trajectory from rest at the origin with constant acceleration and heading (a linearization point)."""
+
+    def __init__(self, acceleration: NDArray[np.float64], yaw: float) -> None:
+        self.acceleration, self.yaw = acceleration, yaw
+
+    def evaluate(self, t: float) -> TrajectorySample:
+        a = self.acceleration
+        return TrajectorySample(0.5 * a * t * t, a * t, a.copy(), self.yaw)
+
+
+def reference_linearization(
+    params: TiltrotorParams,
+    acceleration: ArrayLike,
+    yaw: float = 0.0,
+    reference: str = "dissertation",
+    equilibrium: Equilibrium | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Continuous A (20×20) and B (20×4) of (2.62) at the reference point of a constant acceleration
+    ``acceleration`` = (ẍ_r, ÿ_r, z̈_r) [m/s²] and heading ``yaw`` [rad], the vehicle at rest.
+
+    ``reference``: ``dissertation`` linearizes at (2.60–2.61) (attitude, tilts and load angles of
+    hover); ``full_state`` at the angles and inputs that balance the acceleration
+    (:func:`~tiltrotor_drake.model.reference_grid.full_state_reference`). At zero acceleration both
+    are the hover equilibrium.
+    """
+    from tiltrotor_drake.model.reference_grid import full_state_reference
+
+    acc = _matrix("acceleration", acceleration, (3,))
+    if validate_reference_kind(reference) == "dissertation":
+        return online_error_model(_sample_with_acceleration(acc, yaw), params, equilibrium)
+    row = full_state_reference(_ConstantAcceleration(acc, float(yaw)), [0.0], params, equilibrium)[0]
+    return linearize(row[:NX], row[NX:], params)
+
+
+def _fit_points(box: ArrayLike) -> NDArray[np.float64]:
+    """The 3×3×3 grid of accelerations over ``box`` that the full-state basis is fitted on (each axis
+    spread to at least ±:data:`FIT_MIN_HALF_WIDTH` about its centre, so that every slope is determined)."""
+    arr = validate_acceleration_box(box)
+    axes = []
+    for lo, hi in arr:
+        c, h = 0.5 * (lo + hi), max(0.5 * (hi - lo), FIT_MIN_HALF_WIDTH)
+        axes.append((c - h, c, c + h))
+    return np.array([[x, y, z] for x in axes[0] for y in axes[1] for z in axes[2]])
+
+
+#: Smallest half-width [m/s²] of an axis of the grid the full-state basis is fitted on.
+FIT_MIN_HALF_WIDTH: float = 0.05
+
+
 @dataclass(frozen=True, eq=False)
 class AffineErrorModel:
-    """A(a) = A₀ + Σⱼ aⱼ·Aⱼ and constant B, for references with constant angles (2.60).
+    """A(a) = A₀ + Σⱼ aⱼ·Aⱼ and constant B along a trajectory's reference.
 
-    Build with :meth:`build`. The basis is exact (not a fit): it is the AutoDiff Jacobian
-    at a = 0 and the differences at a = eⱼ, and A is affine in a along such references.
+    Build with :meth:`build`. For the ``dissertation`` reference (2.60, constant angles) the basis
+    is exact (not a fit): the AutoDiff Jacobian at a = 0 and the differences at a = eⱼ, and A is
+    affine in a along such references. For the ``full_state`` reference the angles and inputs of
+    the linearization point move with a, and A is not affine: A₀ is the Jacobian at hover
+    (a = 0, exact), and the Aⱼ are the least-squares slopes of A(a) − A₀ over a 3×3×3 grid of the
+    design box; :attr:`fit_residual` is the largest entry of the fit's error on that grid. B is
+    the input Jacobian at hover for both (``full_state``: it moves with the rotor tilts; the
+    largest change on the grid is :attr:`B_variation`).
 
     Attributes
     ----------
     A0 : (20, 20) Jacobian at zero reference acceleration (hover at ``yaw``).
     A_acceleration : (3, 20, 20) ∂A/∂ẍ_r, ∂A/∂ÿ_r, ∂A/∂z̈_r [per m/s²].
-    B : (20, 4) input Jacobian (independent of a).
+    B : (20, 4) input Jacobian at hover.
     yaw : reference yaw ψ_r [rad] the basis was computed at.
+    reference : ``dissertation`` or ``full_state``: the reference it is linearized along.
+    box : the acceleration box the ``full_state`` basis was fitted over (None for ``dissertation``).
+    fit_residual : largest |A(a) − (A₀ + Σ aⱼAⱼ)| over the fit grid (0 for ``dissertation``).
+    B_variation : largest |B(a) − B| over the fit grid (0 for ``dissertation``).
     """
 
     A0: NDArray[np.float64]
     A_acceleration: NDArray[np.float64]
     B: NDArray[np.float64]
     yaw: float = 0.0
+    reference: str = "dissertation"
+    box: tuple[tuple[float, float], ...] | None = None
+    fit_residual: float = 0.0
+    B_variation: float = 0.0
 
     @classmethod
     def build(
-        cls, params: TiltrotorParams | None = None, yaw: float = 0.0, equilibrium: Equilibrium | None = None
+        cls, params: TiltrotorParams | None = None, yaw: float = 0.0, equilibrium: Equilibrium | None = None,
+        reference: str = "dissertation", box: ArrayLike = DEFAULT_ACCELERATION_BOX,
     ) -> "AffineErrorModel":
-        """Linearize at a = 0 and a = e_x, e_y, e_z (four AutoDiff evaluations) at yaw ``yaw`` [rad]."""
+        """Linearize at a = 0 and a = e_x, e_y, e_z (``dissertation``: four AutoDiff evaluations) or
+        fit over the grid of ``box`` (``full_state``: 27 full-state points) at yaw ``yaw`` [rad]."""
         params = params if params is not None else TiltrotorParams()
         equilibrium = equilibrium if equilibrium is not None else hover_equilibrium(params)
+        if validate_reference_kind(reference) == "full_state":
+            return cls._fit_full_state(params, float(yaw), equilibrium, box)
         A0, B = online_error_model(_sample_with_acceleration(np.zeros(3), yaw), params, equilibrium)
         basis = []
         for j in range(3):
@@ -187,6 +262,20 @@ class AffineErrorModel:
             Aj, _ = online_error_model(_sample_with_acceleration(e, yaw), params, equilibrium)
             basis.append(Aj - A0)
         return cls(A0, np.array(basis), B, float(yaw))
+
+    @classmethod
+    def _fit_full_state(cls, params: TiltrotorParams, yaw: float, equilibrium: Equilibrium,
+                        box: ArrayLike) -> "AffineErrorModel":
+        A0, B = reference_linearization(params, np.zeros(3), yaw, "full_state", equilibrium)
+        points = _fit_points(box)
+        pairs = [reference_linearization(params, a, yaw, "full_state", equilibrium) for a in points]
+        dA = np.array([A - A0 for A, _ in pairs]).reshape(len(points), -1)
+        slopes, *_ = np.linalg.lstsq(points, dA, rcond=None)
+        basis = slopes.reshape(3, NX, NX)
+        residual = float(np.abs(dA - points @ slopes).max())
+        b_var = float(max(np.abs(Bp - B).max() for _, Bp in pairs))
+        box_t = tuple((float(lo), float(hi)) for lo, hi in validate_acceleration_box(box))
+        return cls(A0, basis, B, yaw, "full_state", box_t, residual, b_var)
 
     def A(self, acceleration: ArrayLike) -> NDArray[np.float64]:
         """A(a) (20×20) for the reference acceleration (ẍ_r, ÿ_r, z̈_r) [m/s²]."""
@@ -294,9 +383,12 @@ class DiscreteErrorModel:
         sample_time: float = SAMPLE_TIME,
         method: Discretization = Discretization.FORWARD_EULER,
         yaw: float = 0.0,
+        reference: str = "dissertation",
+        box: ArrayLike = DEFAULT_ACCELERATION_BOX,
     ) -> "DiscreteErrorModel":
-        """Linearize the plant (four AutoDiff evaluations) and wrap the basis."""
-        return cls(AffineErrorModel.build(params, yaw=yaw), sample_time, method)
+        """Linearize the plant along ``reference`` (:meth:`AffineErrorModel.build`; ``box`` is the
+        acceleration box a ``full_state`` basis is fitted over) and wrap the basis."""
+        return cls(AffineErrorModel.build(params, yaw=yaw, reference=reference, box=box), sample_time, method)
 
     def from_continuous(
         self, A: ArrayLike, B: ArrayLike, kind: ModelKind = ModelKind.NONINCREMENTAL
@@ -360,6 +452,22 @@ SIGMA_RHO_INTEGRALS: tuple[float, ...] = (6.0, 6.0, 6.0, 150 / math.pi**2)
 #: Maximum thrust [N] and servo torque [N·m] used in (4.43) (17000 mN, 2000 mN·m).
 MAX_THRUST: float = 17.0
 MAX_SERVO_TORQUE: float = 2.0
+#: Groups of the 24 weighted states (indices into x̃_a) that :meth:`Weights.scaled` scales together.
+STATE_WEIGHT_GROUPS: dict[str, tuple[int, ...]] = {
+    "position": (0, 1, 2),
+    "attitude": (3, 4),
+    "heading": (5,),
+    "tilt": (6, 7),
+    "load": (8, 9),
+    "velocity": (10, 11, 12),
+    "angular_rate": (13, 14, 15),
+    "tilt_rate": (16, 17),
+    "load_rate": (18, 19),
+    "integral_position": (20, 21, 22),
+    "integral_heading": (23,),
+}
+#: Groups of the 4 inputs (f_r, f_l, τ_r, τ_l) that :meth:`Weights.scaled` scales together.
+INPUT_WEIGHT_GROUPS: dict[str, tuple[int, ...]] = {"thrust": (0, 1), "torque": (2, 3)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -392,18 +500,51 @@ class Weights:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def dissertation(cls, equilibrium: Equilibrium | None = None) -> "Weights":
-        """(4.43–4.45) in SI: Σ_λ = diag(1/(17 − f_r*)², 1/(17 − f_l*)², 1/2², 1/2²),
+    def dissertation(cls, equilibrium: Equilibrium | None = None, thrust_max: float = MAX_THRUST,
+                     torque_max: float = MAX_SERVO_TORQUE) -> "Weights":
+        """(4.43–4.45) in SI: Σ_λ = diag(1/(f_max − f_r*)², 1/(f_max − f_l*)², 1/τ_max², 1/τ_max²),
         Σ_ρ = (4.44) followed by [6, 6, 6, 150/π²]. ``equilibrium`` defaults to the hover
-        equilibrium of the default parameters (f_r* ≈ 10.28 N)."""
+        equilibrium of the default parameters (f_r* ≈ 10.28 N); f_max = ``thrust_max`` [N] and
+        τ_max = ``torque_max`` [N·m] are the vehicle's capability (17 N and 2 N·m in (4.43)).
+        Raises ``ValueError`` when f_max does not exceed the hover thrusts (the vehicle cannot hover)."""
         eq = equilibrium if equilibrium is not None else hover_equilibrium(TiltrotorParams())
+        thrust_max, torque_max = float(thrust_max), float(torque_max)
+        if not (math.isfinite(torque_max) and torque_max > 0.0):
+            raise ValueError(f"torque_max must be positive, got {torque_max}")
+        if not (math.isfinite(thrust_max) and thrust_max > max(eq.f_r, eq.f_l)):
+            raise ValueError(f"thrust_max {thrust_max:g} N must exceed the hover thrusts "
+                             f"({eq.f_r:.4g} N, {eq.f_l:.4g} N): the vehicle cannot hover")
         lam = (
-            1 / (MAX_THRUST - eq.f_r) ** 2,
-            1 / (MAX_THRUST - eq.f_l) ** 2,
-            1 / MAX_SERVO_TORQUE**2,
-            1 / MAX_SERVO_TORQUE**2,
+            1 / (thrust_max - eq.f_r) ** 2,
+            1 / (thrust_max - eq.f_l) ** 2,
+            1 / torque_max**2,
+            1 / torque_max**2,
         )
         return cls(np.array(SIGMA_RHO_STATES + SIGMA_RHO_INTEGRALS), np.array(lam))
+
+    def scaled(self, groups: Mapping[str, float]) -> "Weights":
+        """A copy with the weights of named groups multiplied by their factors (rows and columns
+        of Σ_ρ or Σ_λ scaled by √factor, so a diagonal entry is multiplied by the factor).
+
+        ``groups`` maps names of :data:`STATE_WEIGHT_GROUPS` and :data:`INPUT_WEIGHT_GROUPS` to
+        positive factors; groups left out keep their weights. Raises ``ValueError`` for an
+        unknown group or a factor that is not positive and finite.
+        """
+        rho = np.ones(NX_AUGMENTED)
+        lam = np.ones(NU)
+        for name, factor in dict(groups).items():
+            factor = float(factor)
+            if not (math.isfinite(factor) and factor > 0.0):
+                raise ValueError(f"weight group {name!r}: the factor must be positive and finite, got {factor}")
+            if name in STATE_WEIGHT_GROUPS:
+                rho[list(STATE_WEIGHT_GROUPS[name])] *= factor
+            elif name in INPUT_WEIGHT_GROUPS:
+                lam[list(INPUT_WEIGHT_GROUPS[name])] *= factor
+            else:
+                known = sorted(STATE_WEIGHT_GROUPS) + sorted(INPUT_WEIGHT_GROUPS)
+                raise ValueError(f"unknown weight group {name!r}; one of {known}")
+        r, q = np.sqrt(rho), np.sqrt(lam)
+        return Weights(self.sigma_rho * np.outer(r, r), self.sigma_lambda * np.outer(q, q), self.previous_input)
 
     def state_weight(self, kind: ModelKind = ModelKind.NONINCREMENTAL) -> NDArray[np.float64]:
         """Q for the model: Σ_ρ (24×24) or blkdiag(Σ_ρ, previous_input) (28×28)."""
@@ -421,8 +562,10 @@ class Weights:
 
 
 def default_weights(params: TiltrotorParams | None = None) -> Weights:
-    """:meth:`Weights.dissertation` at the hover equilibrium of ``params``."""
-    return Weights.dissertation(hover_equilibrium(params if params is not None else TiltrotorParams()))
+    """:meth:`Weights.dissertation` at the hover equilibrium of ``params``, with its actuator capability
+    (``thrust_max``, ``torque_max``)."""
+    params = params if params is not None else TiltrotorParams()
+    return Weights.dissertation(hover_equilibrium(params), params.thrust_max, params.torque_max)
 
 
 def matrix_square_root(name: str, value: ArrayLike) -> NDArray[np.float64]:

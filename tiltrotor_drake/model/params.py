@@ -71,6 +71,12 @@ class TiltrotorParams:
         μ_γ = 0.005 N·m·s as printed in (2.59); Appendix A.1's load-damping entries
         correspond to 0.005 *milli*-N·m·s (1000× less), see
         :mod:`tiltrotor_drake.control.linearization`.
+    thrust_max : float
+        Largest thrust of one rotor [N] (17 N, the 17000 mN of (4.43)). The input weights of
+        (4.43) are scaled by it (:meth:`~tiltrotor_drake.control.linearization.Weights.dissertation`);
+        the saturation of a run is the scenario's ``actuators`` block.
+    torque_max : float
+        Largest torque of one tilt servo [N·m] (2 N·m, the 2000 mN·m of (4.43)).
     source_sdf : str or None
         The SDF file these parameters were read from, or None. The multibody twin then
         parses that file (:mod:`tiltrotor_drake.systems.vehicle_sdf`). Not part of the
@@ -95,6 +101,8 @@ class TiltrotorParams:
     friction: tuple[float, ...] = field(
         default=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.30485, 0.30485, 0.005, 0.005)
     )
+    thrust_max: float = 17.0
+    torque_max: float = 2.0
     source_sdf: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -104,7 +112,7 @@ class TiltrotorParams:
         for name in ("I1", "I2", "I3", "I4"):
             object.__setattr__(self, name, _as_inertia(name, getattr(self, name)))
         object.__setattr__(self, "friction", _as_vector("friction", self.friction, 10))
-        for name in ("m1", "m2", "m3", "m4", "cable_length", "gravity"):
+        for name in ("m1", "m2", "m3", "m4", "cable_length", "gravity", "thrust_max", "torque_max"):
             value = _as_scalar(name, getattr(self, name))
             if value <= 0.0:
                 raise ValueError(f"TiltrotorParams.{name} must be positive, got {value}")

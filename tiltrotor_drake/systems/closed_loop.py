@@ -180,9 +180,10 @@ def MakePlant(config: PlantConfig):
 
 
 def MakeNominalDesign(config: ClosedLoopConfig) -> NominalDesign:
-    """The nominal design of ``config`` (its nominal parameters at its controller's t_s), built
-    once per process for equal parameters (:meth:`NominalDesign.cached`, read-only arrays)."""
-    return NominalDesign.cached(config.nominal_params, config.controller.sample_time)
+    """The nominal design of ``config`` (its nominal parameters at its controller's t_s, linearized along
+    its reference), built once per process for equal inputs (:meth:`NominalDesign.cached`, read-only
+    arrays)."""
+    return NominalDesign.cached(config.nominal_params, config.controller.sample_time, reference=config.reference)
 
 
 def MakeController(config: ClosedLoopConfig, trajectory: Trajectory, design: NominalDesign,

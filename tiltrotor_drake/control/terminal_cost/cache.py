@@ -53,6 +53,8 @@ def design_key(params: TiltrotorParams, weights: Weights, settings: TerminalCost
     }
     if settings.objective is not TerminalObjective.INITIAL_STATE:  # keeps the keys of the shipped designs
         payload["objective"] = settings.objective.value
+    if settings.reference != "dissertation":
+        payload["reference"] = settings.reference
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 

@@ -28,6 +28,7 @@ from tiltrotor_drake.control.linearization import (
     default_weights,
     validate_acceleration_box,
 )
+from tiltrotor_drake.model.equilibrium import validate_reference_kind
 from tiltrotor_drake.model.params import TiltrotorParams
 
 
@@ -83,6 +84,10 @@ class TerminalCostSettings:
         the interior-point path leaves) at the price of n(n+1)/2 more variables.
     yaw : float
         Constant reference yaw of the linearization [rad].
+    reference : str
+        The reference the error model is linearized along: ``dissertation`` (2.60) or
+        ``full_state`` (fitted over ``acceleration_box``,
+        :class:`~tiltrotor_drake.control.linearization.AffineErrorModel`).
     backend : SdpBackend
         Solver (not part of the cache key: every backend solves the same program).
     """
@@ -95,6 +100,7 @@ class TerminalCostSettings:
     x0: InitialState | tuple[float, ...] = InitialState.BRYSON
     objective: TerminalObjective = TerminalObjective.INITIAL_STATE
     yaw: float = 0.0
+    reference: str = "dissertation"
     backend: SdpBackend = SdpBackend.CVXOPT
 
     def __post_init__(self) -> None:
@@ -106,6 +112,10 @@ class TerminalCostSettings:
         _require_positive("margin", self.margin)
         _require_enum("objective", self.objective, TerminalObjective)
         _require_enum("backend", self.backend, SdpBackend, article="an")
+        try:
+            validate_reference_kind(self.reference)
+        except ValueError as err:
+            raise ValueError(f"TerminalCostSettings.{err}") from None
         if not math.isfinite(self.yaw):
             raise ValueError(f"TerminalCostSettings.yaw must be finite, got {self.yaw}")
         if not isinstance(self.x0, InitialState):
@@ -256,7 +266,8 @@ def build_problem(
     settings = settings if settings is not None else TerminalCostSettings()
     if not isinstance(weights, Weights):
         raise ValueError(f"weights must be a Weights, got {type(weights).__name__}")
-    model = DiscreteErrorModel.build(params, settings.sample_time, settings.discretization, yaw=settings.yaw)
+    model = DiscreteErrorModel.build(params, settings.sample_time, settings.discretization, yaw=settings.yaw,
+                                     reference=settings.reference, box=settings.acceleration_box)
     A_list, B = model.vertices(settings.acceleration_box, settings.kind)
     Q = weights.state_weight(settings.kind)
     R = weights.input_weight()
