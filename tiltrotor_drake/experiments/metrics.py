@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from tiltrotor_drake.control.heading import wrap_angle
 from tiltrotor_drake.control.qp import QpStatus
 from tiltrotor_drake.model.params import COORDINATE_NAMES, INPUT_NAMES
 
@@ -51,8 +52,18 @@ class InputBounds:
 
 
 def mse(frame: pd.DataFrame) -> dict[str, float]:
-    """MSE of each of the 10 position-level error states q − q_r over the run (Table 6)."""
-    return {c: float(np.mean((frame[c].to_numpy() - frame[f"{c}_ref"].to_numpy()) ** 2)) for c in COORDINATE_NAMES}
+    """MSE of each of the 10 position-level error states q − q_r over the run (Table 6).
+
+    The heading error ψ − ψ_r is wrapped to (−π, π] first, as the controllers see it: ψ and ψ + 2πk are
+    the same heading (a vehicle that turns the short way onto a reference 2π away tracks it exactly).
+    """
+    out = {}
+    for c in COORDINATE_NAMES:
+        error = frame[c].to_numpy() - frame[f"{c}_ref"].to_numpy()
+        if c == "psi":
+            error = wrap_angle(error)
+        out[c] = float(np.mean(error**2))
+    return out
 
 
 def total_variation(frame: pd.DataFrame) -> dict[str, float]:
