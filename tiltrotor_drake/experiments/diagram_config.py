@@ -73,7 +73,8 @@ def initial_state_config(scenario: Scenario) -> sc.InitialStateConfig:
 
 
 def controller_settings(scenario: Scenario) -> sc.ControllerSettings:
-    """``scenario.controller`` with the Table 3 boxes as the control layer's objects."""
+    """``scenario.controller`` with the Table 3 boxes as the control layer's objects (and the weight factors
+    that are not 1 as (group, factor) pairs)."""
     c, g = scenario.controller, scenario.controller.governor
     return sc.ControllerSettings(
         kind=scenario.controller_kind(),
@@ -93,6 +94,7 @@ def controller_settings(scenario: Scenario) -> sc.ControllerSettings:
         lqr_schedule=GainSchedule.REFERENCE_ACCELERATION if c.lqr_scheduled else GainSchedule.HOVER,
         lqr_gain=LqrGain(c.gain),
         governor=sc.GovernorSettings(g.position, g.velocity, g.heading, g.rejoin_rate),
+        weights=c.weights.factors(),
     )
 
 

@@ -34,7 +34,7 @@ from tiltrotor_drake.control import mpc
 from tiltrotor_drake.control.design import NominalDesign
 from tiltrotor_drake.control.heading import ReferenceGovernor
 from tiltrotor_drake.control.kinds import ControllerKind
-from tiltrotor_drake.control.linearization import DEFAULT_ACCELERATION_BOX
+from tiltrotor_drake.control.linearization import DEFAULT_ACCELERATION_BOX, default_weights
 from tiltrotor_drake.control.lqr import LqrController, LqrDesignError, LqrSettings
 from tiltrotor_drake.control.terminal_cost import TerminalCostError
 from tiltrotor_drake.errors import DesignError
@@ -182,8 +182,11 @@ def MakePlant(config: PlantConfig):
 def MakeNominalDesign(config: ClosedLoopConfig) -> NominalDesign:
     """The nominal design of ``config`` (its nominal parameters at its controller's t_s, linearized along
     its reference), built once per process for equal inputs (:meth:`NominalDesign.cached`, read-only
-    arrays)."""
-    return NominalDesign.cached(config.nominal_params, config.controller.sample_time, reference=config.reference)
+    arrays). The weights are the dissertation's (4.43–4.45) for the vehicle, scaled by
+    ``config.controller.weights`` when it names groups."""
+    c = config.controller
+    weights = default_weights(config.nominal_params).scaled(dict(c.weights)) if c.weights else None
+    return NominalDesign.cached(config.nominal_params, c.sample_time, weights=weights, reference=config.reference)
 
 
 def MakeController(config: ClosedLoopConfig, trajectory: Trajectory, design: NominalDesign,

@@ -107,6 +107,8 @@ class ControllerSettings:
     box_relaxation : what the state box asks of rows the fallback LQR's plan violates.
     lqr_schedule, lqr_gain : the LQR's gain schedule and where its gain comes from.
     governor : the bounds on the error handed to the controller.
+    weights : (group, factor) pairs multiplying the stage weights (4.43–4.45) of the nominal design
+        (:meth:`~tiltrotor_drake.control.linearization.Weights.scaled`); empty: the dissertation's weights.
     """
 
     kind: ControllerKind = ControllerKind.LQR
@@ -126,6 +128,7 @@ class ControllerSettings:
     lqr_schedule: GainSchedule = GainSchedule.HOVER
     lqr_gain: LqrGain = LqrGain.RICCATI
     governor: GovernorSettings = field(default_factory=GovernorSettings)
+    weights: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)

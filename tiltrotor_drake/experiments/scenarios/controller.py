@@ -1,9 +1,10 @@
 """The ``controller`` block: the controller's kind and settings, its reference governor, its state box."""
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 from tiltrotor_drake.control.constraints import StateBox
 from tiltrotor_drake.control.kinds import ControllerKind
+from tiltrotor_drake.control.linearization import INPUT_WEIGHT_GROUPS, STATE_WEIGHT_GROUPS
 from tiltrotor_drake.control.qp import QpBackend
 from tiltrotor_drake.experiments.schema import FINITE, POSITIVE, Rule, between, one_of, replaced, rules, vector
 
@@ -35,6 +36,39 @@ class GovernorConfig:
     velocity: float = 0.5
     heading: float = 0.3
     rejoin_rate: float = 1.0
+
+
+@rules(**{name: POSITIVE for name in (*STATE_WEIGHT_GROUPS, *INPUT_WEIGHT_GROUPS)})
+@dataclass
+class WeightFactors:
+    """Factors multiplying the stage weights Σ_ρ, Σ_λ of (4.43–4.45), per group of states and inputs.
+
+    Each factor multiplies the diagonal weights of its group (1: the dissertation's weight, > 1:
+    that error costs more); every controller of the run uses the weights so scaled (the LQR gain,
+    the MPC's stage cost, its terminal-cost LMI and its fallback LQR). States: ``position`` (x, y, z),
+    ``attitude`` (φ, θ), ``heading`` (ψ), ``tilt`` (α_r, α_l), ``load`` (γ₁, γ₂), ``velocity``,
+    ``angular_rate`` (φ̇, θ̇, ψ̇), ``tilt_rate``, ``load_rate``, ``integral_position`` (∫x̃, ∫ỹ, ∫z̃),
+    ``integral_heading`` (∫ψ̃). Inputs: ``thrust`` (f_r, f_l), ``torque`` (τ_r, τ_l).
+    (:meth:`~tiltrotor_drake.control.linearization.Weights.scaled`; ``tiltrotor tune`` searches them.)
+    """
+
+    position: float = 1.0
+    attitude: float = 1.0
+    heading: float = 1.0
+    tilt: float = 1.0
+    load: float = 1.0
+    velocity: float = 1.0
+    angular_rate: float = 1.0
+    tilt_rate: float = 1.0
+    load_rate: float = 1.0
+    integral_position: float = 1.0
+    integral_heading: float = 1.0
+    thrust: float = 1.0
+    torque: float = 1.0
+
+    def factors(self) -> tuple[tuple[str, float], ...]:
+        """The (group, factor) pairs whose factor is not 1, in field order (empty: the dissertation's weights)."""
+        return tuple((f.name, float(getattr(self, f.name))) for f in fields(self) if getattr(self, f.name) != 1.0)
 
 
 _TABLE_3 = StateBox()
@@ -93,6 +127,8 @@ class ControllerConfig:
     the integral action below what the −30 % plant under the Table 4 steps needs (x RMSE
     0.17 m against the LQR's 0.035 m, whose integrator is not clamped), so it is not the default.
     governor: the bound on the error handed to the controller (:class:`GovernorConfig`).
+    weights: factors on the stage weights (4.43–4.45) per group of states and inputs
+    (:class:`WeightFactors`; all 1 by default: the dissertation's weights).
     constraint_horizon: extra samples after N on which the state box is imposed
     through the terminal gain (0 = the dissertation). lqr_scheduled: re-schedule the
     LQR gain with the reference acceleration. gain (``lqr`` only): ``riccati`` (the
@@ -119,3 +155,4 @@ class ControllerConfig:
     box_relaxation: str = "fallback"
     governor: GovernorConfig = field(default_factory=GovernorConfig)
     gain: str = "riccati"
+    weights: WeightFactors = field(default_factory=WeightFactors)
