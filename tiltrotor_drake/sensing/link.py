@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tiltrotor_drake.sensing.sensors import with_high_seed_bits
+
 
 class LossModel(enum.Enum):
     """How packets are lost."""
@@ -77,7 +79,7 @@ class PacketFate:
 
 def packet_fate(settings: LinkSettings, seed: int, stream: int, k: int, bad: bool) -> PacketFate:
     """The fate of packet k given the chain state after packet k − 1 (``bad``)."""
-    draw = np.random.default_rng([int(seed) & 0xFFFFFFFF, 100 + int(stream), int(k)]).random(3)
+    draw = np.random.default_rng(with_high_seed_bits([int(seed) & 0xFFFFFFFF, 100 + int(stream), int(k)], seed)).random(3)
     if settings.loss_model is LossModel.GILBERT_ELLIOTT:
         to_bad, to_good = settings.transition_probabilities()
         bad = bool(draw[0] < to_bad) if not bad else not bool(draw[0] < to_good)

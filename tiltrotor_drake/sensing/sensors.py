@@ -51,9 +51,18 @@ class SensorKind(enum.Enum):
 BIAS_STREAM = 2**40
 
 
+def with_high_seed_bits(words: list[int], seed: int) -> list[int]:
+    """The entropy ``words`` of a noise stream, which start with the low 32 bits of ``seed``, followed by the
+    seed's higher bits when it has any (seeds from 2³² on), so that no two seeds of 0 … 2⁶³ − 1 share a
+    stream; for a seed below 2³² (or a negative one, taken modulo 2³²) the words are returned as they are."""
+    high = int(seed) >> 32
+    return [*words, high] if high > 0 else words
+
+
 def sample_generator(seed: int, kind: SensorKind, sample: int) -> np.random.Generator:
-    """The generator of sample ``sample`` of sensor ``kind`` (independent of any other sample)."""
-    return np.random.default_rng([int(seed) & 0xFFFFFFFF, kind.value, int(sample) & 0xFFFFFFFFFFFF])
+    """The generator of sample ``sample`` of sensor ``kind`` (independent of any other sample and seed)."""
+    words = [int(seed) & 0xFFFFFFFF, kind.value, int(sample) & 0xFFFFFFFFFFFF]
+    return np.random.default_rng(with_high_seed_bits(words, seed))
 
 
 def _positive_rate(rate_hz: float, name: str) -> None:
