@@ -1,0 +1,1 @@
+"""Mutation testing with mutmut over whole modules (docs/testing.md)."""
