@@ -1,4 +1,5 @@
-"""The tiltrotor command line: equilibrium, vehicle, bench, list, terminal-cost, run, reproduce, sweep.
+"""The tiltrotor command line: equilibrium, vehicle, bench, list, terminal-cost, run, reproduce, sweep, tune,
+envelope.
 
 One error path (:func:`main`): a user error anywhere — a bad scenario or sweep file, a
 ``--set``, a path, ``--out``, a worker count, an impossible design — is a
@@ -113,6 +114,8 @@ DELEGATED: dict[str, tuple[str, str]] = {
     "reproduce": ("tiltrotor_drake.experiments.reproduce",
                   "run the Chapter 5 protocol (12 runs and 4 diagnostic runs) and compare with Tables 5 and 6"),
     "sweep": ("tiltrotor_drake.experiments.sweep", "run a Monte-Carlo sweep on Dask"),
+    "tune": ("tiltrotor_drake.experiments.tuning.cli",
+             "tune the MPC's weights, horizons and governor bounds: a multi-objective Optuna study on Dask"),
     "envelope": ("tiltrotor_drake.experiments.envelope",
                  "fly the flight-envelope grid (headings, initial errors, plants) for the three controllers on Dask"),
 }
