@@ -85,10 +85,12 @@ def test_gyro_bias_is_uncorrelated_with_the_imu_noise(first_seed, sample):
     n = 300
     model = ImuModel(gyro_bias_std=1.0)
     bias = np.array([model.biases(first_seed + i) for i in range(n)])
-    noise = np.array([sample_generator(first_seed + i, SensorKind.IMU, sample).normal(0.0, 1.0, 6) for i in range(n)])
+    for k in sorted({0, sample}):  # the first sample and any other
+        noise = np.array([sample_generator(first_seed + i, SensorKind.IMU, k).normal(0.0, 1.0, 6) for i in range(n)])
+        for axis in range(3):
+            for channel in range(6):  # the attitude noise (0–2) and the gyro noise (3–5) of that sample
+                assert _uncorrelated(bias[:, axis], noise[:, channel]), (k, axis, channel)
     for axis in range(3):
-        for channel in range(6):  # the attitude noise (0–2) and the gyro noise (3–5) of that sample
-            assert _uncorrelated(bias[:, axis], noise[:, channel]), (axis, channel)
         assert _uncorrelated(bias[1:, axis], bias[:-1, axis])
     assert not np.array_equal(model.biases(first_seed), sample_generator(first_seed, SensorKind.IMU, BIAS_STREAM - 1)
                               .normal(0.0, 1.0, 3))
