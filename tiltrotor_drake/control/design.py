@@ -12,8 +12,8 @@ model (the controller does not know the simulated plant's ±30 % uncertainty).
 * ``error_model`` — the sampled, integral-augmented LTV error model at t_s (for ``full_state``,
   fitted over the dissertation's box; :meth:`NominalDesign.prediction_model` fits it over an MPC's
   own design box, the one its terminal cost is designed over);
-* the MPC designs (prediction basis, terminal cost from the LMI or Riccati, LQR
-  fallback), built on first use and memoized per (kind, terminal weight, acceleration box);
+* the MPC designs (prediction basis, terminal cost from the LMI, the robust LMI or Riccati, LQR
+  fallback), built on first use and memoized per (kind, terminal weight, acceleration box, uncertainty);
 * the terminal-cost designs of the LMI (3.47) they use, with where each came from
   (:meth:`NominalDesign.terminal_cost`, :meth:`NominalDesign.terminal_cost_record`).
 
@@ -37,6 +37,7 @@ from tiltrotor_drake.control.linearization import (
     default_weights,
 )
 from tiltrotor_drake.control.mpc import ControllerKind, MpcDesign, TerminalWeight, build_design
+from tiltrotor_drake.control.mpc.design import DEFAULT_ROBUST_UNCERTAINTY
 from tiltrotor_drake.control.terminal_cost import (
     PACKAGE_DATA_DIR,
     TerminalCostResult,
@@ -66,7 +67,7 @@ class NominalDesign:
     error_model: DiscreteErrorModel
     reference: str = "dissertation"
     _models: dict[AccelerationBox, DiscreteErrorModel] = field(default_factory=dict, repr=False, compare=False)
-    _mpc_designs: dict[tuple[ControllerKind, TerminalWeight, AccelerationBox], MpcDesign] = field(
+    _mpc_designs: dict[tuple[ControllerKind, TerminalWeight, AccelerationBox, float], MpcDesign] = field(
         default_factory=dict, repr=False, compare=False
     )
     _terminal_costs: dict[TerminalCostSettings, TerminalCostResult] = field(
@@ -110,57 +111,69 @@ class NominalDesign:
         return self.error_model.sample_time
 
     def mpc_design(self, kind: ControllerKind, terminal: TerminalWeight = TerminalWeight.LMI,
-                   acceleration_box: AccelerationBox | None = None) -> MpcDesign:
+                   acceleration_box: AccelerationBox | None = None, uncertainty: float | None = None) -> MpcDesign:
         """The :class:`~tiltrotor_drake.control.mpc.MpcDesign` of ``kind`` (built once, then reused).
 
         ``acceleration_box``: the (lower, upper) reference accelerations ẍ_r, ÿ_r, z̈_r [m/s²] that the
-        terminal-cost LMI is designed over (``terminal`` ``LMI`` only; None: the dissertation's ±0.5, (4.48)).
+        terminal-cost LMI is designed over (``terminal`` ``LMI`` or ``LMI_ROBUST`` only; None: the dissertation's
+        ±0.5, (4.48)). ``uncertainty``: u of the ``LMI_ROBUST`` design (masses and inertias scaled by 1 ± u; None:
+        :data:`~tiltrotor_drake.control.mpc.design.DEFAULT_ROBUST_UNCERTAINTY`).
         Raises :class:`~tiltrotor_drake.control.terminal_cost.TerminalCostError` when the LMI has no solution.
         """
         box = _box(acceleration_box)
-        key = (kind, terminal, box if terminal is TerminalWeight.LMI else DEFAULT_ACCELERATION_BOX)
+        lmi = terminal in (TerminalWeight.LMI, TerminalWeight.LMI_ROBUST)
+        u = _uncertainty(terminal, uncertainty)
+        key = (kind, terminal, box if lmi else DEFAULT_ACCELERATION_BOX, u)
         design = self._mpc_designs.get(key)
         if design is None:
-            result = self.terminal_cost(kind, box) if terminal is TerminalWeight.LMI else None  # solved once
+            result = self.terminal_cost(kind, box, u) if lmi else None  # solved once
             design = build_design(kind, self.params, weights=self.weights, terminal=terminal,
                                   model=self.prediction_model(key[2]), terminal_cost=result)
             freeze_arrays(design)
             self._mpc_designs[key] = design
         return design
 
-    def terminal_settings(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None
-                          ) -> TerminalCostSettings:
-        """The settings of the terminal-cost design of ``kind`` over ``acceleration_box`` (None: ±0.5 m/s²):
-        the model kind, t_s, discretization and reference of the error model (those :func:`build_design`
-        uses)."""
+    def terminal_settings(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None,
+                          uncertainty: float = 0.0) -> TerminalCostSettings:
+        """The settings of the terminal-cost design of ``kind`` over ``acceleration_box`` (None: ±0.5 m/s²), robust
+        to masses and inertias scaled by 1 ± ``uncertainty`` (0: the nominal plant): the model kind, t_s,
+        discretization and reference of the error model (those :func:`build_design` uses)."""
         return TerminalCostSettings(kind=kind.model_kind, acceleration_box=_box(acceleration_box),
                                     sample_time=self.error_model.sample_time, discretization=self.error_model.method,
-                                    reference=self.reference)
+                                    reference=self.reference, uncertainty=uncertainty)
 
-    def terminal_cost(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None
-                      ) -> TerminalCostResult:
-        """The verified terminal-cost design of ``kind`` over ``acceleration_box`` (from the shipped designs, the
-        user cache, or solved now and cached; memoized). Raises ``TerminalCostError`` when the LMI has no solution."""
-        settings = self.terminal_settings(kind, acceleration_box)
+    def terminal_cost(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None,
+                      uncertainty: float = 0.0) -> TerminalCostResult:
+        """The verified terminal-cost design of ``kind`` over ``acceleration_box``, robust to ``uncertainty`` (from
+        the shipped designs, the user cache, or solved now and cached; memoized). Raises ``TerminalCostError`` when
+        the LMI has no solution."""
+        settings = self.terminal_settings(kind, acceleration_box, uncertainty)
         result = self._terminal_costs.get(settings)
         if result is None:
             result = freeze_arrays(solve_terminal_cost(self.params, self.weights, settings))
             self._terminal_costs[settings] = result
         return result
 
-    def terminal_cost_record(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None
-                             ) -> dict[str, Any]:
+    def terminal_cost_record(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None,
+                             uncertainty: float = 0.0) -> dict[str, Any]:
         """What a run records of its terminal cost: ``acceleration_box`` (3×[lower, upper] [m/s²]), ``source``
         (``shipped``: the package's design, ``cache``: the user cache, ``solved``: solved in this process),
-        ``solve_time_s`` (of the solve that produced it) and ``file`` (where the design is stored, or None)."""
-        settings = self.terminal_settings(kind, acceleration_box)
-        result = self.terminal_cost(kind, acceleration_box)
+        ``solve_time_s`` (of the solve that produced it) and ``file`` (where the design is stored, or None); for a
+        robust design (``uncertainty`` > 0) also ``uncertainty``, ``vertex_count`` and ``largest_decrease`` (the
+        largest decrease eigenvalue over the vertices, ≤ 0)."""
+        settings = self.terminal_settings(kind, acceleration_box, uncertainty)
+        result = self.terminal_cost(kind, acceleration_box, uncertainty)
         path = result.from_cache
         source = "solved" if path is None else ("shipped" if path.parent == PACKAGE_DATA_DIR else "cache")
         if path is None:  # solved now: written to the user cache (unless that failed)
             path = cache_dir() / cache_filename(settings, result.key)
-        return {"acceleration_box": [list(row) for row in settings.acceleration_box], "source": source,
-                "solve_time_s": float(result.solve_time_s), "file": str(path) if path.is_file() else None}
+        record = {"acceleration_box": [list(row) for row in settings.acceleration_box], "source": source,
+                  "solve_time_s": float(result.solve_time_s), "file": str(path) if path.is_file() else None}
+        if settings.uncertainty > 0:
+            v = result.verification
+            record.update(uncertainty=settings.uncertainty, vertex_count=v.vertex_count,
+                          largest_decrease=v.largest_decrease)
+        return record
 
     @classmethod
     def cached(cls, params: TiltrotorParams, sample_time: float = SAMPLE_TIME, weights: Weights | None = None,
@@ -180,6 +193,13 @@ class NominalDesign:
                 _CACHE.clear()
             _CACHE[key] = design
         return design
+
+
+def _uncertainty(terminal: TerminalWeight, uncertainty: float | None) -> float:
+    """u of the terminal-cost design of ``terminal`` (0 unless ``LMI_ROBUST``; its default when None)."""
+    if terminal is not TerminalWeight.LMI_ROBUST:
+        return 0.0
+    return DEFAULT_ROBUST_UNCERTAINTY if uncertainty is None else float(uncertainty)
 
 
 def _box(acceleration_box: AccelerationBox | None) -> AccelerationBox:

@@ -29,7 +29,8 @@ from tiltrotor_drake.systems.disturbances import DisturbanceStep, WindGust
 
 #: The scenario's ``controller.terminal_cost`` → the MPC's terminal weight.
 TERMINAL_COST: dict[str, mpc.TerminalWeight] = {
-    "lmi": mpc.TerminalWeight.LMI, "riccati": mpc.TerminalWeight.RICCATI, "none": mpc.TerminalWeight.STAGE}
+    "lmi": mpc.TerminalWeight.LMI, "lmi_robust": mpc.TerminalWeight.LMI_ROBUST, "riccati": mpc.TerminalWeight.RICCATI,
+    "none": mpc.TerminalWeight.STAGE}
 
 
 def closed_loop_config(scenario: Scenario) -> sc.ClosedLoopConfig:
@@ -104,6 +105,9 @@ MAX_BOX_SAMPLES = 200_001
 _AXIS_NAMES = {"x": "ẍ_r", "y": "ÿ_r", "z": "z̈_r"}
 
 
+_LMI_WEIGHTS = (mpc.TerminalWeight.LMI, mpc.TerminalWeight.LMI_ROBUST)
+
+
 def terminal_cost_box(scenario: Scenario, trajectory: Trajectory | None = None) -> tuple[tuple[float, float], ...] | None:
     """The acceleration box [m/s²] the terminal-cost LMI of ``scenario``'s MPC is designed over (None: no LMI).
 
@@ -114,7 +118,7 @@ def terminal_cost_box(scenario: Scenario, trajectory: Trajectory | None = None) 
     (:func:`~tiltrotor_drake.control.terminal_cost.design_box`).
     """
     c = scenario.controller
-    if scenario.controller_kind() is ControllerKind.LQR or TERMINAL_COST[c.terminal_cost] is not mpc.TerminalWeight.LMI:
+    if scenario.controller_kind() is ControllerKind.LQR or TERMINAL_COST[c.terminal_cost] not in _LMI_WEIGHTS:
         return None
     trajectory = trajectory if trajectory is not None else scenario.trajectory.build()
     n = min(MAX_BOX_SAMPLES, int(np.ceil(scenario.duration / c.sample_time)) + 1)

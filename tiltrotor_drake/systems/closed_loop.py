@@ -212,11 +212,14 @@ def MakeController(config: ClosedLoopConfig, trajectory: Trajectory, design: Nom
 
 def TerminalCostRecord(config: ClosedLoopConfig, design: NominalDesign) -> dict[str, Any] | None:
     """The terminal cost of ``config``'s MPC as a run records it (None for the LQR or without the LMI):
-    ``acceleration_box`` [m/s²], ``source`` (shipped / cache / solved), ``solve_time_s``, ``file``
+    ``acceleration_box`` [m/s²], ``source`` (shipped / cache / solved), ``solve_time_s``, ``file``; for
+    ``lmi_robust`` also ``uncertainty``, ``vertex_count``, ``largest_decrease``
     (:meth:`~tiltrotor_drake.control.design.NominalDesign.terminal_cost_record`)."""
     c = config.controller
-    if c.kind is ControllerKind.LQR or c.terminal_cost is not mpc.TerminalWeight.LMI:
+    if c.kind is ControllerKind.LQR or c.terminal_cost not in (mpc.TerminalWeight.LMI, mpc.TerminalWeight.LMI_ROBUST):
         return None
+    if c.terminal_cost is mpc.TerminalWeight.LMI_ROBUST:  # the design MakeController flies (its default u)
+        return design.terminal_cost_record(c.kind, c.acceleration_box, mpc.design.DEFAULT_ROBUST_UNCERTAINTY)
     return design.terminal_cost_record(c.kind, c.acceleration_box)
 
 

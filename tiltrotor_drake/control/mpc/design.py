@@ -16,7 +16,10 @@ from tiltrotor_drake.control.lqr import discrete_lqr
 from tiltrotor_drake.control.terminal_cost import TerminalCostResult, TerminalCostSettings, solve_terminal_cost
 from tiltrotor_drake.model.params import TiltrotorParams
 
-__all__ = ["MpcDesign", "TerminalWeight", "affine_basis", "build_design"]
+__all__ = ["DEFAULT_ROBUST_UNCERTAINTY", "MpcDesign", "TerminalWeight", "affine_basis", "build_design"]
+
+#: u of ``TerminalWeight.LMI_ROBUST`` when the settings name none: the ±30 % of Section 5.4.
+DEFAULT_ROBUST_UNCERTAINTY = 0.3
 
 
 def _array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
@@ -139,6 +142,8 @@ class TerminalWeight(enum.Enum):
     """Where the terminal weight L of (4.12) comes from."""
 
     LMI = "lmi"  #: the terminal-cost LMI (3.47) over the acceleration polytope (the dissertation)
+    #: (3.47) over the acceleration polytope × the masses and inertias scaled by 1 ± u (default u = 0.3)
+    LMI_ROBUST = "lmi_robust"
     RICCATI = "riccati"  #: the discrete Riccati solution of the hover model (LQR cost-to-go)
     STAGE = "stage"  #: L = Σ_ρ (no terminal cost beyond the stage weight)
 
@@ -172,18 +177,20 @@ def build_design(
     params : TiltrotorParams (default Table 1).
     weights : linearization.Weights (default (4.43–4.45) at the hover equilibrium).
     terminal : TerminalWeight; ``LMI`` solves (or loads from the cache) the terminal-cost
-        design of :mod:`tiltrotor_drake.control.terminal_cost` for the matching model kind.
+        design of :mod:`tiltrotor_drake.control.terminal_cost` for the matching model kind;
+        ``LMI_ROBUST`` the same design robust to the masses and inertias scaled by 1 ± u
+        (``terminal_settings.uncertainty``, or :data:`DEFAULT_ROBUST_UNCERTAINTY` when that is 0).
     model : linearization.DiscreteErrorModel (default: built from ``params``, forward
         Euler at t_s = 12 ms).
-    terminal_settings : terminal_cost.TerminalCostSettings (``LMI`` only; its kind is set
+    terminal_settings : terminal_cost.TerminalCostSettings (``LMI``, ``LMI_ROBUST`` only; its kind is set
         to match ``kind``).
-    terminal_cost : terminal_cost.TerminalCostResult (``LMI`` only): a design already solved or loaded
+    terminal_cost : terminal_cost.TerminalCostResult (``LMI``, ``LMI_ROBUST`` only): a design already solved or loaded
         (e.g. :meth:`~tiltrotor_drake.control.design.NominalDesign.terminal_cost`), used instead of
         solving for ``terminal_settings``; it must be the design of the matching model kind.
 
     The LQR fallback gain is the discrete LQR of the 24-state hover model with the same
     Σ_ρ, Σ_λ (the LQR baseline of Section 4.3). The terminal policy K_t is the LMI's K
-    (``LMI``) or the LQR gain of the controller's own model (``RICCATI``, ``STAGE``).
+    (``LMI``, ``LMI_ROBUST``) or the LQR gain of the controller's own model (``RICCATI``, ``STAGE``).
     """
     if not isinstance(kind, ControllerKind) or not kind.is_mpc:
         raise ValueError(f"kind must be ControllerKind.I_SSMPC or NI_SSMPC, got {kind!r}")
@@ -208,6 +215,8 @@ def build_design(
         if result is None:
             ts = terminal_settings if terminal_settings is not None else TerminalCostSettings()
             ts = dataclasses.replace(ts, kind=mk, sample_time=model.sample_time, discretization=model.method)
+            if terminal is TerminalWeight.LMI_ROBUST and ts.uncertainty == 0:
+                ts = dataclasses.replace(ts, uncertainty=DEFAULT_ROBUST_UNCERTAINTY)
             result = solve_terminal_cost(params, weights, ts)
         L, K_t = result.L, result.K  # u = K·x (terminal_cost's convention)
     return MpcDesign(kind, basis, B, Q, R, L, K_lqr, K_t)

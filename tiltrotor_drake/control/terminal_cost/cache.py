@@ -53,8 +53,10 @@ def design_key(params: TiltrotorParams, weights: Weights, settings: TerminalCost
     }
     if settings.objective is not TerminalObjective.INITIAL_STATE:  # keeps the keys of the shipped designs
         payload["objective"] = settings.objective.value
-    if settings.reference != "dissertation":
-        payload["reference"] = settings.reference
+    if settings.reference != "dissertation":  # vertex models: the exact linearizations at the box's vertices
+        payload["reference"] = f"{settings.reference}:exact-vertices"
+    if settings.uncertainty > 0:
+        payload["uncertainty"] = repr(float(settings.uncertainty))
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 

@@ -176,7 +176,7 @@ def formulate_terminal_cost_program(problem: TerminalCostProblem, balance: bool 
         variables["kappa"] = MatrixVariable("kappa", indices(kappa.reshape(1, 1)))
         objective_lmi = _objective_lmi(problem.x0)
     Cz, Dz = problem.output_matrices()
-    structured = [objective_lmi] + [_vertex_lmi(A, problem.B, Cz, Dz, problem.margin) for A in problem.A_vertices]
+    structured = [objective_lmi] + [_vertex_lmi(A, B, Cz, Dz, problem.margin) for A, B in problem.vertex_models()]
     m = prog.num_vars()
     for lmi in structured:
         prog.AddLinearMatrixInequalityConstraint(_drake_matrices(lmi, variables, m), all_vars)

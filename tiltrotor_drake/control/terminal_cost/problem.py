@@ -1,14 +1,16 @@
 """The data of the terminal-cost LMI (3.47): settings, the vertex models and weights, and the balancing scaling.
 
 :class:`TerminalCostSettings` names a design (model kind, acceleration box, t_s, margin, x₀,
-objective, backend); :func:`build_problem` linearizes the plant at the vertices of the box and
-returns the numeric :class:`TerminalCostProblem`. :func:`balancing_scaling` is the change of
-coordinates the program is written in (see :mod:`.formulation`).
+objective, parametric uncertainty, backend); :func:`build_problem` linearizes the plant at the
+vertices of the box (times the vertices of the mass and inertia scaling, :func:`scaling_vertices`,
+for a robust design) and returns the numeric :class:`TerminalCostProblem`.
+:func:`balancing_scaling` is the change of coordinates the program is written in (see :mod:`.formulation`).
 """
 
 from __future__ import annotations
 
 import enum
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -88,6 +90,10 @@ class TerminalCostSettings:
         The reference the error model is linearized along: ``dissertation`` (2.60) or
         ``full_state`` (fitted over ``acceleration_box``,
         :class:`~tiltrotor_drake.control.linearization.AffineErrorModel`).
+    uncertainty : float
+        u ∈ [0, 1): 0 designs for the nominal plant; u > 0 imposes the LMI at every acceleration
+        vertex of every plant of :func:`scaling_vertices` (masses, inertias and the load scaled by
+        1 ± u independently, as a scenario's ``uncertainty`` block scales them), 64 vertices.
     backend : SdpBackend
         Solver (not part of the cache key: every backend solves the same program).
     """
@@ -102,6 +108,7 @@ class TerminalCostSettings:
     yaw: float = 0.0
     reference: str = "dissertation"
     backend: SdpBackend = SdpBackend.CVXOPT
+    uncertainty: float = 0.0
 
     def __post_init__(self) -> None:
         _require_enum("kind", self.kind, ModelKind)
@@ -116,6 +123,9 @@ class TerminalCostSettings:
             validate_reference_kind(self.reference)
         except ValueError as err:
             raise ValueError(f"TerminalCostSettings.{err}") from None
+        if not (isinstance(self.uncertainty, int | float) and 0.0 <= self.uncertainty < 1.0):
+            raise ValueError(f"TerminalCostSettings.uncertainty must be in [0, 1), got {self.uncertainty!r}")
+        object.__setattr__(self, "uncertainty", float(self.uncertainty))
         if not math.isfinite(self.yaw):
             raise ValueError(f"TerminalCostSettings.yaw must be finite, got {self.yaw}")
         if not isinstance(self.x0, InitialState):
@@ -144,7 +154,14 @@ def _explicit_x0(values: Sequence[float], n: int) -> tuple[float, ...]:
 
 @dataclass(frozen=True, eq=False)
 class TerminalCostProblem:
-    """The numeric data of (3.47): vertex models, weights and x₀ (all in the model's units)."""
+    """The numeric data of (3.47): vertex models, weights and x₀ (all in the model's units).
+
+    Vertex i is the model (A_vertices[i], B_vertices[i]); without ``B_vertices`` every vertex has
+    the common ``B`` (the nominal design: B does not depend on the reference acceleration).
+    With ``B_vertices`` (a robust design: the masses scale B) ``B`` is the first vertex's.
+    ``vertices`` (k×3) are the vertices' reference accelerations [m/s²]; ``parameter_scales``
+    (k×3) their (mass, inertia, load) scale factors (None: nominal plant).
+    """
 
     A_vertices: tuple[NDArray[np.float64], ...]
     B: NDArray[np.float64]
@@ -154,6 +171,8 @@ class TerminalCostProblem:
     margin: float
     vertices: NDArray[np.float64] | None = None
     objective: TerminalObjective = TerminalObjective.INITIAL_STATE
+    B_vertices: tuple[NDArray[np.float64], ...] | None = None
+    parameter_scales: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         n, p = np.shape(self.B)
@@ -162,6 +181,13 @@ class TerminalCostProblem:
                 raise ValueError(f"A_vertices[{i}] must be {n}×{n}, got {np.shape(A)}")
         if not self.A_vertices:
             raise ValueError("A_vertices must not be empty")
+        if self.B_vertices is not None:
+            if len(self.B_vertices) != len(self.A_vertices):
+                raise ValueError(f"B_vertices must have one B per vertex ({len(self.A_vertices)}), "
+                                 f"got {len(self.B_vertices)}")
+            for i, Bi in enumerate(self.B_vertices):
+                if np.shape(Bi) != (n, p):
+                    raise ValueError(f"B_vertices[{i}] must be {n}×{p}, got {np.shape(Bi)}")
         if np.shape(self.Q) != (n, n):
             raise ValueError(f"Q must be {n}×{n}, got {np.shape(self.Q)}")
         if np.shape(self.R) != (p, p):
@@ -172,6 +198,18 @@ class TerminalCostProblem:
             raise ValueError("R must be positive definite")
         if np.linalg.eigvalsh(self.Q).min() < -1e-12:
             raise ValueError("Q must be positive semidefinite")
+
+    @property
+    def num_vertices(self) -> int:
+        return len(self.A_vertices)
+
+    def vertex_B(self, i: int) -> NDArray[np.float64]:
+        """B of vertex ``i``."""
+        return self.B if self.B_vertices is None else self.B_vertices[i]
+
+    def vertex_models(self) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """(A_i, B_i) of every vertex."""
+        return [(A, self.vertex_B(i)) for i, A in enumerate(self.A_vertices)]
 
     @property
     def num_states(self) -> int:
@@ -209,7 +247,7 @@ def balancing_scaling(problem: TerminalCostProblem) -> Scaling:
     Without it the interior-point iterates of the 24/28-state LMI lose accuracy (eig(L) spans ~6 decades).
     """
     try:
-        P = scipy.linalg.solve_discrete_are(problem.A_vertices[0], problem.B, problem.Q, problem.R)
+        P = scipy.linalg.solve_discrete_are(problem.A_vertices[0], problem.vertex_B(0), problem.Q, problem.R)
         d = np.diag(P)
         if not np.all(np.isfinite(d)) or d.min() <= 0:
             raise ValueError
@@ -234,6 +272,8 @@ def apply_scaling(problem: TerminalCostProblem, sc: Scaling) -> TerminalCostProb
         problem.margin,
         problem.vertices,
         problem.objective,
+        None if problem.B_vertices is None else tuple(Di @ B @ sc.E for B in problem.B_vertices),
+        problem.parameter_scales,
     )
 
 
@@ -255,24 +295,68 @@ def initial_state_vector(choice: InitialState | Sequence[float], Q: NDArray, R: 
     return x0
 
 
+def scaling_vertices(uncertainty: float) -> NDArray[np.float64]:
+    """The 2³ = 8 (mass, inertia, load) scale factors 1 ± ``uncertainty`` (8×3): ``mass`` on the body and
+    rotor masses, ``inertia`` on their inertia tensors, ``load`` on the load's mass and inertia (the factors
+    of a scenario's ``uncertainty`` block, which scales them independently)."""
+    lo, hi = 1.0 - uncertainty, 1.0 + uncertainty
+    return np.array(list(itertools.product((lo, hi), repeat=3)))
+
+
+def scaled_params(params: TiltrotorParams, mass: float, inertia: float, load: float) -> TiltrotorParams:
+    """``params`` with the body and rotor masses times ``mass``, their inertias times ``inertia`` and the
+    load's mass and inertia times ``load`` (geometry, friction and the cable unchanged)."""
+
+    def s(matrix, k):
+        return tuple(tuple(k * v for v in row) for row in matrix)
+
+    return params.replace(
+        m1=params.m1 * mass, m2=params.m2 * mass, m3=params.m3 * mass,
+        I1=s(params.I1, inertia), I2=s(params.I2, inertia), I3=s(params.I3, inertia),
+        m4=params.m4 * load, I4=s(params.I4, load),
+    )
+
+
+def _vertex_models(params: TiltrotorParams, settings: TerminalCostSettings):
+    """(A list, B list, accelerations k×3, parameter scales k×3 or None) of the vertices of ``settings``."""
+    box = settings.acceleration_box
+    accelerations = box_vertices(box)
+    scales = scaling_vertices(settings.uncertainty) if settings.uncertainty > 0 else np.ones((1, 3))
+    A_list, B_list = [], []
+    for mass, inertia, load in scales:
+        plant = params if settings.uncertainty == 0 else scaled_params(params, mass, inertia, load)
+        model = DiscreteErrorModel.build(plant, settings.sample_time, settings.discretization, yaw=settings.yaw,
+                                         reference=settings.reference, box=box)
+        As, B = model.vertices(box, settings.kind)
+        A_list += As
+        B_list += [B] * len(As)
+    if settings.uncertainty == 0:
+        return A_list, B_list, accelerations, None
+    k = len(accelerations)
+    return A_list, B_list, np.tile(accelerations, (len(scales), 1)), np.repeat(scales, k, axis=0)
+
+
 def build_problem(
     params: TiltrotorParams | None = None,
     weights: Weights | None = None,
     settings: TerminalCostSettings | None = None,
 ) -> TerminalCostProblem:
-    """Linearize the plant and assemble the vertex models and weights for ``settings``."""
+    """Linearize the plant and assemble the vertex models and weights for ``settings``.
+
+    The weights are the nominal design's (``weights``, default :func:`default_weights` of ``params``) at every
+    vertex; with ``settings.uncertainty`` > 0 the plant of each vertex is ``params`` scaled by one of
+    :func:`scaling_vertices`, linearized along its own reference.
+    """
     params = params if params is not None else TiltrotorParams()
     weights = weights if weights is not None else default_weights(params)
     settings = settings if settings is not None else TerminalCostSettings()
     if not isinstance(weights, Weights):
         raise ValueError(f"weights must be a Weights, got {type(weights).__name__}")
-    model = DiscreteErrorModel.build(params, settings.sample_time, settings.discretization, yaw=settings.yaw,
-                                     reference=settings.reference, box=settings.acceleration_box)
-    A_list, B = model.vertices(settings.acceleration_box, settings.kind)
+    A_list, B_list, accelerations, scales = _vertex_models(params, settings)
     Q = weights.state_weight(settings.kind)
     R = weights.input_weight()
     x0 = initial_state_vector(settings.x0, Q, R)
     return TerminalCostProblem(
-        tuple(A_list), B, Q, R, x0, settings.margin, box_vertices(settings.acceleration_box), settings.objective
+        tuple(A_list), B_list[0], Q, R, x0, settings.margin, accelerations, settings.objective,
+        None if scales is None else tuple(B_list), scales,
     )
-

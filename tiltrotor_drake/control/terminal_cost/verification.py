@@ -18,8 +18,9 @@ class Verification:
     Attributes
     ----------
     L_eigenvalue_range : (min, max) eigenvalues of L.
-    spectral_radii : spectral radius of A_i + B K per vertex (< 1 required).
-    decrease_max_eigenvalues : max eigenvalue of (A_i+BK)ᵀL(A_i+BK) − L + Q + KᵀRK per vertex (< 0 required).
+    spectral_radii : spectral radius of A_i + B_i K per vertex (< 1 required).
+    decrease_max_eigenvalues : max eigenvalue of (A_i+B_iK)ᵀL(A_i+B_iK) − L + Q + KᵀRK per vertex (< 0 required);
+        −this is the vertex's margin.
     decrease_margin : −max over vertices of the above (> 0 means the decrease is strictly negative).
     relative_decrease_margin : decrease_margin / λ_max(L).
     """
@@ -29,6 +30,20 @@ class Verification:
     decrease_max_eigenvalues: list[float]
     decrease_margin: float
     relative_decrease_margin: float
+
+    @property
+    def vertex_count(self) -> int:
+        return len(self.decrease_max_eigenvalues)
+
+    @property
+    def largest_decrease(self) -> float:
+        """The largest decrease eigenvalue over the vertices (≤ 0 when the decrease condition holds)."""
+        return max(self.decrease_max_eigenvalues)
+
+    def margin_summary(self) -> dict[str, float]:
+        """The vertices' margins −λ_max(decrease): smallest, median, largest."""
+        m = -np.asarray(self.decrease_max_eigenvalues)
+        return {"min": float(m.min()), "median": float(np.median(m)), "max": float(m.max())}
 
     @property
     def ok(self) -> bool:
@@ -52,7 +67,7 @@ class Verification:
 def verify_terminal_cost(
     L: ArrayLike, K: ArrayLike, problem: TerminalCostProblem, raise_on_failure: bool = True
 ) -> Verification:
-    """Check L ≻ 0, the Lyapunov decrease (3.45) at every vertex and Schur stability of A_i + B K.
+    """Check L ≻ 0, the Lyapunov decrease (3.45) at every vertex and Schur stability of A_i + B_i K.
 
     Raises :class:`TerminalCostError` naming the failed check unless ``raise_on_failure`` is False.
     """
@@ -67,8 +82,8 @@ def verify_terminal_cost(
     eig = np.linalg.eigvalsh(Ls)
     stage = problem.Q + K.T @ problem.R @ K
     radii, decrease = [], []
-    for A in problem.A_vertices:
-        Acl = A + problem.B @ K
+    for A, B in problem.vertex_models():
+        Acl = A + B @ K
         radii.append(float(np.max(np.abs(np.linalg.eigvals(Acl)))))
         D = Acl.T @ Ls @ Acl - Ls + stage
         decrease.append(float(np.linalg.eigvalsh(0.5 * (D + D.T)).max()))

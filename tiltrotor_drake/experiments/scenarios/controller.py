@@ -100,7 +100,7 @@ class StateBoxConfig:
 @replaced(integral_bound="state_box.integral")
 @rules(kind=one_of(ControllerKind), sample_time=between(*SAMPLE_TIME_RANGE, note="the range where the designs exist"),
        horizon=between(1, MAX_HORIZON), control_horizon=between(1, MAX_HORIZON), qp_solver=one_of(QpBackend),
-       terminal_cost=one_of(("lmi", "riccati", "none")), integral_limit=one_of(("anti_windup", "qp_rows", "none")),
+       terminal_cost=one_of(("lmi", "lmi_robust", "riccati", "none")), integral_limit=one_of(("anti_windup", "qp_rows", "none")),
        box_relaxation=one_of(("fallback", "none")),
        constraint_horizon=between(0, MAX_HORIZON), gain=one_of(("riccati", "appendix_a2")),
        terminal_cost_box=_ACCELERATION_BOX)
@@ -113,6 +113,7 @@ class ControllerConfig:
     qp_solver: ``clarabel`` (default), ``osqp`` or ``daqp``. state_constraints: apply the
     Section 4.3.4 state box. time_varying_prediction: build A_z(k+j) from the future
     reference accelerations instead of freezing A_z(k). terminal_cost: ``lmi`` (3.47),
+    ``lmi_robust`` ((3.47) at every plant with masses, inertias and load scaled by 1 ± 0.3),
     ``riccati`` (the LQR cost-to-go of the hover model) or ``none`` (L = Σ_ρ).
     terminal_cost_box: the reference accelerations [[ẍ lo, hi], [ÿ lo, hi], [z̈ lo, hi]] [m/s²] the
     LMI (3.47) is designed over (the polytope (4.48); ``[[-0.5, 0.5], [-0.5, 0.5], [-0.5, 0.5]]`` is the
