@@ -5,14 +5,18 @@ here before any work starts, and every mistake becomes one :class:`ConfigError` 
 names the file and line (YAML-level mistakes) or the field (schema-level mistakes):
 
 * :func:`parse_yaml` reads YAML from libyaml's event stream (the C parser when PyYAML has
-  it) straight into dicts and lists: duplicate keys, YAML syntax errors, unknown tags,
-  nesting deeper than :data:`MAX_DEPTH` and aliases standing for more than
-  :data:`MAX_ALIAS_VALUES` values are errors with the line; plain scalars resolve as
-  in PyYAML's ``SafeLoader`` plus the YAML 1.2 floats (``1e3``, ``-2E-4``) that YAML 1.1
-  leaves as strings. Measured on a 9 MB scenario: 1.0 s CPU, against 4.4 s for
-  ``yaml.CSafeLoader`` and ≈ 25 s for the pure-Python loader.
+  it) straight into dicts and lists, without recursion: duplicate keys, YAML syntax errors,
+  unknown tags, nesting deeper than :data:`MAX_DEPTH`, aliases standing for more than
+  :data:`MAX_ALIAS_VALUES` values, a value longer than :data:`MAX_SCALAR_CHARS`, a key
+  longer than :data:`MAX_KEY_CHARS` and a control character in a string are errors with
+  the line; plain scalars resolve as in PyYAML's ``SafeLoader`` plus the YAML 1.2 floats
+  (``1e3``, ``-2E-4``) that YAML 1.1 leaves as strings (:mod:`.yaml_scalars`). Measured on
+  a 9 MB scenario: 1.0 s CPU, against 4.4 s for ``yaml.CSafeLoader`` and ≈ 25 s for the
+  pure-Python loader.
 * :func:`load_yaml_file` adds the file handling: missing, a directory, larger than
-  :data:`MAX_FILE_BYTES`, not UTF-8, empty or comments only.
+  :data:`MAX_FILE_BYTES`, not UTF-8, empty or comments only. Every YAML file the toolkit
+  reads (scenarios, vehicle files, sweep specifications and their base scenarios) goes
+  through it.
 * :func:`check_types` walks raw data against a dataclass schema (unknown keys with "did you
   mean", a field that :func:`replaced` names with what replaces it, wrong types, a null where a
   block is expected); :func:`build` then constructs the
@@ -41,6 +45,9 @@ import yaml
 from yaml import events as _ev
 
 from tiltrotor_drake.errors import ConfigError
+from tiltrotor_drake.experiments.yaml_scalars import TAG as _Y
+from tiltrotor_drake.experiments.yaml_scalars import TAGGED as _TAGGED
+from tiltrotor_drake.experiments.yaml_scalars import plain as _plain
 
 #: Deepest nesting of lists and mappings a config file may have (the schemas need 5).
 MAX_DEPTH = 32
@@ -50,109 +57,54 @@ MAX_FILE_BYTES = 64 * 1024 * 1024
 #: written out (anchors and aliases are shared, but every later walk over the data expands
 #: them: nine nested aliases of ten entries stand for 10**9 values).
 MAX_ALIAS_VALUES = 1_000_000
+#: Longest value (a string, a number) [characters]; the longest a schema needs is a description.
+MAX_SCALAR_CHARS = 10_000
+#: Longest mapping key [characters] (field names have fewer than 30; an unknown key is echoed in the error).
+MAX_KEY_CHARS = 100
 
 
 # ============================================================================ YAML → data
 _LOADER = getattr(yaml, "CBaseLoader", yaml.BaseLoader)  # the C parser when PyYAML was built with libyaml
-_Y = "tag:yaml.org,2002:"
-_FLOAT_12 = re.compile(r"[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?$")
-
-
-def _resolver_table() -> dict[str, tuple[tuple[str, re.Pattern[str]], ...]]:
-    """First character → (tag, regexp) of PyYAML's SafeLoader, plus the YAML 1.2 float form."""
-    table: dict[str, list[tuple[str, re.Pattern[str]]]] = {}
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items():
-        for tag, regexp in resolvers:
-            if tag in (_Y + "null", _Y + "bool", _Y + "int", _Y + "float"):
-                table.setdefault(first, []).append((tag, regexp))
-    for first in "0123456789+-.":
-        table.setdefault(first, []).append((_Y + "float", _FLOAT_12))
-    return {k: tuple(v) for k, v in table.items()}
-
-
-_RESOLVERS = _resolver_table()
-_TRUE = frozenset(("yes", "true", "on"))
-
-
-def _sexagesimal(text: str, cast: Callable[[str], Any]) -> Any:
-    value, base = cast("0"), 1
-    for part in reversed(text.split(":")):
-        value += cast(part) * base
-        base *= 60
-    return value
-
-
-def _to_int(text: str) -> int:
-    v = text.replace("_", "")
-    sign = -1 if v[0] == "-" else 1
-    v = v[1:] if v[0] in "+-" else v
-    if v == "0":
-        return 0
-    if v.startswith("0b"):
-        return sign * int(v[2:], 2)
-    if v.startswith("0x"):
-        return sign * int(v[2:], 16)
-    if v[0] == "0":
-        return sign * int(v, 8)
-    if ":" in v:
-        return sign * _sexagesimal(v, int)
-    return sign * int(v)
-
-
-def _to_float(text: str) -> float:
-    v = text.replace("_", "").lower()
-    sign = -1.0 if v[0] == "-" else 1.0
-    v = v[1:] if v[0] in "+-" else v
-    if v == ".inf":
-        return sign * math.inf
-    if v == ".nan":
-        return math.nan
-    if ":" in v:
-        return sign * _sexagesimal(v, float)
-    return sign * float(v)
-
-
-_DECIMAL = re.compile(r"[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?$").match
-_INTEGER = re.compile(r"[-+]?(?:0|[1-9][0-9]*)$").match
-
-
-def _plain(text: str) -> Any:
-    """The value of a plain (unquoted, untagged) scalar."""
-    if _DECIMAL(text):  # the common cases first (same values as the resolvers below)
-        return float(text)
-    if _INTEGER(text):
-        return int(text)
-    for tag, regexp in _RESOLVERS.get(text[:1], ()):
-        if regexp.match(text):
-            if tag == _Y + "float":
-                return _to_float(text)
-            if tag == _Y + "int":
-                return _to_int(text)
-            if tag == _Y + "bool":
-                return text.lower() in _TRUE
-            return None
-    return text
-
-
-_TAGGED: dict[str, Callable[[str], Any]] = {
-    _Y + "str": str, _Y + "int": _to_int, _Y + "float": _to_float,
-    _Y + "bool": lambda t: t.lower() in _TRUE, _Y + "null": lambda t: None,
-}
+#: Characters a string may not hold (a double-quoted YAML string can write any): control characters
+#: other than tab and newline (an ANSI escape rewrites the terminal that prints it).
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]").search
 
 
 def _scalar(event: Any, where: str) -> Any:
-    tag = event.tag
+    text, tag = event.value, event.tag
+    if len(text) > MAX_SCALAR_CHARS or event.style == '"' and _CONTROL(text):
+        _refuse_scalar(event, where)
     if tag is None or tag == "!":
-        return _plain(event.value) if event.implicit[0] and tag is None else event.value
+        if not (event.implicit[0] and tag is None):
+            return text
+        try:
+            return _plain(text)
+        except ValueError:  # an integer of more digits than Python converts
+            raise ConfigError(f"{where}:{event.start_mark.line + 1}: {_clip(text)!r} is not a number Python can hold") from None
     if tag.startswith("!!"):
         tag = _Y + tag[2:]
     cast = _TAGGED.get(tag)
     if cast is None:
-        raise ConfigError(f"{where}:{event.start_mark.line + 1}: unsupported tag {event.tag!r}")
+        raise ConfigError(f"{where}:{event.start_mark.line + 1}: unsupported tag {_clip(event.tag)!r}")
     try:
-        return cast(event.value)
+        return cast(text)
     except ValueError:
-        raise ConfigError(f"{where}:{event.start_mark.line + 1}: {event.value!r} is not a valid {tag.rsplit(':', 1)[-1]}") from None
+        raise ConfigError(f"{where}:{event.start_mark.line + 1}: {_clip(text)!r} is not a valid {tag.rsplit(':', 1)[-1]}") from None
+
+
+def _refuse_scalar(event: Any, where: str) -> None:
+    """Raise for a value longer than :data:`MAX_SCALAR_CHARS` or a string with a control character."""
+    text, line = event.value, event.start_mark.line + 1
+    if len(text) > MAX_SCALAR_CHARS:
+        raise ConfigError(f"{where}:{line}: a value of {len(text):,} characters, more than the "
+                          f"{MAX_SCALAR_CHARS:,} a value may have")
+    raise ConfigError(f"{where}:{line}: the string holds the control character {_CONTROL(text).group()!r} "
+                      "(only tab and newline may appear)")
+
+
+def _clip(text: str, most: int = 60) -> str:
+    """``text``, or its start and ``...`` when longer than ``most`` characters (for error messages)."""
+    return text if len(text) <= most else text[:most - 3] + "..."
 
 
 class _Mapping:
@@ -179,6 +131,8 @@ def parse_yaml(text: str, where: str = "<string>", lines: bool = True) -> Any:
         mark = err.problem_mark or err.context_mark
         line = f":{mark.line + 1}:{mark.column + 1}" if mark is not None and lines else ""
         problem = err.problem or err.context or "syntax error"
+        if "maximum nesting depth" in problem:  # libyaml's own bound (1000 flow levels), met before this one
+            raise ConfigError(f"{where}{line.rsplit(':', 1)[0]}: nested deeper than {MAX_DEPTH} levels") from None
         context = ""
         if err.context and err.problem:
             at = err.context_mark
@@ -239,7 +193,7 @@ def _parse(text: str, where: str) -> Any:
 def _open(event: Any, sequence: bool, stack: list[Any], anchors: dict[str, Any], where: str) -> None:
     """Push the container a sequence or mapping start event opens (after its tag and depth checks)."""
     if event.tag not in (None, "!", _Y + "seq", _Y + "map", _Y + "omap"):
-        raise ConfigError(f"{where}:{event.start_mark.line + 1}: unsupported tag {event.tag!r}")
+        raise ConfigError(f"{where}:{event.start_mark.line + 1}: unsupported tag {_clip(event.tag)!r}")
     if len(stack) >= MAX_DEPTH:
         raise ConfigError(f"{where}:{event.start_mark.line + 1}: nested deeper than {MAX_DEPTH} levels")
     container: Any = [] if sequence else _Mapping()
@@ -261,9 +215,9 @@ def _alias(event: Any, anchors: dict[str, Any], stack: list[Any], where: str) ->
     """The value an alias event refers to (shared, not copied)."""
     value = anchors.get(event.anchor, anchors)
     if value is anchors:
-        raise ConfigError(f"{where}:{event.start_mark.line + 1}: unknown alias *{event.anchor}")
+        raise ConfigError(f"{where}:{event.start_mark.line + 1}: unknown alias *{_clip(event.anchor)}")
     if any(value is (c if type(c) is list else c.value) for c in stack):
-        raise ConfigError(f"{where}:{event.start_mark.line + 1}: alias *{event.anchor} refers to itself")
+        raise ConfigError(f"{where}:{event.start_mark.line + 1}: alias *{_clip(event.anchor)} refers to itself")
     return value
 
 
@@ -301,6 +255,9 @@ def _set_key(top: _Mapping, value: Any, where: str, event: Any) -> None:
     line = event.start_mark.line + 1
     if isinstance(value, (dict, list)):
         raise ConfigError(f"{where}:{line}: a key must be a plain value, not a mapping or list")
+    if isinstance(value, str) and len(value) > MAX_KEY_CHARS:
+        raise ConfigError(f"{where}:{line}: a key of {len(value):,} characters, more than the {MAX_KEY_CHARS} "
+                          "a key may have")
     if value in top.lines:
         raise ConfigError(f"{where}:{line}: duplicate key {value!r} (first at line {top.lines[value]})")
     top.lines[value] = line
@@ -356,7 +313,9 @@ class Rule:
     length : exact number of entries of a list; min_length : at least this many.
     item : rule for each entry of a list (and of nested lists). choices : an Enum (values
     compared after lower-casing and ``-`` → ``_``) or a tuple of strings. interval : the
-    list is ``[lower, upper]`` with lower < upper (checked after its entries).
+    list is ``[lower, upper]`` with lower < upper (checked after its entries). check : a
+    function ``check(value, where)`` that raises :class:`ConfigError` (names, free text; say
+    what it checks in ``note``, which the scenario reference shows).
     """
 
     low: float | None = None
@@ -370,6 +329,7 @@ class Rule:
     choices: type[enum.Enum] | tuple[str, ...] | None = None
     interval: bool = False
     note: str = ""
+    check: Callable[[Any, str], None] | None = None
 
     def describe(self) -> str:
         """The range as text, e.g. ``> 0``, ``in [0, 1)``."""
@@ -513,6 +473,8 @@ def check_rules(config: Any, where: str = "") -> None:
 def _check_value(schema: Any, value: Any, rule: Rule | None, where: str) -> None:
     if value is None:
         return
+    if rule is not None and rule.check is not None:
+        rule.check(value, where)
     schema = _strip_optional(schema)
     if dataclasses.is_dataclass(schema):
         check_rules(value, where)
