@@ -46,6 +46,7 @@ from tiltrotor_drake.experiments.scenarios import (
     chapter5_scenario,
     scenario_from_dict,
 )
+from tiltrotor_drake.experiments.scenarios.names import MAX_SPEC_NAME_CHARS, name_rule
 from tiltrotor_drake.experiments.schema import (
     NONNEGATIVE,
     POSITIVE,
@@ -83,7 +84,8 @@ class Distribution:
     size: int = 1
 
 
-@rules(controllers=vector(item=one_of(ControllerKind), min_length=1), samples=between(1, 10_000_000),
+@rules(name=name_rule(MAX_SPEC_NAME_CHARS), controllers=vector(item=one_of(ControllerKind), min_length=1),
+       samples=between(1, 10_000_000),
        seed=between(0, 2**40), duration=POSITIVE,
        wall_time_limit=Rule(low=0.0, low_open=True, allow_inf=True, note=".inf: no limit"))
 @dataclass

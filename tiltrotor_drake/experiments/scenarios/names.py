@@ -1,11 +1,78 @@
-"""Scenarios by name: the YAML files of the checkout's ``diagrams/`` or of the installed copy."""
+"""Scenarios by name (the YAML files of the checkout's ``diagrams/`` or of the installed copy), and the rules
+for names and free text in config files.
+
+A name (a scenario's, a sweep's) becomes part of file names and starts every progress line, so
+:func:`check_name` keeps it short and of a safe character set: ASCII letters, digits and ``_ - . + %``,
+starting with a letter, a digit or ``_``, without ``..``: no path separator, no control character,
+nothing that reads as a hidden file or an option. :func:`check_text` keeps a description printable. :func:`name_rule` and
+:func:`text_rule` attach them to a field with :func:`~tiltrotor_drake.experiments.schema.rules`.
+"""
 
 import difflib
+import functools
 import pathlib
-
-import yaml
+import re
 
 from tiltrotor_drake.errors import ConfigError
+from tiltrotor_drake.experiments.schema import Rule, load_yaml_file
+
+#: Longest scenario name [characters].
+MAX_NAME_CHARS = 100
+#: Longest name of a sweep or tuning specification [characters]: its runs are named
+#: ``<name>_<case id>``, and a case id has up to 36 characters.
+MAX_SPEC_NAME_CHARS = 64
+#: Longest scenario description [characters].
+MAX_DESCRIPTION_CHARS = 2000
+#: What ``tiltrotor list`` shows of a description: its first line, up to this many characters.
+LISTED_DESCRIPTION_CHARS = 160
+
+_NOT_NAME_CHAR = re.compile(r"[^A-Za-z0-9_.+%-]").search
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]").search
+
+
+def check_name(value: str, where: str, max_chars: int = MAX_NAME_CHARS) -> None:
+    """Raise :class:`~tiltrotor_drake.errors.ConfigError` (``where: …``) unless ``value`` is a name.
+
+    A name has 1 to ``max_chars`` characters: ASCII letters, digits and ``_ - . + %``; it starts with
+    a letter, a digit or ``_`` and holds no ``..``.
+    """
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{where}: must be a non-empty string, got {value!r:.60}")
+    if len(value) > max_chars:
+        raise ConfigError(f"{where}: at most {max_chars} characters, got {len(value):,}")
+    bad = _NOT_NAME_CHAR(value)
+    if bad:
+        raise ConfigError(f"{where}: the character {bad.group()!r} may not appear in a name "
+                          "(letters, digits and _ - . + % may)")
+    if value[0] in ".+%-":
+        raise ConfigError(f"{where}: must start with a letter, a digit or _, got {value[0]!r}")
+    if ".." in value:
+        raise ConfigError(f"{where}: may not hold '..'")
+
+
+def check_text(value: str, where: str, max_chars: int = MAX_DESCRIPTION_CHARS) -> None:
+    """Raise :class:`~tiltrotor_drake.errors.ConfigError` unless ``value`` has at most ``max_chars``
+    characters and no control character other than tab and newline."""
+    if not isinstance(value, str):
+        raise ConfigError(f"{where}: must be a string, got {value!r:.60}")
+    if len(value) > max_chars:
+        raise ConfigError(f"{where}: at most {max_chars:,} characters, got {len(value):,}")
+    bad = _CONTROL(value)
+    if bad:
+        raise ConfigError(f"{where}: the control character {bad.group()!r} may not appear (tab and newline may)")
+
+
+def name_rule(max_chars: int = MAX_NAME_CHARS) -> Rule:
+    """The :class:`~tiltrotor_drake.experiments.schema.Rule` of a name field (:func:`check_name`)."""
+    return Rule(check=functools.partial(check_name, max_chars=max_chars),
+                note=f"a name: 1–{max_chars} characters, ASCII letters, digits and ``_ - . + %``, starting with "
+                     "a letter, a digit or ``_``, without ``..``")
+
+
+def text_rule(max_chars: int = MAX_DESCRIPTION_CHARS) -> Rule:
+    """The :class:`~tiltrotor_drake.experiments.schema.Rule` of a free-text field (:func:`check_text`)."""
+    return Rule(check=functools.partial(check_text, max_chars=max_chars),
+                note=f"at most {max_chars:,} characters; no control characters but tab and newline")
 
 #: The scenario YAMLs of the repository (a source checkout or an editable install) ...
 SOURCE_SCENARIO_DIR = pathlib.Path(__file__).resolve().parents[3] / "diagrams"
@@ -58,11 +125,18 @@ def list_scenarios() -> list[tuple[str, str, pathlib.Path]]:
         for path in sorted(directory.glob("*.yaml")):
             if path.stem in found:
                 continue
-            try:
-                data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-            except yaml.YAMLError:
-                data = {}
-            description = str(data.get("description", "")) if isinstance(data, dict) else ""
-            found[path.stem] = (path.stem, description.strip().splitlines()[0] if description.strip() else "", path)
+            found[path.stem] = (path.stem, _listed_description(path), path)
     return [found[k] for k in sorted(found)]
+
+
+def _listed_description(path: pathlib.Path) -> str:
+    """The first line of a scenario file's description, at most :data:`LISTED_DESCRIPTION_CHARS`
+    characters without control characters; empty when the file has none or is not a scenario."""
+    try:
+        description = load_yaml_file(path, "scenario").get("description", "")
+    except ConfigError:
+        return ""
+    lines = str(description).strip().splitlines()
+    first = "".join(c for c in lines[0] if not _CONTROL(c)) if lines else ""
+    return first if len(first) <= LISTED_DESCRIPTION_CHARS else first[:LISTED_DESCRIPTION_CHARS - 1] + "…"
 

@@ -24,7 +24,7 @@ from tiltrotor_drake.experiments.scenarios.controller import ControllerConfig
 from tiltrotor_drake.experiments.scenarios.disturbances import DisturbanceConfig, table_4_steps
 from tiltrotor_drake.experiments.scenarios.initial import InitialConfig
 from tiltrotor_drake.experiments.scenarios.link import LinkConfig
-from tiltrotor_drake.experiments.scenarios.names import find_scenario
+from tiltrotor_drake.experiments.scenarios.names import find_scenario, name_rule, text_rule
 from tiltrotor_drake.experiments.scenarios.output import MAX_LOG_SAMPLES, LoggingConfig, VisualizationConfig
 from tiltrotor_drake.experiments.scenarios.plant import ActuatorLimits, PlantConfig
 from tiltrotor_drake.experiments.scenarios.sensors import EstimationConfig, SensorsConfig
@@ -50,11 +50,16 @@ from tiltrotor_drake.systems.closed_loop import PlantModel
 DEFAULT_WALL_TIME_LIMIT = 3600.0
 
 
-@rules(duration=POSITIVE, seed=between(0, 2**63 - 1),
+@rules(name=name_rule(), description=text_rule(), duration=POSITIVE, seed=between(0, 2**63 - 1),
        wall_time_limit=Rule(low=0.0, low_open=True, allow_inf=True, note=".inf: no limit"))
 @dataclass
 class Scenario:
-    """One closed-loop run: plant, controller, trajectory, arena, disturbances, duration [s], seed."""
+    """One closed-loop run: plant, controller, trajectory, arena, disturbances, duration [s], seed.
+
+    ``name`` starts the run's progress lines and names its recording: at most
+    :data:`~tiltrotor_drake.experiments.scenarios.names.MAX_NAME_CHARS` characters of a safe set
+    (:func:`~tiltrotor_drake.experiments.scenarios.names.check_name`).
+    """
 
     name: str = "scenario"
     description: str = ""
@@ -118,7 +123,7 @@ class Scenario:
 
         p = self.plant
         schemes = GetIntegrationSchemes()
-        check(p.integrator in schemes, "plant.integrator", f"must be one of {', '.join(schemes)}, got {p.integrator!r}")
+        check(p.integrator in schemes, "plant.integrator", f"must be one of {', '.join(schemes)}, got {p.integrator!r:.60}")
         if p.fixed_step is not None:
             ratio = self.controller.sample_time / p.fixed_step if p.fixed_step > 0 else math.nan
             check(math.isfinite(p.fixed_step) and p.fixed_step > 0 and abs(ratio - round(ratio)) < 1e-9 and ratio >= 1,
@@ -216,11 +221,11 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | None) -> dict[s
     data = dict(data) if data else {}
     for item in overrides or []:
         if "=" not in item:
-            raise ConfigError(f"--set {item!r}: expected key=value, e.g. controller.horizon=8")
+            raise ConfigError(f"--set {item!r:.80}: expected key=value, e.g. controller.horizon=8")
         path, raw = item.split("=", 1)
         keys = [k.strip() for k in path.strip().split(".")]
         if not path.strip() or not all(keys):
-            raise ConfigError(f"--set {item!r}: empty key")
+            raise ConfigError(f"--set {item!r:.80}: empty key")
         node = data
         for i, k in enumerate(keys[:-1]):
             child = node.get(k)
@@ -228,7 +233,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | None) -> dict[s
                 raise ConfigError(f"--set {path}: {'.'.join(keys[:i + 1])} is not a mapping")
             node[k] = child = dict(child) if child else {}
             node = child
-        node[keys[-1]] = parse_yaml(raw, f"--set {item}", lines=False)
+        node[keys[-1]] = parse_yaml(raw, f"--set {item if len(item) <= 80 else item[:77] + '...'}", lines=False)
     return data
 
 
@@ -248,10 +253,18 @@ def yaml_error(path: pathlib.Path | str, err: yaml.YAMLError) -> ValueError:
 
 
 def _field_lines(text: str) -> dict[str, int]:
-    """Dotted field path (``controller.horizon``, ``disturbances.steps[2].value``) -> line (from 1)."""
+    """Dotted field path (``controller.horizon``, ``disturbances.steps[2].value``) -> line (from 1).
+
+    For text that :func:`~tiltrotor_drake.experiments.schema.parse_yaml` read (its nesting is bounded);
+    the node an alias repeats is walked once, at its anchor.
+    """
     lines: dict[str, int] = {}
+    seen: set[int] = set()
 
     def walk(node, where: str) -> None:
+        if id(node) in seen:
+            return
+        seen.add(id(node))
         if isinstance(node, yaml.MappingNode):
             for key, value in node.value:
                 path = f"{where}.{key.value}" if where else str(key.value)
@@ -263,7 +276,7 @@ def _field_lines(text: str) -> dict[str, int]:
                 walk(item, f"{where}[{i}]")
 
     try:
-        walk(yaml.compose(text), "")
+        walk(yaml.compose(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader)), "")
     except yaml.YAMLError:
         pass
     return lines
