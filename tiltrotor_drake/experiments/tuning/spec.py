@@ -183,6 +183,11 @@ def spec_from_dict(data: dict[str, Any], base_dir: pathlib.Path | None = None) -
     labels = [c.label for c in cases]
     if len(set(labels)) != len(labels):
         raise ConfigError(f"cases: the labels must differ (give each a label), got {labels}")
+    for kind in spec.controllers:  # the runs' names: <spec name>_<kind>_<20 hex digits>
+        try:
+            scenario_from_dict({**cases[0].scenario, "name": run_name(spec, kind, "0" * RUN_DIGITS)})
+        except ConfigError as err:
+            raise ConfigError(f"name: {spec.name!r} does not make valid run names ({err})") from None
     for corner in corner_designs(spec, cases):
         for case in cases:
             for kind in spec.controllers:
@@ -194,6 +199,15 @@ def spec_from_dict(data: dict[str, Any], base_dir: pathlib.Path | None = None) -
 
 
 # ----------------------------------------------------------------------------- designs
+#: Hex digits of the hash of a run's scenario in its id.
+RUN_DIGITS = 20
+
+
+def run_name(spec: TuningSpec, kind: str, digest: str) -> str:
+    """The id of a run (``<kind>_<digest>``) and, prefixed with the study's name, its scenario's name."""
+    return f"{spec.name}_{kind}_{digest[:RUN_DIGITS]}"
+
+
 def design_ranges(spec: TuningSpec) -> dict[str, tuple[str, list[float] | list[int]]]:
     """Design key → (distribution, [low, high]): ``log`` (weights), ``int`` (horizons), ``float`` (governor)."""
     s = spec.search

@@ -36,7 +36,14 @@ from tiltrotor_drake.errors import ConfigError, UsageError
 from tiltrotor_drake.experiments.outputs import check_output_dir
 from tiltrotor_drake.experiments.scenarios import scenario_from_dict
 from tiltrotor_drake.experiments.tuning.objectives import CONSTRAINTS, Score, score
-from tiltrotor_drake.experiments.tuning.spec import Case, TuningSpec, design_ranges, spec_fingerprint, trial_scenario
+from tiltrotor_drake.experiments.tuning.spec import (
+    RUN_DIGITS,
+    Case,
+    TuningSpec,
+    design_ranges,
+    spec_fingerprint,
+    trial_scenario,
+)
 
 #: The file that records which specification a tuning folder belongs to.
 MANIFEST = "tuning.json"
@@ -74,7 +81,7 @@ def baseline_design(spec: TuningSpec, cases: list[Case]) -> dict[str, Any] | Non
 
 def _run_id(kind: str, scenario: dict[str, Any]) -> str:
     digest = hashlib.sha256(json.dumps(scenario, sort_keys=True, default=repr).encode()).hexdigest()
-    return f"{kind}_{digest[:20]}"
+    return f"{kind}_{digest[:RUN_DIGITS]}"
 
 
 def trial_runs(spec: TuningSpec, cases: list[Case], design: dict[str, Any]) -> list[dict[str, Any]]:
@@ -85,7 +92,7 @@ def trial_runs(spec: TuningSpec, cases: list[Case], design: dict[str, Any]) -> l
         for kind in [*spec.controllers, "lqr"]:
             scenario = trial_scenario(case, kind, lqr_design if kind == "lqr" else design)
             run_id = _run_id(kind, scenario)
-            scenario["name"] = f"{spec.name}_{case.label}_{run_id}"
+            scenario["name"] = f"{spec.name}_{run_id}"
             runs.append({"case_id": run_id, "sample": 0, "controller": kind, "values": {}, "label": case.label,
                          "scenario": scenario, "wall_time_limit": spec.wall_time_limit})
     return runs
@@ -121,6 +128,24 @@ class RunStore:
         tmp.replace(path)
 
 
+def _leaders(runs: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """``runs`` split in two waves: the LQR runs and the first run of each MPC kind, then the other MPC runs.
+
+    A trial's MPC runs of one kind share their weights, so their terminal-cost LMI: the first wave
+    solves it once (and caches it on disk), the second reads it, instead of every worker solving
+    the same LMI at the same time.
+    """
+    first, rest, seen = [], [], set()
+    for run in runs:
+        kind = run["controller"]
+        if kind == "lqr" or kind not in seen:
+            seen.add(kind)
+            first.append(run)
+        else:
+            rest.append(run)
+    return first, rest
+
+
 class Runner:
     """Flies run dicts not yet in the :class:`RunStore`: in this process (``workers`` 0) or on Dask (a new
     ``LocalCluster`` of ``workers`` processes, or the cluster at ``scheduler``), through the sweep's
@@ -145,9 +170,18 @@ class Runner:
             for run in todo:
                 rows[run["case_id"]] = self._keep(run_case(run))
             return rows
+        first, rest = _leaders(todo)
+        rows.update(self._on_dask(first))  # the terminal-cost LMI of each MPC solved once, then read from disk
+        rows.update(self._on_dask(rest))
+        return rows
+
+    def _on_dask(self, runs: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         from dask.distributed import as_completed
 
-        futures = {self.client.submit(run_case, run, pure=False): run for run in todo}
+        from tiltrotor_drake.experiments.sweep import run_case
+
+        rows = {}
+        futures = {self.client.submit(run_case, run, pure=False): run for run in runs}
         for future in as_completed(list(futures)):
             run = futures[future]
             try:
@@ -236,18 +270,21 @@ def finished(study) -> int:
 
 
 def recover_interrupted(study) -> int:
-    """Mark the trials an interrupted process left running as failed (``interrupted``) and queue their designs
-    again; returns how many."""
+    """Mark the trials an interrupted process left running as failed (``interrupted``) and queue the design of
+    every interrupted trial not queued again yet (``retry_of``); returns how many were queued."""
     from optuna.trial import TrialState
 
-    stale = study.get_trials(deepcopy=False, states=(TrialState.RUNNING, TrialState.WAITING))
-    for trial in stale:
-        if trial.state is TrialState.RUNNING:
-            study._storage.set_trial_user_attr(trial._trial_id, "interrupted", True)
-            study._storage.set_trial_state_values(trial._trial_id, TrialState.FAIL)
-            if trial.params:
-                study.enqueue_trial(trial.params, skip_if_exists=False)
-    return sum(t.state is TrialState.RUNNING for t in stale)
+    for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        study._storage.set_trial_user_attr(trial._trial_id, "interrupted", True)
+        study._storage.set_trial_state_values(trial._trial_id, TrialState.FAIL)
+    trials = study.get_trials(deepcopy=False)
+    retried = {t.user_attrs.get("retry_of") for t in trials}
+    queued = 0
+    for trial in trials:
+        if trial.user_attrs.get("interrupted") and trial.params and trial.number not in retried:
+            study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number}, skip_if_exists=False)
+            queued += 1
+    return queued
 
 
 def _objective(spec: TuningSpec, cases: list[Case], runner: Runner, ranges: dict[str, dict[str, float]],
@@ -255,7 +292,11 @@ def _objective(spec: TuningSpec, cases: list[Case], runner: Runner, ranges: dict
     def objective(trial) -> list[float]:
         t0 = time.perf_counter()
         design = suggest(trial, spec)
-        result = evaluate(spec, cases, design, runner, ranges)
+        try:
+            result = evaluate(spec, cases, design, runner, ranges)
+        except KeyboardInterrupt:  # not the design's failure: a rerun flies it again
+            trial.set_user_attr("interrupted", True)
+            raise
         for name, value in zip(CONSTRAINTS, result.constraints):
             trial.set_constraint(name, value)
         trial.set_user_attr("cases", result.cases)
@@ -291,7 +332,7 @@ def run_study(spec: TuningSpec, cases: list[Case], out_dir: str | pathlib.Path, 
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         study = open_study(spec, out)
         if recovered := recover_interrupted(study):
-            report(f"{recovered} interrupted trial(s) marked failed; their designs are flown again first")
+            report(f"{recovered} interrupted trial(s): their designs are flown again first")
         if spec.baseline and not study.get_trials(deepcopy=False):
             design = baseline_design(spec, cases)
             if design is not None:
