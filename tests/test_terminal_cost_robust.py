@@ -172,3 +172,11 @@ def test_a_nominal_design_with_its_own_weights_keeps_lmi_and_lmi_robust_apart():
     assert "uncertainty" not in record and record["source"] == "shipped"
     robust = design.terminal_cost_record(ControllerKind.I_SSMPC, None, 0.3)
     assert robust["uncertainty"] == 0.3 and robust["file"] != record["file"]
+
+
+@pytest.mark.parametrize("corner", CORNERS)
+def test_the_design_scales_the_plant_as_the_scenario_uncertainty_does(corner):
+    mass, inertia, load = corner
+    scenario = UncertaintyConfig(mass_scale=mass, inertia_scale=inertia, load_mass_scale=load).apply(TiltrotorParams())
+    assert tc.scaled_params(TiltrotorParams(), mass, inertia, load) == scenario
+    assert corner in {tuple(row) for row in tc.scaling_vertices(0.3)}

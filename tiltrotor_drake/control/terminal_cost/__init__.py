@@ -16,6 +16,14 @@ infinite-horizon cost; the first LMI makes κ ≥ x₀ᵀ L x₀ (the objective 
 ε > 0 makes the decrease strictly negative (the top-left block also gives M ⪰ εI, so the
 separate M ≻ 0 of (3.47) is implied).
 
+A robust design (``TerminalCostSettings.uncertainty`` u > 0) imposes the vertex LMI on every
+(A_i, B_i) of the acceleration vertices × the 2³ plants with the body and rotor masses, their
+inertias and the load's mass and inertia scaled by 1 ± u independently (:func:`scaling_vertices`,
+the factors of a scenario's ``uncertainty`` block): 64 vertices, each plant linearized along its
+own reference, B_i per plant (the masses scale B). The model is not affine in the masses, so the
+64 vertices are the check, not a proof for the plants between them. The verification reports the
+decrease at each vertex; the cache key names u only when u > 0 (the nominal keys are unchanged).
+
 The program is written in balanced coordinates (x = D x̂ with D from the Riccati solution
 at one vertex, u = Σ_λ^(−1/2) û): without that the interior-point iterates stall (eig(L)
 spans six decades). The objective can also be the weighted trace tr(diag(x₀)² L)
@@ -87,6 +95,8 @@ from tiltrotor_drake.control.terminal_cost.problem import (
     TerminalObjective,
     build_problem,
     initial_state_vector,
+    scaled_params,
+    scaling_vertices,
 )
 from tiltrotor_drake.control.terminal_cost.solve import TerminalCostResult, solve_program
 from tiltrotor_drake.control.terminal_cost.verification import Verification, verify_terminal_cost
@@ -122,6 +132,8 @@ __all__ = [
     "single_threaded_blas",
     "reference_box",
     "samples_outside",
+    "scaled_params",
+    "scaling_vertices",
     "solve_program",
     "solve_terminal_cost",
     "verify_terminal_cost",
