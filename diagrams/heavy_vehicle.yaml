@@ -1,6 +1,7 @@
 # A user's vehicle of Table 1's layout: body and rotors 1.5x heavier (masses and inertias), the load
-# 2x heavier, motors and servos 1.5x stronger. The controllers' model, hover equilibrium, weights
-# and terminal cost follow the vehicle. Print it: tiltrotor vehicle diagrams/heavy_vehicle.yaml
+# 2x heavier, motors and servos 1.5x stronger (thrust_max, torque_max: the input weights of (4.43)
+# scale with them; the actuators block saturates at the same values). The controllers' model, hover
+# equilibrium, weights and terminal cost follow the vehicle. Print it: tiltrotor vehicle diagrams/heavy_vehicle.yaml
 # (the inertias keep Table 1's proportions, which fail the triangle inequality: a one-line warning).
 name: heavy_vehicle
 description: a 1.5x heavier vehicle with a 2x heavier load on the Chapter 5 circle (NI-SSMPC)
@@ -14,6 +15,8 @@ vehicle:
   I2: [0.000166493475, 0.032967, 0.00126255933]
   I3: [0.000166493475, 0.032967, 0.00126255933]
   I4: [7.332882e-05, 7.332882e-05, 7.335412e-05]
+  thrust_max: 25.5                                # N (Table 1: 17)
+  torque_max: 3.0                                 # N·m (Table 1: 2)
 actuators: {thrust_max: 25.5, torque_max: 3.0}    # N, N·m (Table 1's vehicle: 17, 2)
 controller: {kind: ni_ssmpc}
 trajectory:

@@ -9,6 +9,10 @@ model (the controller does not know the simulated plant's ±30 % uncertainty).
 * ``weights`` — Σ_ρ, Σ_λ of (4.43–4.45) at that equilibrium (or a caller's, e.g. a tuned set);
 * ``reference`` — the reference the error model is linearized along (``dissertation`` (2.60) or
   ``full_state``, the one the scenario flies);
+* ``terminal_reference`` — the reference the terminal-cost LMI's vertex models are linearized along
+  (default ``dissertation``: the polytope of Sec. 3.3 as printed; ``full_state``: the exact
+  linearizations at the box's vertices, see the design page of the documentation for what it does
+  to the tracking);
 * ``error_model`` — the sampled, integral-augmented LTV error model at t_s (for ``full_state``,
   fitted over the dissertation's box; :meth:`NominalDesign.prediction_model` fits it over an MPC's
   own design box, the one its terminal cost is designed over);
@@ -66,6 +70,7 @@ class NominalDesign:
     weights: Weights
     error_model: DiscreteErrorModel
     reference: str = "dissertation"
+    terminal_reference: str = "dissertation"
     _models: dict[AccelerationBox, DiscreteErrorModel] = field(default_factory=dict, repr=False, compare=False)
     _mpc_designs: dict[tuple[ControllerKind, TerminalWeight, AccelerationBox, float], MpcDesign] = field(
         default_factory=dict, repr=False, compare=False
@@ -76,9 +81,11 @@ class NominalDesign:
 
     @classmethod
     def build(cls, params: TiltrotorParams | None = None, sample_time: float = SAMPLE_TIME,
-              weights: Weights | None = None, reference: str = "dissertation") -> NominalDesign:
+              weights: Weights | None = None, reference: str = "dissertation",
+              terminal_reference: str = "dissertation") -> NominalDesign:
         """Solve the equilibrium and linearize the plant of ``params`` along ``reference`` at t_s =
-        ``sample_time`` [s]. ``weights`` default to (4.43–4.45) with the vehicle's actuator capability
+        ``sample_time`` [s] (the terminal cost's vertex models along ``terminal_reference``). ``weights``
+        default to (4.43–4.45) with the vehicle's actuator capability
         (:func:`~tiltrotor_drake.control.linearization.default_weights`)."""
         params = params if params is not None else TiltrotorParams()
         if not isinstance(params, TiltrotorParams):
@@ -86,10 +93,11 @@ class NominalDesign:
         if weights is not None and not isinstance(weights, Weights):
             raise ValueError(f"weights must be a Weights, got {type(weights).__name__}")
         reference = validate_reference_kind(reference)
+        terminal_reference = validate_reference_kind(terminal_reference)
         equilibrium = hover_equilibrium(params)
         weights = weights if weights is not None else default_weights(params)
         error_model = DiscreteErrorModel.build(params, sample_time, reference=reference)
-        return cls(params, equilibrium, weights, error_model, reference)
+        return cls(params, equilibrium, weights, error_model, reference, terminal_reference)
 
     def prediction_model(self, acceleration_box: AccelerationBox | None = None) -> DiscreteErrorModel:
         """The error model an MPC designed over ``acceleration_box`` predicts with (None: ±0.5 m/s²):
@@ -140,7 +148,7 @@ class NominalDesign:
         discretization and reference of the error model (those :func:`build_design` uses)."""
         return TerminalCostSettings(kind=kind.model_kind, acceleration_box=_box(acceleration_box),
                                     sample_time=self.error_model.sample_time, discretization=self.error_model.method,
-                                    reference=self.reference, uncertainty=uncertainty)
+                                    reference=self.terminal_reference, uncertainty=uncertainty)
 
     def terminal_cost(self, kind: ControllerKind, acceleration_box: AccelerationBox | None = None,
                       uncertainty: float = 0.0) -> TerminalCostResult:
@@ -177,18 +185,19 @@ class NominalDesign:
 
     @classmethod
     def cached(cls, params: TiltrotorParams, sample_time: float = SAMPLE_TIME, weights: Weights | None = None,
-               reference: str = "dissertation") -> NominalDesign:
-        """:meth:`build`, memoized per process on (``params``, ``sample_time``, ``weights``, ``reference``).
+               reference: str = "dissertation", terminal_reference: str = "dissertation") -> NominalDesign:
+        """:meth:`build`, memoized per process on (``params``, ``sample_time``, ``weights``, ``reference``,
+        ``terminal_reference``).
 
         A sweep's cases share the nominal model (the uncertainty acts on the plant only),
         so a worker builds it, and each MPC design, once. Shared designs are immutable:
         every array they hold is made read-only (:func:`freeze_arrays`); a write raises.
         """
         weights_key = None if weights is None else weights.as_vector().tobytes()
-        key = (params, float(sample_time), weights_key, reference)
+        key = (params, float(sample_time), weights_key, reference, terminal_reference)
         design = _CACHE.get(key)
         if design is None:
-            design = freeze_arrays(cls.build(params, sample_time, weights, reference))
+            design = freeze_arrays(cls.build(params, sample_time, weights, reference, terminal_reference))
             if len(_CACHE) >= _CACHE_SIZE:
                 _CACHE.clear()
             _CACHE[key] = design
@@ -209,9 +218,9 @@ def _box(acceleration_box: AccelerationBox | None) -> AccelerationBox:
     return tuple((float(lo), float(hi)) for lo, hi in acceleration_box)
 
 
-#: NominalDesign.cached: (params, t_s, weights, reference) → design; a few entries (sweeps vary the plant, not the
-#: nominal).
-_CACHE: dict[tuple[TiltrotorParams, float, bytes | None, str], NominalDesign] = {}
+#: NominalDesign.cached: (params, t_s, weights, reference, terminal reference) → design; a few entries (sweeps
+#: vary the plant, not the nominal).
+_CACHE: dict[tuple[TiltrotorParams, float, bytes | None, str, str], NominalDesign] = {}
 _CACHE_SIZE = 8
 
 

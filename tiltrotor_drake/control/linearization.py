@@ -232,6 +232,10 @@ class AffineErrorModel:
     box : the acceleration box the ``full_state`` basis was fitted over (None for ``dissertation``).
     fit_residual : largest |A(a) − (A₀ + Σ aⱼAⱼ)| over the fit grid (0 for ``dissertation``).
     B_variation : largest |B(a) − B| over the fit grid (0 for ``dissertation``).
+    vertex_A, vertex_B : ``full_state`` only: the exact (A, B) at the 8 vertices of ``box``
+        (order of :func:`box_vertices`), which the terminal-cost LMI is imposed on
+        (:meth:`DiscreteErrorModel.vertices`): the fit is off by up to :attr:`fit_residual` there,
+        enough to move A_z + B_z·K's eigenvalues across the unit circle.
     """
 
     A0: NDArray[np.float64]
@@ -242,6 +246,8 @@ class AffineErrorModel:
     box: tuple[tuple[float, float], ...] | None = None
     fit_residual: float = 0.0
     B_variation: float = 0.0
+    vertex_A: NDArray[np.float64] | None = None
+    vertex_B: NDArray[np.float64] | None = None
 
     @classmethod
     def build(
@@ -275,7 +281,9 @@ class AffineErrorModel:
         residual = float(np.abs(dA - points @ slopes).max())
         b_var = float(max(np.abs(Bp - B).max() for _, Bp in pairs))
         box_t = tuple((float(lo), float(hi)) for lo, hi in validate_acceleration_box(box))
-        return cls(A0, basis, B, yaw, "full_state", box_t, residual, b_var)
+        corners = [reference_linearization(params, a, yaw, "full_state", equilibrium) for a in box_vertices(box_t)]
+        return cls(A0, basis, B, yaw, "full_state", box_t, residual, b_var,
+                   np.array([A for A, _ in corners]), np.array([Bv for _, Bv in corners]))
 
     def A(self, acceleration: ArrayLike) -> NDArray[np.float64]:
         """A(a) (20×20) for the reference acceleration (ẍ_r, ÿ_r, z̈_r) [m/s²]."""
@@ -410,9 +418,32 @@ class DiscreteErrorModel:
     def vertices(
         self, box: ArrayLike = DEFAULT_ACCELERATION_BOX, kind: ModelKind = ModelKind.NONINCREMENTAL
     ) -> tuple[list[NDArray[np.float64]], NDArray[np.float64]]:
-        """The discrete A at the 8 vertices of ``box`` and the (common) discrete B."""
+        """The discrete A at the 8 vertices of ``box`` and the (common) discrete B (at hover).
+
+        ``dissertation``: A_z(a) of the affine basis (exact). ``full_state`` over the box the basis
+        was fitted on: the exact linearizations at the vertices (:attr:`AffineErrorModel.vertex_A`);
+        over another box, ``ValueError`` (build the model for that box).
+        """
+        if self.affine.reference == "full_state":
+            arr = validate_acceleration_box(box)
+            if self.affine.vertex_A is None or not np.array_equal(arr, np.asarray(self.affine.box)):
+                raise ValueError(f"this full-state error model was fitted over {self.affine.box}, not {arr.tolist()}: "
+                                 "build one for that box (DiscreteErrorModel.build(..., box=...))")
+            mats = [self.from_continuous(A, self.affine.B, kind) for A in self.affine.vertex_A]
+            return [m[0] for m in mats], mats[0][1]
         mats = [self.model(a, kind) for a in box_vertices(box)]
         return [m[0] for m in mats], mats[0][1]
+
+    def vertex_models(
+        self, box: ArrayLike = DEFAULT_ACCELERATION_BOX, kind: ModelKind = ModelKind.NONINCREMENTAL
+    ) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+        """The discrete (A, B) at each of the 8 vertices of ``box``: for ``full_state`` each with its own
+        exact B (the rotor tilts move with the acceleration), else the common B of :meth:`vertices`."""
+        A_list, B = self.vertices(box, kind)
+        if self.affine.reference != "full_state":
+            return A_list, [B] * len(A_list)
+        mats = [self.from_continuous(A, Bv, kind) for A, Bv in zip(self.affine.vertex_A, self.affine.vertex_B)]
+        return [m[0] for m in mats], [m[1] for m in mats]
 
 
 # ----------------------------------------------------------------------------- weights

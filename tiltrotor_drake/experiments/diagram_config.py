@@ -9,7 +9,6 @@ sensor models, link settings, Table 3 boxes); the builder never reads a scenario
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
 
 import numpy as np
@@ -19,12 +18,10 @@ from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.lqr import GainSchedule, LqrGain
 from tiltrotor_drake.control.terminal_cost import TerminalCostBoxWarning, design_box, reference_box, samples_outside
 from tiltrotor_drake.experiments.scenarios import Scenario
-from tiltrotor_drake.model.equilibrium import hover_equilibrium
 from tiltrotor_drake.model.trajectories import Trajectory, evaluate_many
 from tiltrotor_drake.sensing.link import LinkLossModel, LinkSettings, LossModel
 from tiltrotor_drake.sensing.sensors import CameraModel, EncoderModel, ImuModel, MotionCaptureModel, SonarModel
 from tiltrotor_drake.systems import config as sc
-from tiltrotor_drake.systems.closed_loop import InitialState
 from tiltrotor_drake.systems.disturbances import DisturbanceStep, WindGust
 
 #: The scenario's ``controller.terminal_cost`` → the MPC's terminal weight.
@@ -55,22 +52,12 @@ def closed_loop_config(scenario: Scenario) -> sc.ClosedLoopConfig:
 
 
 def initial_state_config(scenario: Scenario) -> sc.InitialStateConfig:
-    """``scenario.initial`` as the builder's initial state.
-
-    The builder's :class:`~tiltrotor_drake.systems.config.InitialStateConfig` has no heading fields:
-    a nonzero ``initial.yaw`` or ``initial.yaw_rate`` is resolved here into its whole ``state`` (the
-    builder's :func:`~tiltrotor_drake.systems.closed_loop.InitialState` of the other fields at the
-    nominal hover equilibrium, with ψ(0) and ψ̇(0) set).
-    """
+    """``scenario.initial`` as the builder's initial state (the heading fields included)."""
     ini = scenario.initial
-    config = sc.InitialStateConfig(
+    return sc.InitialStateConfig(
         position=tuple(ini.position), at_equilibrium=ini.at_equilibrium, load_offset=tuple(ini.load_offset),
-        velocity=tuple(ini.velocity), state=None if ini.state is None else tuple(ini.state))
-    if ini.state is not None or (ini.yaw == 0.0 and ini.yaw_rate == 0.0):
-        return config
-    x0 = InitialState(config, hover_equilibrium(scenario.nominal_params()))
-    x0[5], x0[15] = ini.yaw, ini.yaw_rate
-    return dataclasses.replace(config, state=tuple(float(v) for v in x0))
+        velocity=tuple(ini.velocity), state=None if ini.state is None else tuple(ini.state), yaw=ini.yaw,
+        yaw_rate=ini.yaw_rate)
 
 
 def controller_settings(scenario: Scenario) -> sc.ControllerSettings:
@@ -87,6 +74,7 @@ def controller_settings(scenario: Scenario) -> sc.ControllerSettings:
         prediction=mpc.PredictionModel.TIME_VARYING if c.time_varying_prediction else mpc.PredictionModel.FROZEN,
         terminal_cost=TERMINAL_COST[c.terminal_cost],
         acceleration_box=terminal_cost_box(scenario),
+        terminal_cost_reference=c.terminal_cost_reference,
         arena=scenario.arena_box(),
         state_box=scenario.state_box(),
         integral_limit=mpc.IntegralLimit(c.integral_limit),

@@ -46,17 +46,13 @@ HOVER: tuple[float, float, float] = (0.0, 0.0, 1.5)
 HOVER_DURATION: float = 10.0
 
 
-def _state(position, yaw: float = 0.0, velocity=(0.0, 0.0, 0.0), load=(0.0, 0.0), yaw_rate: float = 0.0) -> list[float]:
-    """x_s(0) at the hover equilibrium, at ``position`` [m], heading ``yaw`` [rad], ``velocity`` [m/s],
-    the load ``load`` [rad] off its equilibrium."""
-    from tiltrotor_drake.model.equilibrium import hover_equilibrium
-
-    x = hover_equilibrium().state(position)
-    x[5] = yaw
-    x[10:13] = velocity
-    x[15] = yaw_rate
-    x[8:10] += np.asarray(load, dtype=float)
-    return [float(v) for v in x]
+def _initial(position, yaw: float = 0.0, velocity=(0.0, 0.0, 0.0), load=(0.0, 0.0), yaw_rate: float = 0.0
+             ) -> dict[str, Any]:
+    """``initial`` at the hover equilibrium of the scenario's own vehicle, at ``position`` [m], heading ``yaw``
+    [rad], ``velocity`` [m/s], the load ``load`` [rad] off its equilibrium, yaw rate ``yaw_rate`` [rad/s]."""
+    return {"position": [float(v) for v in position], "at_equilibrium": True, "yaw": float(yaw),
+            "velocity": [float(v) for v in velocity], "load_offset": [float(v) for v in load],
+            "yaw_rate": float(yaw_rate)}
 
 
 def _hover(name: str, group: str, yaw: float = 0.0, offset: float = 0.0, velocity=(0.0, 0.0, 0.0),
@@ -65,7 +61,7 @@ def _hover(name: str, group: str, yaw: float = 0.0, offset: float = 0.0, velocit
     scenario = {
         "duration": duration,
         "trajectory": {"hover": {"position": list(HOVER), "yaw": yaw}},
-        "initial": {"state": _state(p0, yaw, velocity, load)},
+        "initial": _initial(p0, yaw, velocity, load),
     }
     if step:
         scenario["disturbances"] = {"steps": [{"dof": "x", "value": 1.0, "time": 1.0}]}
@@ -86,11 +82,11 @@ def envelope_cases(duration_scale: float = 1.0) -> list[dict[str, Any]]:
     cases.append({"name": "heading turn 0 → 2.5 rad in 10 s", "group": "heading", "rmse_limit": RMSE_M, "scenario": {
         "duration": 12.0 * duration_scale,
         "trajectory": {"waypoints": {"points": [list(HOVER), list(HOVER)], "durations": [10.0], "yaws": [0.0, 2.5]}},
-        "initial": {"state": _state(HOVER)}}})
+        "initial": _initial(HOVER)}})
     cases.append({"name": "helix facing its velocity", "group": "heading", "rmse_limit": RMSE_M, "scenario": {
         "duration": 20.0 * duration_scale,
         "trajectory": {"helix": {"radius": 1.5, "period": 30.0, "z0": 1.0, "climb_rate": 0.05, "face_velocity": True}},
-        "initial": {"state": _state((1.5, 0.0, 1.0), math.pi / 2, (0.0, 1.5 * w, 0.05), yaw_rate=w)}}})
+        "initial": _initial((1.5, 0.0, 1.0), math.pi / 2, (0.0, 1.5 * w, 0.05), yaw_rate=w)}})
     cases += [_hover(f"start {o:g} m off", "initial error", offset=o, duration=d) for o in (0.5, 1.0, 2.0)]
     cases += [_hover(f"start at {v:g} m/s", "initial error", velocity=(v, 0.0, 0.0), duration=d) for v in (1.0, 2.5)]
     cases.append(_hover("load swing 0.5 rad", "initial error", load=(0.5, 0.0), duration=d))
@@ -110,7 +106,7 @@ def envelope_cases(duration_scale: float = 1.0) -> list[dict[str, Any]]:
     base = chapter5_scenario("lqr", -0.3, d).to_dict()
     cases.append({"name": "hover, all Table 4 steps at 0 s, −30 % plant", "group": "plant", "rmse_limit": math.nan,
                   "scenario": {"duration": d, "trajectory": {"hover": {"position": list(HOVER)}},
-                               "initial": {"state": _state(HOVER)}, "uncertainty": base["uncertainty"],
+                               "initial": _initial(HOVER), "uncertainty": base["uncertainty"],
                                "disturbances": {"steps": [dict(st, time=0.0) for st in base["disturbances"]["steps"]]}}})
     return cases
 

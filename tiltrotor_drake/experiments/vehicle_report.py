@@ -17,7 +17,7 @@ from tiltrotor_drake.model.params import TiltrotorParams, implausible_inertias
 
 #: Units of the parameters in :func:`vehicle_report`.
 _UNITS = {"m": "kg", "d": "m", "I": "kg·m²", "beta": "rad", "cable_length": "m", "gravity": "m/s²",
-          "drag_ratio": "m", "friction": "N·s/m, N·m·s/rad"}
+          "drag_ratio": "m", "friction": "N·s/m, N·m·s/rad", "thrust_max": "N", "torque_max": "N·m"}
 
 
 def load_vehicle(path: str | pathlib.Path | None) -> TiltrotorParams:
@@ -49,7 +49,7 @@ def vehicle_report(params: TiltrotorParams) -> str:
 
     lines = [f"Vehicle{f' from {params.source_sdf}' if params.source_sdf else ''}: total mass {params.total_mass:.6g} kg"]
     for name in ("m1", "m2", "m3", "m4", "d1", "d2", "d3", "I1", "I2", "I3", "I4", "beta", "cable_length",
-                 "gravity", "drag_ratio", "friction"):
+                 "gravity", "drag_ratio", "friction", "thrust_max", "torque_max"):
         unit = _UNITS.get(name, _UNITS.get(name[0], ""))
         lines.append(f"  {name:13s} {fmt(getattr(params, name))} [{unit}]")
     bad = implausible_inertias(params)

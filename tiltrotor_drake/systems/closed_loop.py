@@ -186,7 +186,8 @@ def MakeNominalDesign(config: ClosedLoopConfig) -> NominalDesign:
     ``config.controller.weights`` when it names groups."""
     c = config.controller
     weights = default_weights(config.nominal_params).scaled(dict(c.weights)) if c.weights else None
-    return NominalDesign.cached(config.nominal_params, c.sample_time, weights=weights, reference=config.reference)
+    return NominalDesign.cached(config.nominal_params, c.sample_time, weights=weights, reference=config.reference,
+                                terminal_reference=c.terminal_cost_reference)
 
 
 def MakeController(config: ClosedLoopConfig, trajectory: Trajectory, design: NominalDesign,
@@ -295,6 +296,7 @@ def InitialState(ini: InitialStateConfig, equilibrium: Equilibrium) -> np.ndarra
     x0 = equilibrium.state(ini.position) if ini.at_equilibrium else np.concatenate([ini.position, np.zeros(17)])
     x0[8:10] += np.asarray(ini.load_offset, dtype=float)
     x0[10:13] = np.asarray(ini.velocity, dtype=float)
+    x0[5], x0[15] = ini.yaw, ini.yaw_rate
     return x0
 
 

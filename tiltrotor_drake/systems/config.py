@@ -101,6 +101,8 @@ class ControllerSettings:
     terminal_cost : where the terminal weight L comes from.
     acceleration_box : (lower, upper) of ẍ_r, ÿ_r, z̈_r [m/s²] that the terminal-cost LMI (3.47) is designed
         over (``terminal_cost`` LMI only); None: the dissertation's ±0.5 m/s² (4.48).
+    terminal_cost_reference : the reference the LMI's vertex models are linearized along (``dissertation``
+        (2.60), the default, or ``full_state``).
     arena, state_box : Table 3: the position box (world frame) and the other state bounds.
     integral_limit : how the integral-state bound ``state_box.integral`` is enforced.
     constraint_horizon : extra samples after N on which the state box is imposed.
@@ -120,6 +122,7 @@ class ControllerSettings:
     prediction: mpc.PredictionModel = mpc.PredictionModel.FROZEN
     terminal_cost: mpc.TerminalWeight = mpc.TerminalWeight.LMI
     acceleration_box: tuple[tuple[float, float], ...] | None = None
+    terminal_cost_reference: str = "dissertation"
     arena: Arena = field(default_factory=Arena)
     state_box: StateBox = field(default_factory=StateBox)
     integral_limit: mpc.IntegralLimit = mpc.IntegralLimit.NONE
@@ -143,13 +146,16 @@ class DisturbanceConfig:
 class InitialStateConfig:
     """x_s(0): ``state`` (20, order of (2.53)) when given; otherwise ``position`` [m] with the angles at
     zero or, with ``at_equilibrium``, at the hover equilibrium, plus ``load_offset`` [γ₁, γ₂] added to the
-    load angles [rad] and ``velocity`` [m/s]."""
+    load angles [rad], ``velocity`` [m/s], the heading ``yaw`` ψ(0) [rad] and its rate ``yaw_rate`` ψ̇(0)
+    [rad/s]."""
 
     position: tuple[float, float, float] = (3.0, 0.0, 1.0)
     at_equilibrium: bool = False
     load_offset: tuple[float, float] = (0.0, 0.0)
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     state: tuple[float, ...] | None = None
+    yaw: float = 0.0
+    yaw_rate: float = 0.0
 
 
 @dataclass(frozen=True)

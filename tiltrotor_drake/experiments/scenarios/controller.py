@@ -103,7 +103,7 @@ class StateBoxConfig:
        terminal_cost=one_of(("lmi", "lmi_robust", "riccati", "none")), integral_limit=one_of(("anti_windup", "qp_rows", "none")),
        box_relaxation=one_of(("fallback", "none")),
        constraint_horizon=between(0, MAX_HORIZON), gain=one_of(("riccati", "appendix_a2")),
-       terminal_cost_box=_ACCELERATION_BOX)
+       terminal_cost_box=_ACCELERATION_BOX, terminal_cost_reference=one_of(("dissertation", "full_state")))
 @dataclass
 class ControllerConfig:
     """Controller choice and settings.
@@ -121,6 +121,12 @@ class ControllerConfig:
     run, symmetric, with a margin of 10 % and at least 0.05 m/s² per side (rounded up to 0.05 m/s²);
     the shipped ±0.5 m/s² design when it covers that box. A given box that the trajectory leaves
     draws a warning.
+    terminal_cost_reference: the reference the LMI's vertex models are linearized along:
+    ``dissertation`` (default; (2.60), the polytope of Sec. 3.3, exact for any box) or
+    ``full_state`` (the exact linearizations at the box's vertices along the full-state
+    reference). The prediction model follows ``trajectory.reference`` either way. Measured on the
+    12 s figure eight: ``full_state`` makes the LMI's L 6–14× the hover Riccati weight on y, φ,
+    v_y, γ₁ and both MPCs track worse than the LQR, so it is not the default.
     state_box: the state bounds of Table 3 (:class:`StateBoxConfig`).
     integral_limit: how the ±``state_box.integral`` bound on the integral states (Section
     4.3.4) is enforced: ``none`` (not enforced, default), ``anti_windup`` (clamp the
@@ -149,6 +155,7 @@ class ControllerConfig:
     time_varying_prediction: bool = False
     terminal_cost: str = "lmi"
     terminal_cost_box: list[list[float]] | None = None
+    terminal_cost_reference: str = "dissertation"
     integral_limit: str = "none"
     state_box: StateBoxConfig = field(default_factory=StateBoxConfig)
     constraint_horizon: int = 0

@@ -31,7 +31,7 @@ SDF_FIELDS: tuple[str, ...] = (
 @rules(m1=POSITIVE, m2=POSITIVE, m3=POSITIVE, m4=POSITIVE, d1=vector(3), d2=vector(3), d3=vector(3),
        I1=_INERTIA, I2=_INERTIA, I3=_INERTIA, I4=_INERTIA,
        beta=between(-0.5 * math.pi, 0.5 * math.pi, low_open=True, high_open=True), cable_length=POSITIVE,
-       gravity=POSITIVE, friction=vector(10, item=NONNEGATIVE))
+       gravity=POSITIVE, friction=vector(10, item=NONNEGATIVE), thrust_max=POSITIVE, torque_max=POSITIVE)
 @dataclass
 class VehicleConfig:
     """The vehicle (Table 1's layout; null fields keep Table 1's value).
@@ -51,6 +51,10 @@ class VehicleConfig:
     drag_ratio : k_τ/b, propeller drag torque per unit thrust [m].
     friction : the 10 viscous friction coefficients μ of (2.59), coordinate order
         [N·s/m on x, y, z; N·m·s/rad on the angles], non-negative.
+    thrust_max, torque_max : the largest thrust of one rotor [N] and torque of one tilt servo [N·m]
+        the vehicle can give (Table 1's: 17 N, 2 N·m); the input weights of (4.43) scale with them.
+        The saturation of a run is the ``actuators`` block (set it to the same values to fly at
+        the vehicle's limits).
     """
 
     sdf: str | None = None
@@ -70,6 +74,8 @@ class VehicleConfig:
     gravity: float | None = None
     drag_ratio: float | None = None
     friction: list[float] | None = None
+    thrust_max: float | None = None
+    torque_max: float | None = None
 
     def is_table_1(self) -> bool:
         """Whether no field is set (the vehicle is Table 1's)."""
