@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pandas as pd
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tiltrotor_drake.control import fast_heading, heading
@@ -37,11 +37,15 @@ def _rounding(a: float) -> float:
 
 @FAST
 @given(angles)
+@example(math.pi)
+@example(-math.pi)
+@example(3 * math.pi)
 def test_wrap_lies_in_minus_pi_exclusive_pi_inclusive_and_is_the_same_angle(a):
     w = heading.wrap_angle(a)
     assert -math.pi <= w <= math.pi
-    # −π itself is excluded, up to the rounding of an angle within an ulp of an odd multiple of π
-    assert w > -math.pi or _same_angle(a, math.pi, _rounding(a))
+    # −π itself is excluded (π and −π map to π), up to the rounding of an angle within an ulp of an odd
+    # multiple of π other than the floats π and −π themselves
+    assert w > -math.pi or (abs(a) != math.pi and _same_angle(a, math.pi, _rounding(a)))
     assert _same_angle(w, a, _rounding(a))
 
 

@@ -32,11 +32,15 @@ SPEC = {
 @pytest.fixture(scope="module")
 def scheduler():
     from dask.distributed import LocalCluster
+    from threadpoolctl import threadpool_limits
 
-    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0",
-                           worker_dashboard_address=None)
-    yield cluster.scheduler_address
-    cluster.close()
+    # The worker's warm-up pins BLAS to one thread in the process it runs in (here: this one); the context
+    # restores the test process's limits afterwards.
+    with threadpool_limits(limits=None):
+        cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0",
+                               worker_dashboard_address=None)
+        yield cluster.scheduler_address
+        cluster.close()
 
 
 def _rows(frame: pd.DataFrame) -> pd.DataFrame:
