@@ -1,25 +1,29 @@
 """A small mutation check of the layers between the math (the wiring from a scenario to the numbers).
 
-Each curated mutation in ``mutations.yaml`` names a file of the repository, an exact
-snippet of it, its replacement and the pytest node ids that must kill it. For each one
-the harness edits a *temporary copy* of the package (the working tree is never touched),
-runs those tests there with ``PYTHONPATH`` pointing at the copy, and records whether a
-test failed (killed) or all passed (survived). A snippet that no longer occurs exactly
-once is reported as ``missing``, so a refactor that moves the code makes the check fail
-loudly instead of silently testing nothing; re-target it by editing the YAML.
+Each curated mutation in ``mutations.yaml`` names a module, a function in it (by qualname), a snippet of
+that function (a Python expression or statements, matched by AST: see :mod:`tests.mutation.locate`), its
+replacement and the pytest node ids that must kill it. For each one the harness edits a *temporary copy*
+of the package (the working tree is never touched), runs those tests there with ``PYTHONPATH`` pointing at
+the copy, and records whether a test failed (killed) or all passed (survived). Reformatting the code or
+moving the function within its module or to another module of the package keeps an entry valid; a snippet
+the function no longer has exactly once, or a function no module defines, is reported as ``missing``, so a
+refactor that rewrites the code makes the check fail loudly instead of silently testing nothing.
 
 Before any mutation the same tests run on the unmutated copy (the baseline): a test that
 already fails there cannot kill anything.
 
-``python -m tests.mutation.harness [--only ID ...] [--jobs N] [--list]`` prints the
-table (mutation → killing test) and exits non-zero unless every mutation was killed.
+``python -m tests.mutation.harness [--only ID ...] [--jobs N] [--no-baseline] [--list]`` prints the
+table (mutation → killing test) and exits non-zero unless every mutation was killed; ``--list`` prints
+where each entry applies and runs nothing.
 """
 
 from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import contextlib
 import dataclasses
+import importlib.util
 import json
 import os
 import pathlib
@@ -33,6 +37,8 @@ import tempfile
 import time
 
 import yaml
+
+from tests.mutation.locate import Edit, LocateError, Resolution, mutated_texts, resolve
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 MUTATIONS_YAML = pathlib.Path(__file__).with_name("mutations.yaml")
@@ -78,29 +84,31 @@ for line in sys.stdin:
 
 @dataclasses.dataclass(frozen=True)
 class Mutation:
-    """One curated mutation: replace ``original`` by ``replacement`` in ``file``; ``tests`` must fail."""
+    """One curated mutation: its ``edits`` (one, or a few applied together); ``tests`` must fail."""
 
     id: str
-    file: str
-    original: str
-    replacement: str
+    edits: tuple[Edit, ...]
     tests: tuple[str, ...]
     why: str = ""
-    #: (original, replacement) pairs for other known versions of the code (e.g. a branch not merged yet);
-    #: the first pair whose original occurs exactly once is applied.
-    alternatives: tuple[tuple[str, str], ...] = ()
 
-    def choose(self, text: str) -> tuple[str, str] | None:
-        """The (original, replacement) pair that applies to ``text``, or None."""
-        for original, replacement in ((self.original, self.replacement), *self.alternatives):
-            if text.count(original) == 1:
-                return original, replacement
-        return None
+    @classmethod
+    def single(cls, id: str, module: str, function: str | None, original: str, replacement: str,
+               tests: tuple[str, ...], why: str = "") -> Mutation:
+        return cls(id, (Edit(module, function, original, replacement),), tuple(tests), why)
+
+    @property
+    def where(self) -> str:
+        """``module:function`` of each edit (as named in the YAML)."""
+        return ", ".join(dict.fromkeys(f"{e.module}:{e.scope}" for e in self.edits))
+
+    def resolve(self, root: pathlib.Path) -> list[Resolution]:
+        """Where each edit applies in the tree at ``root``; a :class:`LocateError` naming the entry otherwise."""
+        return [resolve(root, self.id, e) for e in self.edits]
 
 
 @dataclasses.dataclass
 class Outcome:
-    """``status``: killed, survived, missing (snippet not found once), error (collection/usage) or timeout."""
+    """``status``: killed, survived, missing (entry not found once), error (collection/usage) or timeout."""
 
     mutation: Mutation
     status: str
@@ -109,48 +117,63 @@ class Outcome:
     detail: str = ""
 
 
+_ENTRY_KEYS = {"id", "module", "function", "original", "replacement", "edits", "tests", "why"}
+_EDIT_KEYS = {"module", "function", "original", "replacement"}
+
+
+def _edit(where: str, entry: dict, defaults: dict) -> Edit:
+    merged = defaults | entry
+    missing = [k for k in ("module", "original", "replacement") if not isinstance(merged.get(k), str)]
+    if missing:
+        raise ValueError(f"{where}: missing {', '.join(missing)} (strings)")
+    if merged["original"] == merged["replacement"]:
+        raise ValueError(f"{where}: replacement equals original")
+    return Edit(merged["module"], merged.get("function") or None, merged["original"], merged["replacement"])
+
+
+def _edits(where: str, entry: dict) -> tuple[Edit, ...]:
+    """The entry's one edit (function/original/replacement) or its list of ``edits``."""
+    if "edits" not in entry:
+        return (_edit(where, entry, {}),)
+    if {"function", "original", "replacement"} & set(entry) or not entry["edits"]:
+        raise ValueError(f"{where}: give either edits (a non-empty list) or function/original/replacement")
+    for j, e in enumerate(entry["edits"]):
+        if not isinstance(e, dict) or set(e) - _EDIT_KEYS:
+            raise ValueError(f"{where}.edits[{j}]: keys are {sorted(_EDIT_KEYS)}")
+    return tuple(_edit(f"{where}.edits[{j}]", e, {"module": entry["module"]}) for j, e in enumerate(entry["edits"]))
+
+
 def load_mutations(path: pathlib.Path = MUTATIONS_YAML) -> list[Mutation]:
     """The mutations of ``path``; a malformed entry is a ValueError naming it."""
     data = yaml.safe_load(path.read_text()) or []
     out, seen = [], set()
     for i, entry in enumerate(data):
         where = f"{path.name}[{i}]"
-        missing = [k for k in ("id", "file", "original", "replacement", "tests") if k not in entry]
+        missing = [k for k in ("id", "module", "tests") if k not in entry]
         if missing:
             raise ValueError(f"{where}: missing {', '.join(missing)}")
-        unknown = set(entry) - {f.name for f in dataclasses.fields(Mutation)}
+        where = f"{where} ({entry['id']})"
+        unknown = set(entry) - _ENTRY_KEYS
         if unknown:
             raise ValueError(f"{where}: unknown keys {sorted(unknown)}")
         if entry["id"] in seen:
             raise ValueError(f"{where}.id: duplicate {entry['id']!r}")
-        if entry["original"] == entry["replacement"]:
-            raise ValueError(f"{where} ({entry['id']}): replacement equals original")
         tests = entry["tests"]
         if isinstance(tests, str) or not tests:
             raise ValueError(f"{where}.tests: give a non-empty list of pytest node ids")
-        alternatives = []
-        for j, alt in enumerate(entry.get("alternatives", [])):
-            if set(alt) != {"original", "replacement"} or alt["original"] == alt["replacement"]:
-                raise ValueError(f"{where}.alternatives[{j}]: give a different original and replacement")
-            alternatives.append((alt["original"], alt["replacement"]))
         seen.add(entry["id"])
-        out.append(Mutation(entry["id"], entry["file"], entry["original"], entry["replacement"], tuple(tests),
-                            entry.get("why", ""), tuple(alternatives)))
+        out.append(Mutation(entry["id"], _edits(where, entry), tuple(tests), entry.get("why", "")))
     return out
 
 
-def snippet_problems(root: pathlib.Path, mutations: list[Mutation]) -> dict[str, str]:
-    """Mutation id → why it cannot be applied to ``root`` (file missing, snippet found ≠ 1 time)."""
+def resolution_problems(root: pathlib.Path, mutations: list[Mutation]) -> dict[str, str]:
+    """Mutation id → why it cannot be applied to ``root`` (function not found once, snippet not matched once, …)."""
     problems = {}
     for m in mutations:
-        path = root / m.file
-        if not path.is_file():
-            problems[m.id] = f"{m.file}: no such file"
-            continue
-        if m.choose(path.read_text()) is None:
-            count = path.read_text().count(m.original)
-            problems[m.id] = (f"{m.file}: original snippet found {count} times (expected once)"
-                              + (f", and none of its {len(m.alternatives)} alternatives once" if m.alternatives else ""))
+        try:
+            m.resolve(root)
+        except LocateError as err:
+            problems[m.id] = str(err)
     return problems
 
 
@@ -182,10 +205,12 @@ def make_copy(root: pathlib.Path, dest: pathlib.Path) -> pathlib.Path:
 #: bytes (tests/test_plotting.py) took more than 240 s, so a killed mutation looked like a hang. A mutation run
 #: needs the verdict, not the diff: the runs' environment drops them.
 CI_VARIABLES = ("CI", "BUILD_NUMBER")
+#: Set by pytest-xdist in its workers, or by a user for the whole suite: a mutation's run is one plain pytest.
+PYTEST_VARIABLES = ("PYTEST_ADDOPTS", "PYTEST_XDIST_WORKER", "PYTEST_XDIST_WORKER_COUNT", "PYTEST_XDIST_TESTRUNUID")
 
 
 def _env(copy_root: pathlib.Path) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in CI_VARIABLES}
+    env = {k: v for k, v in os.environ.items() if k not in CI_VARIABLES + PYTEST_VARIABLES}
     env.update(PYTHONPATH=str(copy_root), PYTHONDONTWRITEBYTECODE="1", MPLBACKEND="Agg", DRAKE_ALLOW_NETWORK="none",
                OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
     return env
@@ -200,7 +225,9 @@ def check_import_location(copy_root: pathlib.Path) -> None:
         raise RuntimeError(f"the copy in {copy_root} imports tiltrotor_drake from {out}")
 
 
-PYTEST_ARGS = ("-x", "-q", "-p", "no:cacheprovider", "-rf", "--no-header")
+#: ``-n 0``: no xdist workers inside a mutation's run, whatever the suite's options say.
+PYTEST_ARGS = ("-x", "-q", "-p", "no:cacheprovider", "-rf", "--no-header",
+               *(("-n", "0") if importlib.util.find_spec("xdist") else ()))
 #: Set in a test run's environment: "fork" in a fork server's child, "fresh" in a new interpreter.
 RUN_KIND = "TILTROTOR_MUTATION_RUN"
 #: A run that times out has its threads' stacks in its output: pytest's faulthandler dumps them when one
@@ -294,15 +321,17 @@ def first_failure(output: str) -> str:
     return match.group(1) if match else ""
 
 
-def apply(copy_root: pathlib.Path, m: Mutation) -> str:
-    """Write the mutated file into the copy; return the original text (to restore)."""
-    path = copy_root / m.file
-    text = path.read_text()
-    pair = m.choose(text)
-    if pair is None:
-        raise ValueError(f"{m.id}: original snippet found {text.count(m.original)} times in {m.file}")
-    path.write_text(text.replace(pair[0], pair[1], 1))
-    return text
+def apply(copy_root: pathlib.Path, m: Mutation) -> dict[pathlib.Path, str]:
+    """Write the mutated files into the copy; return each one's original text (to restore)."""
+    texts = mutated_texts(copy_root, m.resolve(copy_root))
+    for file, (_, mutated) in texts.items():
+        (copy_root / file).write_text(mutated, encoding="utf-8")
+    return {copy_root / file: text for file, (text, _) in texts.items()}
+
+
+def restore(originals: dict[pathlib.Path, str]) -> None:
+    for path, text in originals.items():
+        path.write_text(text, encoding="utf-8")
 
 
 def run_mutation(copy_root: pathlib.Path, m: Mutation, timeout: float = TIMEOUT_S) -> Outcome:
@@ -312,10 +341,9 @@ def run_mutation(copy_root: pathlib.Path, m: Mutation, timeout: float = TIMEOUT_
     interpreter (a forked child can hang on what its parent held at the fork, which says nothing of the
     mutation); the outcome is that run's, its detail naming the first one's timeout and stacks. A mutation
     whose tests hang in both is a ``timeout``, with the stacks of both runs."""
-    path = copy_root / m.file
     try:
-        text = apply(copy_root, m)
-    except ValueError as err:
+        originals = apply(copy_root, m)
+    except LocateError as err:
         return Outcome(m, "missing", detail=str(err))
     note = ""
     try:
@@ -326,7 +354,7 @@ def run_mutation(copy_root: pathlib.Path, m: Mutation, timeout: float = TIMEOUT_
             rc, output, more = run_pytest(copy_root, m.tests, timeout, fork=False)
             seconds += more
     finally:
-        path.write_text(text)
+        restore(originals)
     if rc == 1:
         return Outcome(m, "killed", first_failure(output) or "(failed)", seconds, note)
     if rc == 0:
@@ -338,27 +366,49 @@ def run_mutation(copy_root: pathlib.Path, m: Mutation, timeout: float = TIMEOUT_
                    if output.strip() else f"pytest exit code {rc}")
 
 
+@contextlib.contextmanager
+def copy_of_tree(root: pathlib.Path, dest: pathlib.Path, fork: bool = hasattr(os, "fork")):
+    """A copy of ``root`` in ``dest`` that imports itself, with its fork server (when ``fork``) while in use."""
+    copy_root = make_copy(root, dest)
+    check_import_location(copy_root)
+    if fork:
+        _SERVERS[copy_root] = ForkServer(copy_root)
+    try:
+        yield copy_root
+    finally:
+        server = _SERVERS.pop(copy_root, None)
+        if server is not None:
+            server.close()
+
+
+def baseline_tests(mutations: list[Mutation]) -> tuple[str, ...]:
+    """Every test id that some mutation names, once each."""
+    return tuple(dict.fromkeys(t for m in mutations for t in m.tests))
+
+
+def run_baseline(copy_root: pathlib.Path, mutations: list[Mutation], timeout: float = TIMEOUT_S,
+                 log=print) -> None:
+    """Run the tests of ``mutations`` on the unmutated copy; a RuntimeError with pytest's last lines if any fails."""
+    union = baseline_tests(mutations)
+    rc, output, seconds = run_pytest(copy_root, union, timeout=max(timeout, 60.0 * len(union)))
+    log(f"baseline: {len(union)} test ids, exit code {rc}, {seconds:.1f} s")
+    if rc != 0:
+        raise RuntimeError("the unmutated copy fails its tests, nothing can be concluded:\n"
+                           + "\n".join(output.strip().splitlines()[-15:]))
+
+
 def run_all(mutations: list[Mutation], root: pathlib.Path = ROOT, jobs: int = 1, baseline: bool = True,
             timeout: float = TIMEOUT_S, log=print, fork: bool = hasattr(os, "fork")) -> list[Outcome]:
     """Run every mutation (``jobs`` copies in parallel); the baseline first unless ``baseline`` is False.
     ``fork``: run the tests through a fork server per copy (POSIX; saves re-importing Drake for each run)."""
-    problems = snippet_problems(root, mutations) | test_files_missing(root, mutations)
+    problems = resolution_problems(root, mutations) | test_files_missing(root, mutations)
     outcomes: dict[str, Outcome] = {i: Outcome(next(m for m in mutations if m.id == i), "missing", detail=d)
                                     for i, d in problems.items()}
     todo = [m for m in mutations if m.id not in problems]
-    with tempfile.TemporaryDirectory(prefix="tiltrotor-mutation-") as tmp:
-        copies = [make_copy(root, pathlib.Path(tmp) / f"copy{j}") for j in range(max(1, min(jobs, len(todo) or 1)))]
-        check_import_location(copies[0])
-        if fork:
-            for copy_root in copies:
-                _SERVERS[copy_root] = ForkServer(copy_root)
-        try:
-            _run_copies(copies, todo, outcomes, baseline, timeout, log)
-        finally:
-            for copy_root in copies:
-                server = _SERVERS.pop(copy_root, None)
-                if server is not None:
-                    server.close()
+    with tempfile.TemporaryDirectory(prefix="tiltrotor-mutation-") as tmp, contextlib.ExitStack() as stack:
+        copies = [stack.enter_context(copy_of_tree(root, pathlib.Path(tmp) / f"copy{j}", fork))
+                  for j in range(max(1, min(jobs, len(todo) or 1)))]
+        _run_copies(copies, todo, outcomes, baseline, timeout, log)
     return [outcomes[m.id] for m in mutations]
 
 
@@ -366,12 +416,7 @@ def _run_copies(copies: list[pathlib.Path], todo: list[Mutation], outcomes: dict
                 timeout: float, log) -> None:
     """The baseline on the first copy, then the mutations spread over the copies."""
     if baseline and todo:
-        union = tuple(dict.fromkeys(t for m in todo for t in m.tests))
-        rc, output, seconds = run_pytest(copies[0], union, timeout=max(timeout, 60.0 * len(union)))
-        log(f"baseline: {len(union)} test ids, exit code {rc}, {seconds:.1f} s")
-        if rc != 0:
-            raise RuntimeError("the unmutated copy fails its tests, nothing can be concluded:\n"
-                               + "\n".join(output.strip().splitlines()[-15:]))
+        run_baseline(copies[0], todo, timeout, log)
     free = list(copies)
 
     def worker(m: Mutation) -> Outcome:
@@ -389,7 +434,7 @@ def _run_copies(copies: list[pathlib.Path], todo: list[Mutation], outcomes: dict
 
 def markdown(outcomes: list[Outcome]) -> str:
     """The mutation table (mutation → killing test) and the score."""
-    lines = ["| mutation | file | what it breaks | status | killed by |", "|---|---|---|---|---|"]
+    lines = ["| mutation | where | what it breaks | status | killed by |", "|---|---|---|---|---|"]
     notes = []
     for o in outcomes:
         short = o.detail if len(o.detail) <= 120 and "\n" not in o.detail else o.detail.splitlines()[0][:100] + " …"
@@ -397,7 +442,7 @@ def markdown(outcomes: list[Outcome]) -> str:
             notes.append(f"- `{o.mutation.id}`: {o.detail}")
             short += " (see below)"
         cell = f"`{o.killer}`" + (f" ({short})" if o.detail else "") if o.killer else short
-        lines.append(f"| `{o.mutation.id}` | {o.mutation.file} | {o.mutation.why} | {o.status} | {cell} |")
+        lines.append(f"| `{o.mutation.id}` | {o.mutation.where} | {o.mutation.why} | {o.status} | {cell} |")
     killed = sum(o.status == "killed" for o in outcomes)
     lines += ["", f"Mutation score: {killed}/{len(outcomes)} killed ({100.0 * killed / max(1, len(outcomes)):.0f} %)."]
     if notes:
@@ -405,11 +450,26 @@ def markdown(outcomes: list[Outcome]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def list_resolutions(mutations: list[Mutation], root: pathlib.Path = ROOT, out=print) -> int:
+    """Print where each mutation applies (module:function file:line:col-line:col per edit) or its problem;
+    1 if any has one."""
+    problems = test_files_missing(root, mutations)
+    for m in mutations:
+        try:
+            where = "; ".join(r.describe() for r in m.resolve(root))
+        except LocateError as err:
+            problems[m.id] = str(err)
+        out(f"{m.id:40s} " + (f"ERROR {problems[m.id]}" if m.id in problems else where))
+    out(f"{len(mutations) - len(problems)}/{len(mutations)} entries resolve")
+    return 1 if problems else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tests.mutation.harness", description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="*", default=None, help="mutation ids to run (default: all)")
     parser.add_argument("--jobs", type=int, default=1, help="copies run in parallel (default 1)")
-    parser.add_argument("--list", action="store_true", help="list the mutations and check their snippets, run nothing")
+    parser.add_argument("--list", action="store_true",
+                        help="print where each mutation applies (or why it cannot), run nothing")
     parser.add_argument("--no-baseline", action="store_true", help="skip the unmutated run of the tests")
     parser.add_argument("--markdown", default=None, help="also write the table to this file")
     args = parser.parse_args(argv)
@@ -421,10 +481,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         mutations = [m for m in mutations if m.id in args.only]
     if args.list:
-        problems = snippet_problems(ROOT, mutations) | test_files_missing(ROOT, mutations)
-        for m in mutations:
-            print(f"{m.id:32s} {m.file:40s} {problems.get(m.id, 'ok')}")
-        return 1 if problems else 0
+        return list_resolutions(mutations)
     t0 = time.perf_counter()
     outcomes = run_all(mutations, jobs=args.jobs, baseline=not args.no_baseline)
     text = markdown(outcomes)
