@@ -92,6 +92,8 @@ CASES = {
     "name with an ANSI escape": ('name: "\\e[31mred"\n', 1, "the control character '\\x1b'"),
     "name with a space": ("name: my run\n", 1, "name: the character ' ' may not appear"),
     "empty name": ("name: ''\n", 1, "name: must be a non-empty string"),
+    "a choice of 10 000 characters": ("controller:\n  kind: " + "k" * MAX_SCALAR_CHARS + "\n", 2,
+                                      "controller.kind: unknown value 'kkk"),
     "description with an ANSI escape": ('description: "\\e[2J"\n', 1, "the control character '\\x1b'"),
     "description of 2001 characters": ("description: " + "d" * (names.MAX_DESCRIPTION_CHARS + 1) + "\n", 1,
                                        f"description: at most {names.MAX_DESCRIPTION_CHARS:,} characters"),
@@ -130,7 +132,7 @@ def test_the_limits_hold_under_a_memory_and_cpu_cap(case_files):
             "for path in sys.argv[1:]:\n"
             "    try:\n        load_yaml_file(path)\n        print('loaded')\n"
             "    except ConfigError as err:\n        print(' '.join(str(err).split())[:300])\n")
-    parse_level = [label for label in CASES if not CASES[label][2].startswith(("name:", "description:"))]
+    parse_level = [label for label in CASES if not re.match(r"[a-z_.]+: ", CASES[label][2])]  # not a field's rule
 
     def cap() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))

@@ -370,7 +370,7 @@ class Rule:
             return
         allowed = [m.value for m in self.choices] if isinstance(self.choices, type) else list(self.choices)
         if _normal(value) not in allowed:
-            raise ConfigError(f"{where}: unknown value {value!r} (choose one of: {', '.join(allowed)})")
+            raise ConfigError(f"{where}: unknown value {_show(value)} (choose one of: {', '.join(allowed)})")
 
     def check_length(self, value: list[Any], where: str) -> None:
         if self.length is not None and len(value) != self.length:
