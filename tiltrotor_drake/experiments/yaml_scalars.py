@@ -98,6 +98,7 @@ def plain(text: str) -> Any:
     return text
 
 
+#: Tag → conversion of the tagged scalars a config file may hold (``!!str 5``, ``!!float 1``).
 TAGGED: dict[str, Callable[[str], Any]] = {
     TAG + "str": str, TAG + "int": _to_int, TAG + "float": _to_float,
     TAG + "bool": lambda t: t.lower() in _TRUE, TAG + "null": lambda t: None,
