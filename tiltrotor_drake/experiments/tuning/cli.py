@@ -26,14 +26,14 @@ def cli_main(argv: list[str] | None = None) -> int:
         "trials each design their controller and fly the specification's cases on Dask.",
         epilog="DIR holds study.db (Optuna's SQLite storage: a rerun continues the study), trials.parquet, "
         "pareto.png and best.yaml (tiltrotor run DIR/best.yaml).")
-    parser.add_argument("spec", help="tuning specification YAML (docs/tuning.md; an example in diagrams/tuning/)")
-    parser.add_argument("--trials", type=positive_int, required=True,
+    parser.add_argument("spec", metavar="SPEC.yaml", help="tuning specification YAML (docs/tuning.md; an example in diagrams/tuning/)")
+    parser.add_argument("--trials", type=positive_int, required=True, metavar="N",
                         help="finished trials the study should hold (a rerun continues up to this many)")
-    parser.add_argument("--out", required=True, help="the study's folder (resumed if it holds this specification's study)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="the study's folder (resumed if it holds this specification's study)")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_workers, default=2,
+    where.add_argument("--workers", type=_workers, default=None, metavar="N",
                        help="LocalCluster worker processes (default 2; 0: fly in this process)")
-    where.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler (tcp://host:8786)")
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS", help="address of an existing Dask scheduler (tcp://host:8786)")
     parser.add_argument("--overwrite", action="store_true",
                         help="delete --out first if it holds another specification's study (start clean)")
     parser.add_argument("--no-progress", action="store_true", help="do not print a line per trial on stderr")
@@ -45,7 +45,8 @@ def cli_main(argv: list[str] | None = None) -> int:
     if args.scheduler is not None and not args.scheduler.strip():
         raise UsageError("--scheduler: empty address")
     t0 = time.perf_counter()
-    frame = run_study(spec, cases, args.out, args.trials, workers=args.workers, scheduler=args.scheduler,
+    workers = 2 if args.workers is None else args.workers
+    frame = run_study(spec, cases, args.out, args.trials, workers=workers, scheduler=args.scheduler,
                       overwrite=args.overwrite, progress=not args.no_progress)
     feasible = int(frame["feasible"].sum()) if len(frame) else 0
     print(f"{len(frame)} trials ({feasible} feasible) in {time.perf_counter() - t0:.1f} s; "
