@@ -1,6 +1,75 @@
 # Surviving mutmut mutants that are equivalent to the original code (no behaviour can tell them apart),
 # one entry each: module, mutant id (mutmut's name without the module), the mutated code, why.
 # An entry matches only while the mutant's id and mutated code are unchanged (tests/mutmut/run.py).
+# Add entries with `python -m tests.mutmut.record WORKDIR MODULE MUTANT "reason"`.
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁLinearVehicleModelǁbuild__mutmut_22
+  change: Qc[nq:nx, nq:nx] = np.diag(np.asarray(acceleration_psd, dtype=float) / np.ones(nq))
+  reason: 'dividing by np.ones(nq) is multiplying by it: both leave the PSDs unchanged'
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁLinearVehicleModelǁbuild__mutmut_24
+  change: Qc[nq:nx, nq:nx] = np.diag(np.asarray(acceleration_psd, dtype=None) * np.ones(nq))
+  reason: np.asarray without dtype=float keeps float data float, and the float arithmetic that follows promotes integer data to the same values
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁLinearVehicleModelǁbuild__mutmut_26
+  change: Qc[nq:nx, nq:nx] = np.diag(np.asarray(acceleration_psd, ) * np.ones(nq))
+  reason: np.asarray without dtype=float keeps float data float, and the float arithmetic that follows promotes integer data to the same values
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁLinearVehicleModelǁbuild__mutmut_30
+  change: Qc[nx:, nx:] = np.diag(np.asarray(disturbance_walk, dtype=float) ** 2 / np.ones(nq))
+  reason: 'dividing by np.ones(nq) is multiplying by it: both leave the squared walks unchanged'
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁLinearVehicleModelǁbuild__mutmut_33
+  change: Qc[nx:, nx:] = np.diag(np.asarray(disturbance_walk, dtype=None) ** 2 * np.ones(nq))
+  reason: np.asarray without dtype=float keeps float data float, and the float arithmetic that follows promotes integer data to the same values
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁLinearVehicleModelǁbuild__mutmut_35
+  change: Qc[nx:, nx:] = np.diag(np.asarray(disturbance_walk, ) ** 2 * np.ones(nq))
+  reason: np.asarray without dtype=float keeps float data float, and the float arithmetic that follows promotes integer data to the same values
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁLinearVehicleModelǁpredict__mutmut_13
+  change: return kalman_predict(z, P, self.Phi, self.Gamma @ (np.asarray(u, dtype=None) - self.u_star), self.Q)
+  reason: np.asarray without dtype=float keeps float data float, and the float arithmetic that follows promotes integer data to the same values
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁLinearVehicleModelǁpredict__mutmut_15
+  change: return kalman_predict(z, P, self.Phi, self.Gamma @ (np.asarray(u, ) - self.u_star), self.Q)
+  reason: np.asarray without dtype=float keeps float data float, and the float arithmetic that follows promotes integer data to the same values
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁStateEstimatorSettingsǁ__post_init____mutmut_40
+  change: v = np.asarray(getattr(self, name), dtype=None)
+  reason: np.asarray without dtype=float keeps float data float, and the float arithmetic that follows promotes integer data to the same values
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁStateEstimatorSettingsǁ__post_init____mutmut_42
+  change: v = np.asarray(getattr(self, name), )
+  reason: np.asarray without dtype=float keeps float data float, and the float arithmetic that follows promotes integer data to the same values
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁStateEstimatorǁ_initial_kf__mutmut_29
+  change: z[_ATTITUDE_RATE] = euler_rates(meas.imu[:4], meas.imu[3:6])
+  reason: 'euler_rates reads only eta[0] and eta[1]: a longer slice gives the same rates'
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁStateEstimatorǁ_initial_kf__mutmut_7
+  change: z[_POSITION], var[_POSITION] = meas.position[:3] + xs[_POSITION], s.position_std**2
+  reason: x* is the hover state at the origin (LinearVehicleModel.build stores equilibrium.state()), so xs[_POSITION] is 0 and adding it equals subtracting it
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁStateEstimatorǁinitial_memory__mutmut_3
+  change: m[_M_COUNTS] = None
+  reason: 'the counts of the initial memory are never compared: the first step initializes from every sensor and overwrites them'
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁStateEstimatorǁinitial_memory__mutmut_4
+  change: m[_M_COUNTS] = +2.0
+  reason: 'the counts of the initial memory are never compared: the first step initializes from every sensor and overwrites them'
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁStateEstimatorǁinitial_memory__mutmut_5
+  change: m[_M_COUNTS] = -3.0
+  reason: 'the counts of the initial memory are never compared: the first step initializes from every sensor and overwrites them'
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁStateEstimatorǁstep__mutmut_4
+  change: m = np.array(memory, dtype=None)
+  reason: np.array without dtype=float copies the float memory vector as float all the same
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: xǁStateEstimatorǁstep__mutmut_6
+  change: m = np.array(memory, )
+  reason: np.array without dtype=float copies the float memory vector as float all the same
 - module: tiltrotor_drake/sensing/link.py
   mutant: x_packet_fate__mutmut_11
   change: draw = np.random.default_rng([int(seed) & 0xFFFFFFFF, 100 + int(stream), int(k)]).random(4)
