@@ -190,6 +190,19 @@ def test_an_uncertain_run_that_failed_without_metrics_is_not_within_bounds_nor_b
     assert v["I-SSMPC tracks the circle (position RMSE below 0.1 m)"]["verdict"] == "reproduced"
 
 
+@pytest.mark.parametrize("where", [0, -1])
+def test_the_largest_excursion_is_that_of_the_runs_with_metrics_wherever_the_failed_run_is(where):
+    """The bounds claim's numbers: the largest excursion over the runs that left one (0.02 here), whether the
+    failed run without metrics comes first or last."""
+    results = _all_ok()
+    results[1]["metrics"]["input_violation_max"] = 0.02
+    failed = results.pop(where)
+    results.insert(0 if where == 0 else len(results), _failed(failed["controller"], failed["case"]))
+    c = _claims(results)["no applied input leaves its bounds (all runs)"]
+    assert c["verdict"] == "differs"
+    assert c["numbers"].startswith(f"largest excursion 0.02 N or N·m over {len(results)} runs"), c["numbers"]
+
+
 @pytest.mark.parametrize("missing", ["i_ssmpc", "ni_ssmpc"])
 def test_a_nominal_mpc_run_that_failed_without_metrics_leaves_the_nominal_claims_unjudged(missing):
     results = [_failed(c, "nominal") if c == missing else _ok(c, "nominal") for c in RUNS]

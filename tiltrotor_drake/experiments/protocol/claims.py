@@ -321,7 +321,9 @@ class NominalRunsComplete:
 
 @dataclasses.dataclass(frozen=True)
 class InputsWithinBounds:
-    """A claim that no applied input leaves its bounds in any run of the protocol's cases."""
+    """A claim that no applied input leaves its bounds in any run of the protocol's cases (a run without
+    metrics, e.g. one that failed, is not evidence that it did not; its numbers give the largest excursion of the
+    runs that have one)."""
 
     id: str
     text: str
@@ -329,8 +331,9 @@ class InputsWithinBounds:
     def judge(self, evidence: Evidence) -> dict[str, Any] | None:
         viol = {_run_name(r): r["metrics"].get("input_violation_max", np.nan) for r in evidence.protocol}
         bad = [k for k, v in viol.items() if not v == 0]
+        largest = max((v for v in viol.values() if not math.isnan(v)), default=0.0)
         return _claim(self.text, VERDICTS[0] if not bad else VERDICTS[3],
-                      f"largest excursion {max(viol.values(), default=0.0):.3g} N or N·m over {len(viol)} runs"
+                      f"largest excursion {largest:.3g} N or N·m over {len(viol)} runs"
                       + _clipped(evidence.protocol),
                       "" if not bad else "measured cause: inputs outside their bounds in " + ", ".join(bad))
 
