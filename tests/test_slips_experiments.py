@@ -142,6 +142,24 @@ def test_resolving_a_vehicle_leaves_the_callers_data_unchanged(tmp_path):
     assert out["vehicle"] == {"sdf": str((tmp_path / "twin.sdf").resolve())}
 
 
+def test_sweep_cases_leave_the_base_scenario_unchanged_and_share_no_mapping():
+    from tiltrotor_drake.experiments.sweep import make_cases, spec_from_dict
+
+    spec, base = spec_from_dict({"name": "o", "samples": 2, "controllers": ["lqr", "ni_ssmpc"], "base_scenario": {
+        "duration": 1.0, "uncertainty": {"mass_scale": 1.0}, "initial": {"position": [0, 0, 1]}},
+        "distributions": [{"path": "uncertainty.mass_scale", "low": 0.8, "high": 1.2},
+                          {"path": "initial.load_offset", "low": -0.1, "high": 0.1, "size": 2}]})
+    before = copy.deepcopy(base)
+    cases = make_cases(spec, base)
+    assert base == before
+    scales = [c["scenario"]["uncertainty"]["mass_scale"] for c in cases]
+    assert scales[0] == scales[1] != scales[2] == scales[3]  # one draw per sample, for every controller
+    cases[0]["scenario"]["uncertainty"]["mass_scale"] = 99.0
+    cases[0]["scenario"]["initial"]["position"][0] = 99.0
+    assert cases[1]["scenario"]["uncertainty"]["mass_scale"] == scales[1]
+    assert cases[1]["scenario"]["initial"]["position"][0] == 0 and base == before
+
+
 # ----------------------------------------------------------------------------- Chapter 5 verdicts of failed runs
 def _metrics(tv=10.0, pos=1e-3, gamma=0.02, rmse=0.02) -> dict[str, float]:
     m = {f"tv_{u}": tv for u in INPUT_NAMES}
@@ -233,6 +251,19 @@ def test_a_failed_diagnostic_run_is_no_measured_cause():
     c = _claims(results)["both MPCs have lower MSE than LQR on x"]
     assert c["verdict"] == "differs"
     assert "integral-bound" not in c["reason"] and c["reason"].startswith("no diagnostic run flips it")
+
+
+def test_a_run_that_raises_is_recorded_as_failed_with_no_metrics_and_judged(tmp_path):
+    from tiltrotor_drake.experiments.protocol.runs import _run_one
+
+    job = {"controller": "i_ssmpc", "case": "nominal", "uncertainty": 0.0, "duration": 1.0, "out": str(tmp_path),
+           "overrides": ["controller.horizon=0"]}  # an invalid scenario: the run raises before simulating
+    r = _run_one(job)
+    assert r["status"] == "failed" and r["metrics"] == {} and "horizon" in r["reason"]
+    results = [r if c == "i_ssmpc" else _ok(c, "nominal") for c in RUNS]
+    v = _claims(results)
+    assert v["nominal runs completed"]["verdict"] == "differs"
+    assert "I-SSMPC: failed" in v["nominal runs completed"]["numbers"]
 
 
 def test_a_failed_run_is_a_column_of_nans_in_the_tables():
