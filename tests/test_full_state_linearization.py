@@ -242,3 +242,38 @@ def test_the_envelope_starts_from_the_scenarios_own_vehicle():
     x0 = InitialState(config.initial, eq)
     assert x0[4] == pytest.approx(eq.theta, abs=1e-15) and x0[9] == pytest.approx(eq.gamma_2, abs=1e-15)
     assert abs(eq.theta - hover_equilibrium(PARAMS).theta) > 1e-5  # the heavy vehicle hovers differently
+
+
+def test_the_mpcs_horizon_off_the_grid_follows_the_full_state_reference():
+    """Off the sample grid (a live heading offset, or no grid) the horizon is the full-state reference too: the
+    per-call path equals the grid's rows at grid times, and full_state_reference at t + i·t_s elsewhere."""
+    from tiltrotor_drake.control import mpc
+    from tiltrotor_drake.model.reference_grid import ReferenceGrid
+    from tiltrotor_drake.model.trajectories import Lemniscate
+    from tiltrotor_drake.systems.mpc_controller import MpcController
+
+    ts = SAMPLE_TIME
+    trajectory = Lemniscate(a=2.0, b=1.5, period=12.0, z=2.0, face_velocity=True)
+    design = NominalDesign.build(PARAMS)
+    controller = mpc.make_mpc(design.mpc_design(mpc.ControllerKind.NI_SSMPC, mpc.TerminalWeight.STAGE),
+                              mpc.NonIncrementalMpcSettings(prediction_horizon=4, control_horizon=2, sample_time=ts))
+    eq = design.equilibrium
+    grid = ReferenceGrid(trajectory, PARAMS, eq, ts, chunk=16, reference="full_state")
+    on_grid = MpcController(controller, reference_grid=grid)
+    assert on_grid._reference == "full_state"
+    per_call = MpcController(controller, trajectory=trajectory, equilibrium=eq, reference="full_state")
+    printed = MpcController(controller, trajectory=trajectory, equilibrium=eq)
+    z20, z3 = np.zeros(20), np.zeros(3)
+    for k in (5, 6, 40):
+        states, accs = per_call._horizon_reference(k * ts, z20, z3)
+        grid_states, grid_accs = grid.horizon(k, controller.N)
+        np.testing.assert_allclose(states, grid_states, atol=1e-9)
+        np.testing.assert_allclose(accs, grid_accs, atol=1e-12)
+    t = 7.5 * ts
+    states, _ = on_grid._horizon_reference(t, z20, z3)
+    expected = full_state_reference(trajectory, t + ts * np.arange(1, controller.N + 1), PARAMS, eq)[:, :20]
+    np.testing.assert_allclose(states, expected, atol=1e-12)
+    dissertation_states, _ = printed._horizon_reference(t, z20, z3)
+    assert np.abs(states[:, 3] - dissertation_states[:, 3]).max() > 1e-3  # the full state rolls into the turn
+    with pytest.raises(ValueError, match="reference must be one of"):
+        MpcController(controller, trajectory=trajectory, reference="hover")

@@ -206,7 +206,8 @@ def MakeController(config: ClosedLoopConfig, trajectory: Trajectory, design: Nom
         system = MpcController(mpc.make_mpc(design.mpc_design(c.kind, c.terminal_cost, c.acceleration_box),
                                             MakeMpcSettings(config)),
                                initial_input=design.equilibrium.u, trajectory=trajectory,
-                               equilibrium=design.equilibrium, governor=governor, reference_grid=reference_grid)
+                               equilibrium=design.equilibrium, governor=governor, reference_grid=reference_grid,
+                               reference=config.reference, params=design.params)
     system.set_name("controller")
     return system
 

@@ -15,9 +15,10 @@ from tiltrotor_drake.control import heading
 from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.control.mpc import LOG_FIELDS, N_INPUT, N_PHYSICAL, IncrementalMpc, NonIncrementalMpc
 from tiltrotor_drake.control.sampled import SampledMpc
-from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_state
-from tiltrotor_drake.model.reference_grid import ReferenceGrid
-from tiltrotor_drake.model.trajectories import Trajectory
+from tiltrotor_drake.model.equilibrium import Equilibrium, hover_equilibrium, reference_state, validate_reference_kind
+from tiltrotor_drake.model.params import TiltrotorParams
+from tiltrotor_drake.model.reference_grid import ReferenceGrid, full_state_reference
+from tiltrotor_drake.model.trajectories import Trajectory, evaluate_many
 from tiltrotor_drake.systems.reference import (
     REFERENCE_ACCELERATION,
     REFERENCE_SIZE,
@@ -108,6 +109,11 @@ class MpcController(LeafSystem):
         at t = k·t_s the horizon reference is read from its rows k…k+N instead of evaluating
         the trajectory; other times evaluate it. Its trajectory and equilibrium are used when
         ``trajectory`` / ``equilibrium`` are not given (they must be the grid's when given).
+    reference : str, optional
+        The reference the horizon is sampled along off the grid: ``dissertation`` ((2.60), the
+        default) or ``full_state``; default: the grid's when ``reference_grid`` is given.
+    params : TiltrotorParams, optional
+        The nominal parameters of the ``full_state`` horizon (default: the grid's, else Table 1's).
     """
 
     #: Run the common sample (hard QP accepted) as one numba call (control.fast_mpc) when the MPC's hard QP
@@ -122,6 +128,8 @@ class MpcController(LeafSystem):
         equilibrium: Equilibrium | None = None,
         governor: heading.ReferenceGovernor | None = None,
         reference_grid: ReferenceGrid | None = None,
+        reference: str | None = None,
+        params: TiltrotorParams | None = None,
     ) -> None:
         super().__init__()
         if not isinstance(mpc, IncrementalMpc | NonIncrementalMpc):
@@ -147,8 +155,13 @@ class MpcController(LeafSystem):
             trajectory, equilibrium = reference_grid.trajectory, reference_grid.equilibrium
         self._grid = reference_grid
         self._trajectory = trajectory
+        if reference_grid is not None:
+            reference = reference if reference is not None else reference_grid.reference
+            params = params if params is not None else reference_grid.params
+        self._reference = validate_reference_kind(reference if reference is not None else "dissertation")
+        self._params = params if params is not None else TiltrotorParams()
         if trajectory is not None and equilibrium is None:
-            equilibrium = hover_equilibrium()
+            equilibrium = hover_equilibrium(self._params)
         self._equilibrium = equilibrium
         # Reference over the horizon: samples k…k+N of the last call.
         self._horizon_states = np.zeros((mpc.N + 1, N_PHYSICAL))
@@ -218,7 +231,13 @@ class MpcController(LeafSystem):
             fresh = ()
         else:
             fresh = range(N + 1)
-        for i in fresh:
+        fresh = list(fresh)
+        if self._reference == "full_state" and fresh:
+            times = t + np.asarray(fresh, dtype=float) * ts
+            rows = full_state_reference(self._trajectory, times, self._params, self._equilibrium)
+            states[fresh] = rows[:, :N_PHYSICAL]
+            accs[fresh] = evaluate_many(self._trajectory, times).acceleration
+        for i in fresh if self._reference == "dissertation" else ():
             sample = self._trajectory.evaluate(t + i * ts)
             states[i] = reference_state(sample, self._equilibrium)
             accs[i] = sample.acceleration
