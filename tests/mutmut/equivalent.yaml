@@ -98,3 +98,23 @@
   mutant: x_packet_fate__mutmut_8
   change: draw = np.random.default_rng([int(seed) & 0xFFFFFFFF, 101 + int(stream), int(k)]).random(3)
   reason: any injective map of the stream id keeps the (seed, stream, k) streams distinct; the link streams 0 and 1 map to 101 and 102, clear of the sensor ids 1-5
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: x_lowpass_gain__mutmut_1
+  change: return 1.0 if (math.isinf(cutoff_hz)) and False else 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * dt)
+  reason: dt = 1/rate_hz > 0, so for an infinite cut-off 1 - exp(-2*pi*inf*dt) is exactly 1.0 as well
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: xǁCameraModelǁexact_rate__mutmut_2
+  change: return x[18:21]
+  reason: 'the state has 20 entries: x[18:21] is x[18:20]'
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: xǁCameraModelǁvalue__mutmut_2
+  change: pixels = camera_pixels(x[8:10], self.focal_px) - self.noise_px * rng.normal(0.0, 1.0, 2)
+  reason: 'the centroid noise is N(0, noise_px²) per axis: subtracting it instead of adding it draws from the same distribution'
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: xǁCameraModelǁvalue__mutmut_8
+  change: pixels = camera_pixels(x[8:11], self.focal_px) + self.noise_px * rng.normal(0.0, 1.0, 2)
+  reason: 'camera_pixels reads only gamma[0] and gamma[1]: a longer slice gives the same pixels'
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: xǁEncoderModelǁfiltered_velocity__mutmut_2
+  change: reading = x[16:18] - self.velocity_std * rng.normal(0.0, 1.0, 2)
+  reason: 'the velocity noise is N(0, velocity_std²): subtracting it instead of adding it draws from the same distribution'
