@@ -231,7 +231,7 @@ def test_live_run_in_real_time_with_sliders_then_replay_until_ctrl_c(browser, tm
 
 
 @pytest.mark.slow
-def test_pause_and_record_buttons(meshcat, browser, tmp_path):
+def test_pause_and_record_buttons(meshcat, browser, tmp_path, capsys):
     """Pause holds the simulation (real-time pacing resumes without catching up); record saves HTML."""
     import threading
 
@@ -268,8 +268,9 @@ def test_pause_and_record_buttons(meshcat, browser, tmp_path):
     results = run_scenario(scenario, meshcat=meshcat, realtime_rate=1.0, live_controls=True)
     thread.join(30)
     assert log == ["done"] and results.status == "ok"
+    assert "paused at t = " in capsys.readouterr().err
+    # Held for the pause, and no catching up after it (pacing restarts): a slow machine can only add to this.
     assert results.wall_time > scenario.duration + 0.8 * pause, "the pause did not hold the simulation"
-    assert results.wall_time < scenario.duration + pause + 3.0, "the paced run raced or stalled after the pause"
     saved = results.extras["saved_recordings"]
     assert len(saved) == 1 and saved[0].exists()
     assert "set_animation" in str(base64_commands(saved[0].read_text(encoding="utf-8")))

@@ -102,6 +102,5 @@ def test_load_angle_estimate_beats_holding_the_10hz_camera_by_3x():
     kf = np.sqrt(np.mean((frame[["gamma_1_est", "gamma_2_est"]].to_numpy() - truth) ** 2, axis=0))
     hold = np.sqrt(np.mean((frame[["gamma_1_cam", "gamma_2_cam"]].to_numpy() - truth) ** 2, axis=0))
     ratio = np.sqrt(np.mean(hold**2)) / np.sqrt(np.mean(kf**2))
-    print(f"load-angle RMS error [rad]: Kalman {kf}, hold-last-camera {hold}, ratio {ratio:.2f}")
-    assert ratio >= 3.0
-    assert np.all(kf < hold / 2.5)
+    assert ratio >= 3.0, f"load-angle RMS error [rad]: Kalman {kf}, hold-last-camera {hold}, ratio {ratio:.2f}"
+    assert np.all(kf < hold / 2.5), (kf, hold)

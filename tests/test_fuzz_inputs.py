@@ -7,7 +7,8 @@ YAML files that go through ``tiltrotor run`` / ``tiltrotor sweep`` in-process. T
 independent cases (cross-field rules, disabled blocks, values at the edges), file-level
 mistakes and bad arguments, and a subset through the real command in a subprocess follow.
 Each case asserts: status 2, exactly one line on stderr, the field (or file, or
-argument) named, no traceback, under 10 s.
+argument) named, no traceback; the in-process cases also that no simulation and no sweep
+cluster was started (the input is refused before any work).
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ import os
 import pathlib
 import subprocess
 import sys
-import time
 import types
 import typing
 from dataclasses import dataclass
@@ -34,7 +34,6 @@ from tiltrotor_drake.experiments.sweep import SweepSpec, load_sweep_spec
 
 DIAGRAMS = pathlib.Path(__file__).parent.parent / "diagrams"
 HOVER = DIAGRAMS / "hover_gust.yaml"
-TIME_LIMIT_S = 10.0
 
 
 # ============================================================================ generation from the schema
@@ -196,18 +195,25 @@ def _ids(cases: list[Case]) -> list[str]:
     return [c.label for c in cases]
 
 
-def _cli(argv: list[str], capsys) -> tuple[int, str, float]:
-    t0 = time.perf_counter()
+def _cli(argv: list[str], capsys, monkeypatch) -> tuple[int, str]:
+    """``tiltrotor ARGV`` in-process, with the simulator and the sweep's cluster replaced by a refusal:
+    an input refused only after the work started surfaces as an internal error (status 70), not status 2."""
+    from tiltrotor_drake.experiments import simulate, sweep
+
+    def work_started(*args, **kwargs):
+        raise RuntimeError("the work started before the input was refused")
+
+    monkeypatch.setattr(simulate, "_make_simulator", work_started)
+    monkeypatch.setattr(sweep, "_run_on_dask", work_started)
     code = main(argv)
-    return code, capsys.readouterr().err, time.perf_counter() - t0
+    return code, capsys.readouterr().err
 
 
-def assert_one_line_error(code: int, err: str, seconds: float, named: str) -> None:
+def assert_one_line_error(code: int, err: str, named: str) -> None:
     assert "Traceback" not in err and "internal error" not in err, err
     assert code == 2, f"status {code}: {err}"
     assert err.count("\n") == 1 and err.endswith("\n"), f"not one line: {err!r}"
     assert named in err, f"{named!r} not named in {err!r}"
-    assert seconds < TIME_LIMIT_S
 
 
 def _write(path: pathlib.Path, data: dict[str, Any]) -> pathlib.Path:
@@ -237,17 +243,17 @@ def _scenario_data(case: Case) -> dict[str, Any]:
 
 
 @pytest.mark.parametrize("case", SCENARIO_CASES, ids=_ids(SCENARIO_CASES))
-def test_generated_scenario_input(case: Case, tmp_path, capsys):
+def test_generated_scenario_input(case: Case, tmp_path, capsys, monkeypatch):
     path = _write(tmp_path / "case.yaml", _scenario_data(case))
     if not case.bad:  # a legal value (null where optional, .inf where documented): it loads
         load_scenario(path)
         return
-    code, err, seconds = _cli(["run", str(path), "--no-progress"], capsys)
-    assert_one_line_error(code, err, seconds, case.field)
+    code, err = _cli(["run", str(path), "--no-progress"], capsys, monkeypatch)
+    assert_one_line_error(code, err, case.field)
 
 
 @pytest.mark.parametrize("case", SWEEP_CASES, ids=_ids(SWEEP_CASES))
-def test_generated_sweep_input(case: Case, tmp_path, capsys):
+def test_generated_sweep_input(case: Case, tmp_path, capsys, monkeypatch):
     data = {"samples": 1, "duration": 0.5, "base_scenario": {"trajectory": {"hover": {}}}, **case.data}
     if "distributions" in case.data and isinstance(case.data["distributions"], list) \
             and case.data["distributions"] and isinstance(case.data["distributions"][0], dict) \
@@ -258,8 +264,8 @@ def test_generated_sweep_input(case: Case, tmp_path, capsys):
     if not case.bad:
         load_sweep_spec(path)
         return
-    code, err, seconds = _cli(["sweep", str(path), "--out", str(tmp_path / "out"), "--no-progress"], capsys)
-    assert_one_line_error(code, err, seconds, case.field)
+    code, err = _cli(["sweep", str(path), "--out", str(tmp_path / "out"), "--no-progress"], capsys, monkeypatch)
+    assert_one_line_error(code, err, case.field)
     assert not (tmp_path / "out").exists()  # refused before the sweep folder is made
 
 
@@ -297,10 +303,10 @@ ISSUE_CASES: list[tuple[str, dict[str, Any], str]] = [
 
 
 @pytest.mark.parametrize("label, data, named", ISSUE_CASES, ids=[c[0] for c in ISSUE_CASES])
-def test_issue_cases_are_refused(label, data, named, tmp_path, capsys):
+def test_issue_cases_are_refused(label, data, named, tmp_path, capsys, monkeypatch):
     path = _write(tmp_path / "case.yaml", data)
-    code, err, seconds = _cli(["run", str(path), "--no-progress"], capsys)
-    assert_one_line_error(code, err, seconds, named)
+    code, err = _cli(["run", str(path), "--no-progress"], capsys, monkeypatch)
+    assert_one_line_error(code, err, named)
 
 
 @pytest.mark.parametrize("text", ["duration: 1e0\n", "duration: 1e3\nlogging: {period: 1E-1}\n", "duration: +2.5E+1\n"])
@@ -335,11 +341,11 @@ FILE_CASES: list[tuple[str, bytes, str]] = [
 
 
 @pytest.mark.parametrize("label, content, named", FILE_CASES, ids=[c[0] for c in FILE_CASES])
-def test_file_level_mistakes(label, content, named, tmp_path, capsys):
+def test_file_level_mistakes(label, content, named, tmp_path, capsys, monkeypatch):
     path = tmp_path / "s.yaml"
     path.write_bytes(content)
-    code, err, seconds = _cli(["run", str(path), "--no-progress"], capsys)
-    assert_one_line_error(code, err, seconds, named)
+    code, err = _cli(["run", str(path), "--no-progress"], capsys, monkeypatch)
+    assert_one_line_error(code, err, named)
 
 
 # ============================================================================ arguments and paths
@@ -397,13 +403,13 @@ def _argument_cases(tmp: pathlib.Path) -> list[tuple[str, list[str], str]]:
     ]
 
 
-def test_bad_arguments_and_paths(tmp_path, capsys):
+def test_bad_arguments_and_paths(tmp_path, capsys, monkeypatch):
     cases = _argument_cases(tmp_path)
     failures = []
     for label, argv, named in cases:
         try:
-            code, err, seconds = _cli(argv, capsys)
-            assert_one_line_error(code, err, seconds, named)
+            code, err = _cli(argv, capsys, monkeypatch)
+            assert_one_line_error(code, err, named)
         except AssertionError as exc:
             failures.append(f"{label}: {exc}")
     assert not failures, "\n".join(failures)
@@ -426,10 +432,9 @@ def test_real_command(label, argv, named, tmp_path):
     (tmp_path / "bad.yaml").write_text("controller:\n  horizon: five\n")
     (tmp_path / "dup.yaml").write_text("duration: 1\nduration: 2\n")
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
-    t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "tiltrotor_drake.cli", *argv], capture_output=True, text=True,
                           timeout=60, env={**os.environ, "PYTHONPATH": str(pathlib.Path(__file__).parent.parent)})
-    assert_one_line_error(proc.returncode, proc.stderr, time.perf_counter() - t0, named)
+    assert_one_line_error(proc.returncode, proc.stderr, named)
     assert proc.stdout == ""
 
 
@@ -456,13 +461,13 @@ def test_design_failure_is_one_line_naming_the_setting(capsys, monkeypatch):
 
     monkeypatch.setattr(design, "solve_terminal_cost", infeasible)  # where the nominal design solves (or loads) it
     monkeypatch.setattr(design, "_CACHE", {})  # a design built earlier in this process would hide the failure
-    code, err, seconds = _cli(["run", str(HOVER), "--set", "controller.kind=ni_ssmpc", "--no-progress"], capsys)
-    assert_one_line_error(code, err, seconds, "controller.terminal_cost")
+    code, err = _cli(["run", str(HOVER), "--set", "controller.kind=ni_ssmpc", "--no-progress"], capsys, monkeypatch)
+    assert_one_line_error(code, err, "controller.terminal_cost")
     assert "controller.sample_time = 0.012 s" in err and "primal infeasible" in err
 
 
 # ============================================================================ the counts
-def test_fuzz_counts(capsys):
+def test_fuzz_counts():
     """Tried / one-line errors / clean, over the generated and the independent scenario cases (in-process)."""
     from tiltrotor_drake.errors import ConfigError
     from tiltrotor_drake.experiments.scenarios import scenario_from_dict
@@ -477,7 +482,4 @@ def test_fuzz_counts(capsys):
         except ConfigError as err:
             errors += 1
             assert case.bad and "\n" not in str(err) and case.field in str(err), case.label
-    with capsys.disabled():
-        print(f"\nfuzz scenario inputs: {tried} tried, {errors} one-line errors, {clean} clean; "
-              f"{len(SWEEP_CASES)} sweep inputs, {len(FILE_CASES)} file-level, {len(SUBPROCESS_CASES)} subprocess")
-    assert tried == errors + clean and tried >= 100
+    assert tried == errors + clean and tried >= 100, (tried, errors, clean)

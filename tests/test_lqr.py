@@ -162,16 +162,13 @@ def _closed_loop(disturbed: bool, duration: float = 100.0, controller: LqrContro
 # ~2–4× the measured 1.2e-7, 1.3e-5, 2.7e-9 m² (the old 1e-3 bound was 77× above the largest), so a loop that
 # tracks twice as badly fails.
 @pytest.mark.parametrize("disturbed, bound", [(True, (0.001327, 0.000267, 0.000043)), (False, (3e-7, 3e-5, 1e-8))])
-def test_lqr_tracks_the_circle_of_chapter_5(disturbed, bound, capsys):
-    X, R, U = _closed_loop(disturbed)
+def test_lqr_tracks_the_circle_of_chapter_5(disturbed, bound):
+    X, R, _ = _closed_loop(disturbed)
     assert np.all(np.isfinite(X))
     err = X[:10] - R[:10]
     mse = (err**2).mean(axis=1)
-    with capsys.disabled():
-        print(f"\nLQR circle 100 s, disturbances={disturbed}: MSE x, y, z = {mse[:3]}, max |angle error| = "
-              f"{np.abs(err[3:]).max():.3f} rad, u in [{U.min(axis=1)}, {U.max(axis=1)}]")
     assert np.all(mse[:3] < np.array(bound)), (mse[:3], bound)
-    assert np.abs(err[3:]).max() < 0.5236  # bounded: all angles stay within ±30° of the reference
+    assert np.abs(err[3:]).max() < 0.5236, np.abs(err[3:]).max()  # all angles stay within ±30° of the reference
     assert np.all(np.abs(X[10:]).max(axis=1) < 3.0)  # Section 4.3.4 rate limits
     # the integral action removes the steady error of the constant disturbances by the end
     assert np.abs(err[:3, -1]).max() < 0.01
