@@ -64,3 +64,16 @@ def test_bench_reproduce_times_the_command_as_a_user_runs_it():
     assert "target" not in format_results({"reproduce": out})  # a quick run has no target
     full = {**out, "reproduce_target_s": 10.0}
     assert "(target <= 10: ratio" in format_results({"reproduce": full})
+
+
+def test_the_yaml_section_times_both_readers_of_the_same_text():
+    import math
+
+    from tiltrotor_drake.bench import bench_yaml
+
+    out = bench_yaml(quick=True, repeat=1)
+    if "skipped" in out:
+        pytest.skip(out["skipped"])
+    assert out["yaml_rows"] == 2000.0
+    assert all(math.isfinite(out[k]) and out[k] >= 0.0 for k in ("parse_yaml_ms", "csafeloader_ms")), out
+    assert all(isinstance(v, float) for v in out.values())  # flat numbers for `tiltrotor bench`

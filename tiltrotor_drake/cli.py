@@ -42,7 +42,7 @@ DESCRIPTION = (
 
 #: The sections of tiltrotor bench (the names of bench.SECTIONS, repeated here so that
 #: tiltrotor --help does not import pydrake; a test keeps the two lists equal).
-BENCH_SECTIONS = ("plant", "multibody", "terminal_cost", "lqr", "mpc", "sweep", "reproduce")
+BENCH_SECTIONS = ("plant", "multibody", "terminal_cost", "lqr", "mpc", "sweep", "reproduce", "yaml")
 
 
 # Subcommands import their modules when they run: `tiltrotor --help` stays fast (no pydrake import).

@@ -2,7 +2,7 @@
 
 Each section is a function returning a flat dict of numbers, in a module of its own
 (:mod:`~tiltrotor_drake.bench.plant`, ``multibody``, ``terminal_cost``, ``lqr``, ``mpc``,
-``sweep``, ``reproduce``); :mod:`~tiltrotor_drake.bench.report` formats them beside their
+``sweep``, ``reproduce``, ``yaml_reader``); :mod:`~tiltrotor_drake.bench.report` formats them beside their
 targets and :func:`run_benchmarks` runs the sections by name. They live here, on top of
 every layer, so the math and wiring modules carry no benchmark code (and no upward
 imports for it).
@@ -29,6 +29,7 @@ from tiltrotor_drake.bench.reproduce import REPRODUCE_TARGET_S, bench_reproduce
 from tiltrotor_drake.bench.sweep import SWEEP_TARGET_CASES_PER_MIN, bench_sweep
 from tiltrotor_drake.bench.terminal_cost import bench_terminal_cost
 from tiltrotor_drake.bench.timing import machine_reference_ms, time_call
+from tiltrotor_drake.bench.yaml_reader import bench_yaml
 
 #: (section name, "module:function") run by ``tiltrotor bench``; each returns a dict.
 SECTIONS: tuple[tuple[str, str], ...] = (
@@ -39,6 +40,7 @@ SECTIONS: tuple[tuple[str, str], ...] = (
     ("mpc", "tiltrotor_drake.bench.mpc:bench_mpc"),
     ("sweep", "tiltrotor_drake.bench.sweep:bench_sweep"),
     ("reproduce", "tiltrotor_drake.bench.reproduce:bench_reproduce"),
+    ("yaml", "tiltrotor_drake.bench.yaml_reader:bench_yaml"),
 )
 
 
@@ -97,6 +99,7 @@ __all__ = [
     "bench_reproduce",
     "bench_sweep",
     "bench_terminal_cost",
+    "bench_yaml",
     "closed_loop_shares",
     "format_results",
     "machine_reference_ms",
