@@ -15,6 +15,15 @@ from tiltrotor_drake.model.params import TiltrotorParams
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
+    """The suite's ``-n auto`` (pyproject's addopts) means one worker per core, except under mutmut
+    (``MUTANT_UNDER_TEST`` set): there each run stays in-process unless ``-n`` was given explicitly."""
+    explicit = any(a == "-n" or a.startswith(("-n", "--numprocesses")) for a in config.invocation_params.args)
+    if "MUTANT_UNDER_TEST" in os.environ and not explicit:
+        return 0
+    return None  # xdist's own count (PYTEST_XDIST_AUTO_NUM_WORKERS, else the cores)
+
+
 @pytest.fixture(scope="session")
 def params() -> TiltrotorParams:
     return TiltrotorParams()

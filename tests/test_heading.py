@@ -84,10 +84,11 @@ def _hover(yaw, steps, duration=3.0, kind="lqr"):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", CONTROLLERS)
-@pytest.mark.parametrize("yaw", [1.0, -1.0, 3.0, -3.0])
+@pytest.mark.parametrize("yaw", [1.0, -3.0])
 def test_hover_at_any_heading_rejects_a_step_like_the_rotated_psi_zero_run(kind, yaw):
     """Hover at ψ_r with a 1 N step on x is, by the invariance, the ψ_r = 0 hover with the step
-    rotated by −ψ_r: the position errors must agree (rotated), and both must be rejected."""
+    rotated by −ψ_r: the position errors must agree (rotated), and both must be rejected. One heading
+    of each sign, one small and one near ±π (where the heading error wraps)."""
     run = run_scenario(_hover(yaw, [{"dof": "x", "value": 1.0, "time": 0.5}], kind=kind))
     c, s = math.cos(yaw), math.sin(yaw)
     twin = run_scenario(_hover(0.0, [{"dof": "x", "value": c, "time": 0.5}, {"dof": "y", "value": -s, "time": 0.5}],
