@@ -117,7 +117,7 @@ def write_pareto(frame: pd.DataFrame, spec: TuningSpec, path: pathlib.Path) -> N
             ax.scatter(done.loc[mask, x_name], done.loc[mask, y_name], zorder=4, **style)
     ax.set_xlabel(OBJECTIVE_LABELS.get(x_name, "trial"))
     ax.set_ylabel(OBJECTIVE_LABELS[y_name])
-    ax.set_title(f"{spec.name}: {len(frame)} trials, {int(frame['feasible'].sum())} feasible")
+    ax.set_title(f"{spec.name}: {int((frame['state'] == 'COMPLETE').sum())} trials, {int(frame['feasible'].sum())} feasible")
     ax.grid(True, alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
