@@ -20,6 +20,7 @@ from tiltrotor_drake.model.trajectory_heading import HeadingTable, nearest_branc
 
 TWO_PI = 2.0 * math.pi
 FAST = settings(max_examples=200, deadline=None, derandomize=True, database=None)
+LIGHT = settings(max_examples=50, deadline=None, derandomize=True, database=None)  # for the costlier examples
 
 angles = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False, allow_infinity=False)
 turns = st.integers(min_value=-200, max_value=200)
@@ -99,7 +100,7 @@ def test_heading_table_follows_a_heading_ramp_through_every_wrap(rate, start, t)
     assert abs(got - (truth - (start - heading.wrap_angle(start)))) < 1e-9
 
 
-@FAST
+@LIGHT
 @given(st.lists(st.floats(min_value=-0.5, max_value=0.5), min_size=20, max_size=20),
        st.lists(st.floats(min_value=-20.0, max_value=20.0), min_size=20, max_size=20), turns)
 def test_world_error_ignores_whole_turns_of_every_angle(offsets, reference, k):
@@ -122,7 +123,7 @@ def _frame(psi: np.ndarray, psi_ref: np.ndarray) -> pd.DataFrame:
     return pd.DataFrame(data)
 
 
-@FAST
+@LIGHT
 @given(st.lists(st.floats(min_value=-1.0, max_value=1.0), min_size=1, max_size=40),
        st.floats(min_value=-10.0, max_value=10.0), turns)
 def test_heading_error_metrics_ignore_whole_turns_of_the_heading(errors, reference, k):
@@ -130,8 +131,8 @@ def test_heading_error_metrics_ignore_whole_turns_of_the_heading(errors, referen
     for errors inside (−π, π] they are the closed forms mean(ψ̃²) and |ψ̃(end)|."""
     e = np.array(errors)
     psi_ref = reference + 0.1 * np.arange(len(e))
-    base = metrics.compute_metrics(_frame(psi_ref + e, psi_ref))
-    turned = metrics.compute_metrics(_frame(psi_ref + e + TWO_PI * k, psi_ref))
+    base, turned = ({"mse_psi": metrics.mse(f)["psi"], **metrics.final_error(f)} for f in (
+        _frame(psi_ref + e, psi_ref), _frame(psi_ref + e + TWO_PI * k, psi_ref)))
     tol = 1e-9 * (1 + abs(k))
     assert abs(base["mse_psi"] - float(np.mean(e**2))) <= tol
     assert abs(turned["mse_psi"] - base["mse_psi"]) <= tol

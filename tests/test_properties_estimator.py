@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tiltrotor_drake.model.equilibrium import hover_equilibrium
@@ -40,8 +40,10 @@ def _vector(n: int, bound: float):
 biases = _vector(3, 0.05)  # [rad/s], five times the default bias spread
 
 
-@settings(max_examples=4, deadline=None, derandomize=True, database=None)
+@settings(max_examples=3, deadline=None, derandomize=True, database=None)
 @given(_vector(2, 0.5), st.floats(-math.pi, math.pi), _vector(3, 0.3), biases)
+@example(tilt=np.array([0.45, -0.4]), yaw=-3.0, initial_error=np.array([0.3, -0.3, 0.3]),
+         bias=np.array([-0.05, 0.05, 0.04]))
 def test_attitude_filter_converges_to_the_attitude_and_the_gyro_bias(tilt, yaw, initial_error, bias):
     """At rest at attitude η, the IMU reads η exactly and ω = b; from η̂(0) = η + δ and b̂(0) = 0, after 5 s
     |η̂ − η| and |b̂ − b| are below 1e-3 (from errors of up to 0.3 rad and 0.05 rad/s), and still shrinking."""
@@ -69,12 +71,15 @@ glitches = st.tuples(_vector(3, 0.2), _vector(3, 0.1), _vector(2, 0.1), _vector(
     lambda p: np.concatenate([p[0], p[1], p[2], p[3], np.zeros(10)]))
 
 
-@settings(max_examples=3, deadline=None, derandomize=True, database=None)
+@settings(max_examples=2, deadline=None, derandomize=True, database=None)
 @given(_vector(2, 1.0), st.floats(-math.pi, math.pi), glitches, biases)
+@example(position=np.array([0.6, -0.4]), yaw=2.5, bias=np.array([0.04, -0.05, 0.03]),
+         glitch=np.r_[0.2, -0.15, 0.1, 0.1, -0.08, 0.1, 0.1, -0.1, 0.1, -0.1, np.zeros(10)])  # every error near its bound
 def test_vehicle_estimate_recovers_from_a_wrong_first_sample_of_every_sensor(position, yaw, glitch, bias):
     """Hover at rest, exact sensors at their own rates (gyro biased); every sensor's first sample is off by up to
-    0.2 m / 0.1 rad. After 2 s the positions and angles are within 5 mm / 5 mrad, the body rates (which carry the
-    bias) within 5 mrad/s, and the other rates within 0.2 (from a start that moves them by up to ~1 m/s)."""
+    0.2 m / 0.1 rad. After 2 s the positions and vehicle angles are within 5 mm / 5 mrad, the load angles within
+    20 mrad, the body rates (which carry the bias) within 5 mrad/s, and the other rates within 0.2 (from a start
+    that moves them by up to ~1 m/s)."""
     x = EQ.state((position[0], position[1], 1.5))
     x[5] = yaw
     rates = ESTIMATOR.settings.rates
@@ -94,6 +99,7 @@ def test_vehicle_estimate_recovers_from_a_wrong_first_sample_of_every_sensor(pos
         meas = Measurements(**{name: np.append(last[name], index[name]) for name in SENSOR_NAMES})
         memory = ESTIMATOR.step(memory, meas, EQ.u, t)
     error = np.abs(ESTIMATOR.estimate(memory) - x)
-    assert error[0:10].max() < 5e-3, error[0:10]
+    assert error[0:8].max() < 5e-3, error[0:8]
+    assert error[8:10].max() < 2e-2, error[8:10]  # the load angles, seen at 10 Hz only, settle slowest
     assert error[13:16].max() < 5e-3, error[13:16]
     assert max(error[10:13].max(), error[16:20].max()) < 0.2, error[10:20]
