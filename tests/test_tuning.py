@@ -89,6 +89,7 @@ def test_the_example_spec_loads():
 
 @pytest.mark.parametrize("change, message", [
     ({"serach": {}}, "serach: unknown field (did you mean 'search'?)"),
+    ({"name": "../out"}, "name: the character '/' may not appear in a name"),
     ({"search": {"weights": {"postion": [0.5, 2]}}}, "search.weights.postion: unknown field (did you mean 'position'?)"),
     ({"search": {"weights": {"position": [2.0, 0.5]}}}, "search.weights.position: must be [lower, upper]"),
     ({"search": {"weights": {"position": [0.0, 2.0]}}}, "search.weights.position[0]: must be positive"),

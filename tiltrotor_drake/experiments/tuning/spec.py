@@ -28,6 +28,7 @@ from tiltrotor_drake.control.kinds import ControllerKind
 from tiltrotor_drake.errors import ConfigError
 from tiltrotor_drake.experiments.scenarios import MAX_HORIZON, apply_overrides, find_scenario, scenario_from_dict
 from tiltrotor_drake.experiments.scenarios.controller import WeightFactors
+from tiltrotor_drake.experiments.scenarios.names import MAX_SPEC_NAME_CHARS, name_rule
 from tiltrotor_drake.experiments.scenarios.vehicle import resolve_vehicle
 from tiltrotor_drake.experiments.schema import (
     NONNEGATIVE,
@@ -109,7 +110,7 @@ class CaseSpec:
     label: str = ""
 
 
-@rules(controllers=vector(item=one_of(TUNABLE), min_length=1), objectives=vector(item=one_of(tuple(OBJECTIVES)),
+@rules(name=name_rule(MAX_SPEC_NAME_CHARS), controllers=vector(item=one_of(TUNABLE), min_length=1), objectives=vector(item=one_of(tuple(OBJECTIVES)),
                                                                                   min_length=1),
        sampler=one_of(SAMPLERS), seed=between(0, 2**31 - 1), population=between(2, 10_000), duration=POSITIVE,
        lqr_tolerance=NONNEGATIVE, cases=vector(min_length=1),
