@@ -34,6 +34,13 @@ def scheduler():
     from dask.distributed import LocalCluster
     from threadpoolctl import threadpool_limits
 
+    from tiltrotor_drake.experiments.scenarios import scenario_from_dict
+    from tiltrotor_drake.experiments.simulate import run_scenario
+
+    # The controllers' numba kernels are compiled or loaded here, in the main thread, not first inside the
+    # in-process worker's thread.
+    for kind in ("lqr", "ni_ssmpc"):
+        run_scenario(scenario_from_dict({**SPEC["base_scenario"], "duration": 0.05, "controller": {"kind": kind}}))
     # The worker's warm-up pins BLAS to one thread in the process it runs in (here: this one); the context
     # restores the test process's limits afterwards.
     with threadpool_limits(limits=None):
