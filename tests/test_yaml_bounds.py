@@ -148,6 +148,19 @@ def test_the_limits_hold_under_a_memory_and_cpu_cap(case_files):
         assert printed.startswith(f"{case_files[label]}:{line}: ") and limit in printed, (label, printed)
 
 
+@pytest.mark.parametrize("command", ["run", "sweep", "tune"])
+def test_a_refused_file_is_refused_before_the_command_imports_drake(command, case_files):
+    """``tiltrotor run|sweep|tune FILE`` reads FILE through the bounded reader before importing its module: the
+    alias bomb is refused in one line (exit 2) by a process that never imported pydrake."""
+    path = case_files["alias bomb, 8 levels"]
+    code = ("import sys\nfrom tiltrotor_drake.cli import main\n"
+            f"rc = main([{command!r}, {str(path)!r}])\n"
+            "print(rc, 'pydrake' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert out.stdout.split() == ["2", "False"], (out.stdout, out.stderr[-300:])
+    assert out.stderr.count("\n") == 1 and f"{path.name}:" in out.stderr and "aliases" in out.stderr
+
+
 def test_a_long_line_of_numbers_still_loads():
     """Long lines are not refused as such (a JSON scenario is one line): 30 000 points on one line load."""
     points = [[0.001 * i, -0.002 * i, 1.5] for i in range(30_000)]

@@ -138,8 +138,29 @@ def _early_workers(command: str, argv: list[str]) -> None:
         workers.start_fork_server()
 
 
+#: The YAML files a command reads, by command: their bounded reading runs before the command imports Drake.
+EARLY_YAML: dict[str, str] = {"run": "scenario", "sweep": "sweep specification", "tune": "tuning specification"}
+
+
+def _early_yaml_check(command: str, argv: list[str]) -> None:
+    """Read every existing ``.yaml`` / ``.yml`` file named on ``command``'s line through the bounded reader
+    (:func:`~tiltrotor_drake.experiments.schema.load_yaml_file`) before the command's module (and Drake) is
+    imported: a file past a limit, or not YAML, is refused in one line at once."""
+    what = EARLY_YAML.get(command)
+    if what is None or {"-h", "--help"} & set(argv):
+        return
+    paths = [a for a in argv if a.lower().endswith((".yaml", ".yml")) and os.path.isfile(a)]
+    if not paths:
+        return
+    from tiltrotor_drake.experiments.schema import load_yaml_file  # no Drake import
+
+    for path in paths:
+        load_yaml_file(path, what)
+
+
 def _delegate(command: str, argv: list[str]) -> int:
     module = DELEGATED[command][0]
+    _early_yaml_check(command, argv)
     _early_workers(command, argv)
     try:
         target = importlib.import_module(module).cli_main
