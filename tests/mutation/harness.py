@@ -483,7 +483,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.list:
         return list_resolutions(mutations)
     t0 = time.perf_counter()
-    outcomes = run_all(mutations, jobs=args.jobs, baseline=not args.no_baseline)
+    outcomes = run_all(mutations, jobs=args.jobs, baseline=not args.no_baseline,
+                       log=lambda line: print(line, flush=True))
     text = markdown(outcomes)
     print(text)
     print(f"{time.perf_counter() - t0:.0f} s wall")
