@@ -2,6 +2,42 @@
 # one entry each: module, mutant id (mutmut's name without the module), the mutated code, why.
 # An entry matches only while the mutant's id and mutated code are unchanged (tests/mutmut/run.py).
 # Add entries with `python -m tests.mutmut.record WORKDIR MODULE MUTANT "reason"`.
+- module: tiltrotor_drake/experiments/metrics.py
+  mutant: x_cable_metrics__mutmut_5
+  change: tension = frame["cable_tension"].to_numpy(dtype=None)
+  reason: 'the columns are float already (the frame''s contract): to_numpy without dtype=float returns the same values'
+- module: tiltrotor_drake/experiments/metrics.py
+  mutant: x_cable_slack_warning__mutmut_5
+  change: tension = frame["cable_tension"].to_numpy(dtype=None)
+  reason: 'the columns are float already (the frame''s contract): to_numpy without dtype=float returns the same values'
+- module: tiltrotor_drake/experiments/metrics.py
+  mutant: x_commanded_input_violations__mutmut_7
+  change: u = frame[columns].to_numpy(dtype=None)
+  reason: 'the columns are float already (the frame''s contract): to_numpy without dtype=float returns the same values'
+- module: tiltrotor_drake/experiments/metrics.py
+  mutant: x_load_swing__mutmut_35
+  change: '"max_load_angle_rad": float(np.arccos(np.clip(np.cos(g1) * np.cos(g2), None, 1)).max(initial=0.0)),'
+  reason: '|cos g1 * cos g2| <= 1 exactly in floating point, so the clip to [-1, 1] (or a wider or one-sided one) changes nothing'
+- module: tiltrotor_drake/experiments/metrics.py
+  mutant: x_load_swing__mutmut_36
+  change: '"max_load_angle_rad": float(np.arccos(np.clip(np.cos(g1) * np.cos(g2), -1, None)).max(initial=0.0)),'
+  reason: '|cos g1 * cos g2| <= 1 exactly in floating point, so the clip to [-1, 1] (or a wider or one-sided one) changes nothing'
+- module: tiltrotor_drake/experiments/metrics.py
+  mutant: x_load_swing__mutmut_44
+  change: '"max_load_angle_rad": float(np.arccos(np.clip(np.cos(g1) * np.cos(g2), -2, 1)).max(initial=0.0)),'
+  reason: '|cos g1 * cos g2| <= 1 exactly in floating point, so the clip to [-1, 1] (or a wider or one-sided one) changes nothing'
+- module: tiltrotor_drake/experiments/metrics.py
+  mutant: x_load_swing__mutmut_45
+  change: '"max_load_angle_rad": float(np.arccos(np.clip(np.cos(g1) * np.cos(g2), -1, 2)).max(initial=0.0)),'
+  reason: '|cos g1 * cos g2| <= 1 exactly in floating point, so the clip to [-1, 1] (or a wider or one-sided one) changes nothing'
+- module: tiltrotor_drake/experiments/metrics.py
+  mutant: x_solver_stats__mutmut_26
+  change: levels = frame["fallback_level"].dropna().to_numpy().astype(None)
+  reason: 'the levels and statuses are compared with integers: as floats they give the same counts'
+- module: tiltrotor_drake/experiments/metrics.py
+  mutant: x_solver_stats__mutmut_66
+  change: status = frame["qp_status"].dropna().to_numpy().astype(None)
+  reason: 'the levels and statuses are compared with integers: as floats they give the same counts'
 - module: tiltrotor_drake/sensing/estimation.py
   mutant: xǁLinearVehicleModelǁbuild__mutmut_22
   change: Qc[nq:nx, nq:nx] = np.diag(np.asarray(acceleration_psd, dtype=float) / np.ones(nq))
@@ -103,6 +139,18 @@
   change: return 1.0 if (math.isinf(cutoff_hz)) and False else 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * dt)
   reason: dt = 1/rate_hz > 0, so for an infinite cut-off 1 - exp(-2*pi*inf*dt) is exactly 1.0 as well
 - module: tiltrotor_drake/sensing/sensors.py
+  mutant: x_next_sample__mutmut_17
+  change: last = np.zeros(2) if previous is None else previous[2:5]
+  reason: 'the encoders'' previous sample has 4 entries (angles, velocities, no index): previous[2:5] is previous[2:4]'
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: x_quantize__mutmut_3
+  change: v = np.asarray(value, dtype=None)
+  reason: the sensors quantize float states; np.asarray without dtype keeps them float (and v / resolution promotes integers)
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: x_quantize__mutmut_5
+  change: v = np.asarray(value, )
+  reason: the sensors quantize float states; np.asarray without dtype keeps them float (and v / resolution promotes integers)
+- module: tiltrotor_drake/sensing/sensors.py
   mutant: xǁCameraModelǁexact_rate__mutmut_2
   change: return x[18:21]
   reason: 'the state has 20 entries: x[18:21] is x[18:20]'
@@ -118,3 +166,27 @@
   mutant: xǁEncoderModelǁfiltered_velocity__mutmut_2
   change: reading = x[16:18] - self.velocity_std * rng.normal(0.0, 1.0, 2)
   reason: 'the velocity noise is N(0, velocity_std²): subtracting it instead of adding it draws from the same distribution'
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: xǁImuModelǁvalue__mutmut_17
+  change: W = np.array(dynamics.euler_rate_matrix(eta[0], eta[1], dynamics.trig_for(None)), dtype=float)
+  reason: 'trig_for only picks the scalar type''s sin/cos: for a float state numpy''s and math''s give the same values'
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: xǁImuModelǁvalue__mutmut_19
+  change: W = np.array(dynamics.euler_rate_matrix(eta[0], eta[1], dynamics.trig_for(float(eta[1]))), dtype=float)
+  reason: 'trig_for only picks the scalar type''s sin/cos: for a float state numpy''s and math''s give the same values'
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: xǁImuModelǁvalue__mutmut_34
+  change: return np.concatenate([eta - self.attitude_std * noise[:3], omega + bias + self.gyro_std * noise[3:]])
+  reason: 'the noise is N(0, std²) per channel: subtracting it instead of adding it draws from the same distribution'
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: xǁImuModelǁvalue__mutmut_37
+  change: return np.concatenate([eta + self.attitude_std * noise[:3], omega + bias - self.gyro_std * noise[3:]])
+  reason: 'the noise is N(0, std²) per channel: subtracting it instead of adding it draws from the same distribution'
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: xǁMotionCaptureModelǁvalue__mutmut_1
+  change: return x[0:3] - self.noise_std * rng.normal(0.0, 1.0, 3)
+  reason: 'the noise is N(0, std²) per channel: subtracting it instead of adding it draws from the same distribution'
+- module: tiltrotor_drake/sensing/sensors.py
+  mutant: xǁSonarModelǁvalue__mutmut_2
+  change: z = x[2] - self.noise_std * rng.normal()
+  reason: 'the noise is N(0, std²) per channel: subtracting it instead of adding it draws from the same distribution'
