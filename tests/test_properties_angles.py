@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pandas as pd
+import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
@@ -138,3 +139,9 @@ def test_heading_error_metrics_ignore_whole_turns_of_the_heading(errors, referen
     assert abs(turned["mse_psi"] - base["mse_psi"]) <= tol
     assert abs(base["final_heading_error_rad"] - abs(e[-1])) <= tol
     assert abs(turned["final_heading_error_rad"] - base["final_heading_error_rad"]) <= tol
+
+
+@pytest.mark.parametrize("angle", [np.nextafter(math.pi, 4.0), 3.0 * math.pi, -math.pi, -3.0 * math.pi])
+def test_the_wrap_is_in_its_half_open_range_at_pi(angle):
+    """(−π, π]: the angles whose mod rounds to 2π (just above π, odd multiples of π) wrap to π, not −π."""
+    assert heading.wrap_angle(angle) == math.pi and fast_heading._wrap(angle) == math.pi

@@ -24,7 +24,8 @@ _TWO_PI = 2.0 * math.pi
 def _wrap(a):
     if a > -math.pi and a <= math.pi:
         return a
-    return math.pi - np.mod(math.pi - a, _TWO_PI)
+    r = math.pi - np.mod(math.pi - a, _TWO_PI)
+    return r + _TWO_PI if r <= -math.pi else r  # −π (the mod rounded to 2π) is π
 
 
 @njit(cache=True)

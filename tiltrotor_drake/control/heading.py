@@ -46,6 +46,8 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64] | float:
     a = np.asarray(angle, dtype=float)
     # Exact (untouched) inside (−π, π]: a run at ψ_r = 0 sees the very errors it did before.
     out = np.where((a > -math.pi) & (a <= math.pi), a, math.pi - np.mod(math.pi - a, 2.0 * math.pi))
+    # Just above π (or at an odd multiple of it) the mod rounds to 2π and gives −π: the same angle as π.
+    out = np.where(out <= -math.pi, out + 2.0 * math.pi, out)
     return float(out) if out.ndim == 0 else out
 
 
