@@ -28,6 +28,8 @@ def record(workdir: Path, module: str, mutants: list[str], reason: str) -> None:
     moddir = workdir / re.sub(r"\W", "_", module)
     for mutant in mutants:
         change = mutated_text(show(moddir, f"{dotted(module)}.{mutant}"))
+        if not change:  # mutmut may be rewriting its files in a run that is still going: ask once more
+            change = mutated_text(show(moddir, f"{dotted(module)}.{mutant}"))
         if not change:
             raise SystemExit(f"{mutant}: mutmut shows no diff in {moddir}")
         entries = [e for e in entries if not (e["module"] == module and e["mutant"] == mutant)]
