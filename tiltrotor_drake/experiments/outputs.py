@@ -15,6 +15,7 @@ import os
 import pathlib
 import shutil
 import tempfile
+from collections.abc import Callable
 from typing import Any
 
 from tiltrotor_drake.errors import ConfigError
@@ -49,6 +50,40 @@ def check_output_dir(path: str | pathlib.Path, option: str = "--out") -> pathlib
         raise ConfigError(f"{option} {path}: {ancestor} is a file, not a directory")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise ConfigError(f"{option} {path}: {ancestor} is not writable")
+    return out
+
+
+def claim_job_dir(out_dir: str | pathlib.Path, manifest_name: str, manifest: dict[str, Any],
+                  refusal: Callable[[dict[str, Any] | None], str], overwrite: bool = False,
+                  subdirs: tuple[str, ...] = ()) -> pathlib.Path:
+    """Make ``out_dir`` the folder of one resumable job (a sweep, a tuning study) described by ``manifest``.
+
+    A new or empty folder gets ``manifest`` as JSON in ``manifest_name`` (written atomically) and the
+    ``subdirs``; a folder holding the same manifest is resumed; anything else raises a one-line
+    :class:`~tiltrotor_drake.errors.ConfigError` saying ``refusal(old manifest, or None when there is
+    none)`` unless ``overwrite``, which deletes the folder first.
+    """
+    out = check_output_dir(out_dir)
+    path = out / manifest_name
+    if out.is_dir() and any(out.iterdir()):
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, ValueError):
+            old = None
+        if old != manifest and not overwrite:
+            raise ConfigError(f"--out {out_dir}: {refusal(old)}; use another folder or --overwrite to start clean")
+        if old != manifest:
+            shutil.rmtree(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for name in subdirs:
+            (out / name).mkdir(exist_ok=True)
+        if not path.exists():
+            tmp = path.with_suffix(".tmp")
+            tmp.write_text(json.dumps(manifest, indent=2))
+            tmp.replace(path)
+    except OSError as err:
+        raise ConfigError(f"--out {out_dir}: cannot write there ({err.strerror or err})") from None
     return out
 
 

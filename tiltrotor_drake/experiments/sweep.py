@@ -26,7 +26,6 @@ import hashlib
 import json
 import logging
 import pathlib
-import shutil
 import sys
 import time
 import typing
@@ -39,7 +38,7 @@ import yaml
 from threadpoolctl import threadpool_limits
 
 from tiltrotor_drake.errors import ArgumentParser, ConfigError, UsageError, positive_int
-from tiltrotor_drake.experiments.outputs import check_output_dir
+from tiltrotor_drake.experiments.outputs import claim_job_dir
 from tiltrotor_drake.experiments.scenarios import (
     ControllerKind,
     apply_overrides,
@@ -194,35 +193,18 @@ def prepare_sweep_dir(out_dir: str | pathlib.Path, spec: SweepSpec, base: dict[s
     a non-empty folder that is not a sweep) raises :class:`~tiltrotor_drake.errors.ConfigError`
     unless ``overwrite``, which deletes the folder first.
     """
-    out = check_output_dir(out_dir)
     manifest = {"fingerprint": spec_fingerprint(spec, base), "version": _package_version(), "name": spec.name,
                 "cases": spec.samples * len(spec.controllers)}
-    path = out / SWEEP_MANIFEST
-    if out.is_dir() and any(out.iterdir()):
-        try:
-            old = json.loads(path.read_text())
-        except (OSError, ValueError):
-            old = None
-        if old != manifest and not overwrite:
-            if old is None:
-                why = "is not empty and holds no sweep"
-            elif old.get("fingerprint") != manifest["fingerprint"]:
-                why = (f"holds sweep {old.get('name')!r} of another specification "
-                       f"({str(old.get('fingerprint'))[:CASE_ID_DIGITS]}, this one is {manifest['fingerprint'][:CASE_ID_DIGITS]})")
-            else:
-                why = f"was made by tiltrotor_drake {old.get('version')}, this is {manifest['version']}"
-            raise ConfigError(f"--out {out_dir}: {why}; use another folder or --overwrite to start clean")
-        if old != manifest:
-            shutil.rmtree(out)
-    try:
-        _cases_dir(out).mkdir(parents=True, exist_ok=True)
-        if not path.exists():
-            tmp = path.with_suffix(".tmp")
-            tmp.write_text(json.dumps(manifest, indent=2))
-            tmp.replace(path)
-    except OSError as err:
-        raise ConfigError(f"--out {out_dir}: cannot write there ({err.strerror or err})") from None
-    return out
+
+    def refusal(old):
+        if old is None:
+            return "is not empty and holds no sweep"
+        if old.get("fingerprint") != manifest["fingerprint"]:
+            return (f"holds sweep {old.get('name')!r} of another specification "
+                    f"({str(old.get('fingerprint'))[:CASE_ID_DIGITS]}, this one is {manifest['fingerprint'][:CASE_ID_DIGITS]})")
+        return f"was made by tiltrotor_drake {old.get('version')}, this is {manifest['version']}"
+
+    return claim_job_dir(out_dir, SWEEP_MANIFEST, manifest, refusal, overwrite, subdirs=(CASES_DIR,))
 
 
 def _path_tokens(path: str) -> list[Any]:
@@ -355,8 +337,12 @@ def _warm_worker(scenarios: list[dict[str, Any]] | None = None) -> int:
     return done
 
 
+#: The folder of a sweep's finished cases (one parquet frame and one scenario YAML per case).
+CASES_DIR = "cases"
+
+
 def _cases_dir(out_dir: pathlib.Path) -> pathlib.Path:
-    return out_dir / "cases"
+    return out_dir / CASES_DIR
 
 
 def finished_case_ids(out_dir: pathlib.Path) -> set[str]:

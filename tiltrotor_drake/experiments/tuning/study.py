@@ -23,7 +23,6 @@ from __future__ import annotations
 import hashlib
 import json
 import pathlib
-import shutil
 import sys
 import time
 import warnings
@@ -32,8 +31,8 @@ from typing import Any
 
 import pandas as pd
 
-from tiltrotor_drake.errors import ConfigError, UsageError
-from tiltrotor_drake.experiments.outputs import check_output_dir
+from tiltrotor_drake.errors import UsageError
+from tiltrotor_drake.experiments.outputs import claim_job_dir
 from tiltrotor_drake.experiments.scenarios import scenario_from_dict
 from tiltrotor_drake.experiments.tuning.objectives import CONSTRAINTS, Score, score
 from tiltrotor_drake.experiments.tuning.spec import (
@@ -229,27 +228,12 @@ def make_sampler(spec: TuningSpec):
 def prepare_dir(out_dir: str | pathlib.Path, spec: TuningSpec, cases: list[Case], overwrite: bool = False) -> pathlib.Path:
     """Make ``out_dir`` this study's folder: new or empty (gets :data:`MANIFEST`), or a folder of this same
     specification (resumed); anything else is a one-line error unless ``overwrite`` (deletes it first)."""
-    out = check_output_dir(out_dir)
+    def refusal(old):
+        return ("is not empty and holds no tuning study" if old is None else
+                f"holds study {old.get('name')!r} of another specification")
+
     manifest = {"fingerprint": spec_fingerprint(spec, cases), "name": spec.name}
-    path = out / MANIFEST
-    if out.is_dir() and any(out.iterdir()):
-        try:
-            old = json.loads(path.read_text())
-        except (OSError, ValueError):
-            old = None
-        if old != manifest and not overwrite:
-            why = ("is not empty and holds no tuning study" if old is None else
-                   f"holds study {old.get('name')!r} of another specification")
-            raise ConfigError(f"--out {out_dir}: {why}; use another folder or --overwrite to start clean")
-        if old != manifest:
-            shutil.rmtree(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        if not path.exists():
-            path.write_text(json.dumps(manifest, indent=2))
-    except OSError as err:
-        raise ConfigError(f"--out {out_dir}: cannot write there ({err.strerror or err})") from None
-    return out
+    return claim_job_dir(out_dir, MANIFEST, manifest, refusal, overwrite)
 
 
 def open_study(spec: TuningSpec, out: pathlib.Path):
