@@ -18,6 +18,7 @@ from tiltrotor_drake.sensing.link import LinkSettings, LossModel, packet_fate
     ({"period": math.inf}, "period"),
     ({"loss_probability": 1.0}, "loss_probability"),
     ({"burst_length": 0.5}, "burst_length"),
+    ({"loss_model": "bernoulli"}, "loss_model"),
     ({"latency": -1e-3}, "latency, jitter"),
     ({"jitter": -1e-3}, "latency, jitter"),
     ({"timeout": 0.012}, "timeout"),
