@@ -188,8 +188,6 @@ def test_hover_jacobian_agrees_with_appendix_a1(affine, capsys):
                     compared += 1
                     if abs(ratio - 1.0) > 0.02:
                         failures.append(lines[-1])
-    with capsys.disabled():
-        print("\nHover Jacobian vs Appendix A.1 (SI):\n" + "\n".join(lines))
     assert compared >= 35  # 39 entries above 0.1 outside the exclusions
     assert not failures, "entries off by more than 2 %:\n" + "\n".join(failures)
 
@@ -248,9 +246,7 @@ def test_discrete_error_model_predicts_the_nonlinear_plant(params, eq, method, c
             deviation = _simulate(plant, x_r + sign * dx, u_r, duration) - nominal
             predicted = np.linalg.matrix_power(A_z, steps) @ (sign * dx)
             rel = np.linalg.norm(predicted - deviation) / np.linalg.norm(deviation)
-            with capsys.disabled():
-                print(f"\n{method.value}: perturbation {name} ({sign:+.0f}): |error|/|deviation| = {rel:.4f}", end="")
-            assert rel < 0.05, name
+            assert rel < 0.05, f"{method.value}: perturbation {name} ({sign:+.0f}): |error|/|deviation| = {rel:.4f}"
 
 
 # ----------------------------------------------------------------------------- augmentation

@@ -142,3 +142,24 @@ def test_the_servo_velocity_reading_is_noisy_around_the_rate_then_low_passed():
     k = 1.0 - math.exp(-2.0 * math.pi * 5.0 / model.rate_hz)
     out = model.filtered_velocity(STATE, previous, np.random.default_rng(0))
     np.testing.assert_allclose(out, previous + k * (STATE[16:18] - previous), rtol=1e-14)
+
+
+def test_a_seeds_high_bits_extend_the_stream_words_only_when_it_has_any():
+    from tiltrotor_drake.sensing.sensors import with_high_seed_bits
+
+    assert with_high_seed_bits([5, 1, 9], 5) == [5, 1, 9]
+    assert with_high_seed_bits([0, 1, 9], 0) == [0, 1, 9]
+    assert with_high_seed_bits([5, 1, 9], 2**32 + 5) == [5, 1, 9, 1]
+    assert with_high_seed_bits([5, 1, 9], 3 * 2**40 + 5) == [5, 1, 9, 3 * 2**8]
+
+
+def test_a_sampled_rate_channel_is_the_finite_difference_of_the_last_two_samples():
+    from tiltrotor_drake.sensing.sensors import next_sample
+
+    model = MotionCaptureModel(rate_hz=50.0, noise_std=0.0)
+    rng, x1 = np.random.default_rng(0), STATE.copy()
+    first = next_sample(model, STATE, None, rng, model.biases(0))
+    np.testing.assert_array_equal(first, np.concatenate([STATE[0:3], np.zeros(3)]))  # no previous sample
+    x1[0:3] += np.array([0.02, -0.01, 0.005])
+    second = next_sample(model, x1, first, rng, model.biases(0))
+    np.testing.assert_allclose(second, np.concatenate([x1[0:3], np.array([0.02, -0.01, 0.005]) * 50.0]), rtol=1e-9)

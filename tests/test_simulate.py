@@ -217,13 +217,14 @@ def test_run_out_refuses_a_foreign_folder_unless_overwrite(tmp_path, capsys):
 def test_wall_time_limit_warns_early_when_the_run_will_not_fit():
     from tiltrotor_drake.experiments.simulate import WallTimeLimitWarning
 
-    # 1000 s of flight: at any real-time factor this machine reaches (the LQR loop runs at ~100-300x)
-    # it needs more than 1.5 s of wall time, so the warning comes early and the run stops on the limit.
-    scenario = chapter5_scenario("lqr", duration=1000.0)
-    scenario.wall_time_limit = 1.5
-    with pytest.warns(WallTimeLimitWarning, match="more than wall_time_limit = 1.5 s"):
+    # 10 000 s of flight: at any real-time factor this machine reaches (the LQR loop runs at ~100-300x)
+    # it needs more than 30 s of wall time, so the warning comes early and the run stops on the 6 s limit;
+    # the limit leaves room for a slow first chunk on a loaded machine (the rate is measured after it).
+    scenario = chapter5_scenario("lqr", duration=10000.0)
+    scenario.wall_time_limit = 6.0
+    with pytest.warns(WallTimeLimitWarning, match="more than wall_time_limit = 6 s"):
         results = run_scenario(scenario)
-    assert results.status == "timeout" and results.simulated_time < 1000.0
+    assert results.status == "timeout" and results.simulated_time < 10000.0
 
 
 def test_a_slow_first_chunk_is_not_extrapolated_into_a_false_wall_time_warning(monkeypatch):

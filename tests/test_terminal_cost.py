@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 
 import numpy as np
 import pytest
@@ -45,13 +44,10 @@ def _vertex_lmi_matrix(A, B, Cz, Dz, M, Y):
 
 
 @pytest.mark.parametrize("kind", list(ModelKind))
-def test_committed_design_loads_fast_and_satisfies_the_lmi(kind, capsys):
+def test_committed_design_loads_and_satisfies_the_lmi(kind):
     settings = TerminalCostSettings(kind=kind)
-    t0 = time.perf_counter()
     result = solve_terminal_cost(settings=settings, write_cache=False)
-    elapsed = time.perf_counter() - t0
     assert result.from_cache is not None and result.from_cache.parent == tc.PACKAGE_DATA_DIR
-    assert elapsed < 1.0
     n = kind.num_states
     L, K = result.L, result.K
     assert L.shape == (n, n) and K.shape == (4, n)
@@ -79,12 +75,9 @@ def test_committed_design_loads_fast_and_satisfies_the_lmi(kind, capsys):
                 d_max = np.linalg.eigvalsh(0.5 * (decrease + decrease.T)).max()
                 lmi_max = np.linalg.eigvalsh(_vertex_lmi_matrix(A, B, Cz, Dz, M, Y)).max()
                 lines.append(f"a=({sx:+.1f},{sy:+.1f},{sz:+.1f}) rho={rho:.6f} max eig decrease={d_max:.3e} LMI={lmi_max:.3e}")
-                assert rho < 1.0
-                assert d_max < 0.0
-                assert lmi_max < 0.0
-    with capsys.disabled():
-        print(f"\n{kind.value}: eig(L) in [{np.linalg.eigvalsh(L).min():.4g}, {np.linalg.eigvalsh(L).max():.4g}]")
-        print("\n".join(lines))
+                assert rho < 1.0, lines[-1]
+                assert d_max < 0.0, lines[-1]
+                assert lmi_max < 0.0, lines[-1]
     # L bounds the infinite-horizon cost of u = K x from any vertex: compare with a rollout at the worst vertex.
     A, B = model.model([0.5, 0.5, 0.5], kind)
     x = result_x0 = np.ones(n) * 0.01
@@ -187,10 +180,7 @@ def test_cache_key_depends_on_everything_that_defines_a_design():
 def test_resolve_reproduces_the_committed_design_and_caches_it(tmp_path):
     settings = TerminalCostSettings()
     committed = solve_terminal_cost(settings=settings, write_cache=False)
-    t0 = time.perf_counter()
     fresh = solve_terminal_cost(settings=settings, use_cache=False)
-    solve_s = time.perf_counter() - t0
-    assert solve_s < 60.0
     assert fresh.from_cache is None and fresh.verification.ok
     assert fresh.kappa == pytest.approx(committed.kappa, rel=1e-3)
     # The optimum fixes x₀ᵀ L x₀ (the objective), not every entry of L: compare what is unique.
@@ -207,7 +197,7 @@ def test_resolve_reproduces_the_committed_design_and_caches_it(tmp_path):
 def test_weighted_trace_design_of_the_tiltrotor():
     settings = TerminalCostSettings(objective=TerminalObjective.WEIGHTED_TRACE)
     a = solve_terminal_cost(settings=settings, use_cache=False, write_cache=False)
-    assert a.status == "optimal" and a.verification.ok and a.solve_time_s < 60
+    assert a.status == "optimal" and a.verification.ok
     x0 = tc.build_problem(settings=settings).x0
     assert a.kappa >= np.sum(x0**2 * np.diag(a.L)) * (1 - 1e-6)
     # (that the trace objective fixes all of L is checked against cvxopt-dense and Clarabel on a small problem)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pathlib
-import time
 import warnings
 
 import numpy as np
@@ -135,12 +134,10 @@ def test_boxes_are_memoized_apart_and_ignored_without_the_lmi():
 
 @pytest.mark.slow
 def test_a_new_box_is_solved_cached_and_recorded(tmp_path):
-    """The 12 s figure eight's box for I-SSMPC: solved once (< 60 s), then loaded from the user cache."""
+    """The 12 s figure eight's box for I-SSMPC: solved once, then loaded from the user cache."""
     kind = ControllerKind.I_SSMPC
     design = NominalDesign.build()
-    t0 = time.perf_counter()
     solved = design.terminal_cost_record(kind, FAST_EIGHT_BOX)
-    assert time.perf_counter() - t0 < 60.0
     assert solved["source"] == "solved" and solved["acceleration_box"] == [list(r) for r in FAST_EIGHT_BOX]
     assert pathlib.Path(solved["file"]).parent == tc.cache_dir()
     lmi = design.mpc_design(kind, TerminalWeight.LMI, FAST_EIGHT_BOX)

@@ -246,6 +246,7 @@ def test_the_yaml_entries_load_as_edits(tmp_path):
 # ------------------------------------------------------------------ the runs (slow)
 
 @pytest.mark.slow
+@pytest.mark.mutation
 def test_harness_reports_survivors_and_stale_snippets():
     """The harness itself: a harmless edit survives, a stale snippet is 'missing', a real bug is killed."""
     base = next(m for m in MUTATIONS if m.id == "metrics-mse-without-reference")
@@ -271,12 +272,14 @@ def mutation_copy(tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.mutation
 def test_the_killing_tests_pass_on_the_unmutated_copy(mutation_copy):
     """Without it a mutation 'killed' by a test that fails anyway would mean nothing."""
     harness.run_baseline(mutation_copy[0], MUTATIONS, log=lambda _: None)
 
 
 @pytest.mark.slow
+@pytest.mark.mutation
 @pytest.mark.parametrize("mutation", MUTATIONS, ids=[m.id for m in MUTATIONS])
 def test_mutation_is_killed(mutation, mutation_copy):
     copy_root, outcomes = mutation_copy
@@ -290,6 +293,7 @@ PROBE = harness.Mutation.single("probe", "tests.mutation.hang_probe", None, 'PRO
 
 
 @pytest.mark.slow
+@pytest.mark.mutation
 def test_a_run_that_hangs_in_the_fork_server_is_run_again_and_a_real_hang_is_a_timeout():
     """A forked child that hangs (it inherits what its parent held at the fork) is no verdict on the mutation:
     the run is repeated in a new interpreter, which decides it; tests that hang there too are a timeout. Both

@@ -190,3 +190,15 @@
   mutant: xǁSonarModelǁvalue__mutmut_2
   change: z = x[2] - self.noise_std * rng.normal()
   reason: 'the noise is N(0, std²) per channel: subtracting it instead of adding it draws from the same distribution'
+- module: tiltrotor_drake/sensing/estimation.py
+  mutant: x_euler_rates__mutmut_25
+  change: return np.linalg.solve(W, np.asarray(omega, ))
+  reason: 'np.linalg.solve promotes any numeric omega to float: without dtype=float the rates are the same'
+- module: tiltrotor_drake/experiments/sweep.py
+  mutant: x_cli_main__mutmut_8
+  change: parser = ArgumentParser(prog="tiltrotor sweep", description="XXMonte-Carlo sweep on DaskXX")
+  reason: 'the help text''s wording: no behaviour depends on it (the CLI reference is generated from the parser as it is)'
+- module: tiltrotor_drake/model/trajectories.py
+  mutant: xǁWaypointsǁ_facing_yaw__mutmut_10
+  change: 'with np.errstate(invalid="ignore", divide=None):  # the end blends replace the 0/0 at rest'
+  reason: 'divide=None leaves the division setting as it is: the blends divide 0 by 0 (an invalid operation, ignored either way), never a nonzero number by zero'
