@@ -180,6 +180,10 @@ def test_live_run_in_real_time_with_sliders_then_replay_until_ctrl_c(browser, tm
     command = [sys.executable, "-m", "tiltrotor_drake.cli", "run", "ch5_ni_ssmpc_nominal", "--meshcat", "--no-progress",
                "--set", f"duration={duration}", "--set", "disturbances.steps=[]", "--set", "controller.qp_solver=daqp"]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # The same run once without Meshcat, untimed: on a fresh clone it compiles the kernels (minutes), which the
+    # timed steps below (real-time pacing, the exit on Ctrl-C) must not wait for.
+    warm = [a for a in command if a != "--meshcat"] + ["--set", "duration=0.2"]
+    subprocess.run(warm, cwd=tmp_path, capture_output=True, text=True, env=env, timeout=1800, check=True)
     process = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     lines: list[str] = []
 

@@ -461,6 +461,11 @@ def test_design_failure_is_one_line_naming_the_setting(capsys, monkeypatch):
 
     monkeypatch.setattr(design, "solve_terminal_cost", infeasible)  # where the nominal design solves (or loads) it
     monkeypatch.setattr(design, "_CACHE", {})  # a design built earlier in this process would hide the failure
+    from tiltrotor_drake.model import reference_grid
+    from tiltrotor_drake.model.trajectories import Hover
+
+    reference_grid.full_state_reference(Hover(), [0.0])  # a fresh clone's one compile message, said here
+    capsys.readouterr()
     code, err = _cli(["run", str(HOVER), "--set", "controller.kind=ni_ssmpc", "--no-progress"], capsys, monkeypatch)
     assert_one_line_error(code, err, "controller.terminal_cost")
     assert "controller.sample_time = 0.012 s" in err and "primal infeasible" in err
