@@ -223,7 +223,7 @@ def test_live_run_in_real_time_with_sliders_then_replay_until_ctrl_c(browser, tm
         assert browser.run("return viewer.animator.duration") == pytest.approx(duration, abs=0.1)
         user.close()
         process.send_signal(signal.SIGINT)
-        assert process.wait(30) == 0
+        assert process.wait(120) == 0  # a loaded CI machine (two test workers) has taken more than 30 s here
     finally:
         if process.poll() is None:
             process.kill()
